@@ -1,0 +1,5 @@
+//! One module per subcommand.
+
+pub mod grammar;
+pub mod presets;
+pub mod skeleton;

@@ -1,0 +1,35 @@
+//! `sylva presets`: the built-in grammars.
+
+use anyhow::Result;
+
+/// Arguments of `sylva presets`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Print one preset's grammar text instead of the list.
+    #[arg(long)]
+    pub show: Option<String>,
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<()> {
+    if let Some(name) = a.show {
+        let text = sylva::preset::text(&name)
+            .ok_or_else(|| anyhow::anyhow!("no preset `{name}` (see `sylva presets`)"))?;
+        print!("{text}");
+        return Ok(());
+    }
+    for name in sylva::preset::names() {
+        let g = sylva::preset::get(name).expect("preset exists");
+        let kind = if g.is_stochastic() {
+            "stochastic"
+        } else {
+            "deterministic"
+        };
+        println!(
+            "{name:<12} {kind:<13} {:>2} it.  {}",
+            g.iterations,
+            sylva::preset::description(name).unwrap_or("")
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,44 @@
+//! `sylva`: the command line over the Sylva library. Thin: parses arguments,
+//! calls the library's stages, reports.
+
+mod commands;
+mod output;
+mod progress;
+mod source;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Procedural trees from L-systems.
+#[derive(Parser)]
+#[command(name = "sylva", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the built-in presets.
+    Presets(commands::presets::Args),
+    /// Rewrite a grammar and print the string's length and symbol counts (or the string).
+    Grammar(commands::grammar::Args),
+    /// Build a tree's skeleton, print its numbers, optionally write it as JSON.
+    Skeleton(commands::skeleton::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Presets(a) => commands::presets::run(a),
+        Command::Grammar(a) => commands::grammar::run(a),
+        Command::Skeleton(a) => commands::skeleton::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,121 @@
+//! Where a grammar comes from: a built-in preset name or a file
+//! (`.lsys` text, or `.json` in the assignment's format, `FILE.json:NAME` to
+//! pick one preset of several), and the options shared by the tree commands.
+
+use crate::progress::Progress;
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+use std::time::{Duration, Instant};
+use sylva::lsystem::{self, Grammar, Mode, RewriteOptions};
+use sylva::{turtle, Skeleton};
+
+/// Loads a grammar from a preset name or a file path.
+pub fn load(spec: &str) -> Result<Grammar> {
+    if let Some(g) = sylva::preset::get(spec) {
+        return Ok(g);
+    }
+    let (path, name) = match spec.rsplit_once(':') {
+        Some((p, n)) if !Path::new(spec).exists() && p.ends_with(".json") => (p, Some(n)),
+        _ => (spec, None),
+    };
+    let p = Path::new(path);
+    if !p.exists() {
+        let names: Vec<_> = sylva::preset::names().collect();
+        bail!(
+            "`{spec}` is neither a preset ({}) nor a file",
+            names.join(", ")
+        );
+    }
+    let meta = std::fs::metadata(p).with_context(|| format!("cannot read {path}"))?;
+    const MAX_FILE: u64 = 64 << 20;
+    if meta.len() > MAX_FILE {
+        bail!(
+            "{path}: {} bytes is over the grammar file limit of {MAX_FILE} bytes",
+            meta.len()
+        );
+    }
+    let text =
+        std::fs::read_to_string(p).with_context(|| format!("cannot read {path} as UTF-8 text"))?;
+    let g = if path.ends_with(".json") {
+        lsystem::json::parse_json(&text, path, name)?
+    } else {
+        lsystem::parse(&text, path)?
+    };
+    Ok(g)
+}
+
+/// Options that pick a grammar and how to grow it.
+#[derive(clap::Args, Clone, Debug)]
+pub struct TreeArgs {
+    /// A preset name (see `sylva presets`) or a grammar file (.lsys, .json, FILE.json:NAME).
+    pub source: String,
+    /// Rewriting iterations (default: the grammar's own).
+    #[arg(long, short = 'n')]
+    pub iterations: Option<u32>,
+    /// Use the stochastic rules.
+    #[arg(long)]
+    pub stochastic: bool,
+    /// Seed of the stochastic choices.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Growth limit: the most symbols one iteration may produce.
+    #[arg(long, default_value_t = lsystem::DEFAULT_MAX_SYMBOLS)]
+    pub max_symbols: u64,
+}
+
+/// A derived string with its grammar and timing.
+pub struct Grown {
+    pub grammar: Grammar,
+    pub symbols: Vec<u8>,
+    pub iterations: u32,
+    pub rewrite_time: Duration,
+}
+
+impl TreeArgs {
+    /// Loads and rewrites the grammar, showing progress on a terminal.
+    pub fn grow(&self) -> Result<Grown> {
+        let grammar = load(&self.source)?;
+        let iterations = self.iterations.unwrap_or(grammar.iterations);
+        if iterations > lsystem::MAX_ITERATIONS {
+            bail!(
+                "--iterations {iterations} is over the limit of {}",
+                lsystem::MAX_ITERATIONS
+            );
+        }
+        let mode = if self.stochastic {
+            Mode::Stochastic { seed: self.seed }
+        } else {
+            Mode::Deterministic
+        };
+        let opts = RewriteOptions {
+            iterations,
+            mode,
+            max_symbols: self.max_symbols,
+        };
+        let mut progress = Progress::new();
+        let start = Instant::now();
+        let d = lsystem::derive_with(&grammar, &opts, &mut |it, len| {
+            progress.update(&format!(
+                "rewriting: iteration {it}/{iterations}, {len} symbols"
+            ));
+            true
+        })
+        .with_context(|| format!("rewriting {}", grammar.name))?;
+        progress.finish();
+        Ok(Grown {
+            grammar,
+            symbols: d.symbols,
+            iterations,
+            rewrite_time: start.elapsed(),
+        })
+    }
+}
+
+impl Grown {
+    /// Reads the string into a skeleton.
+    pub fn skeleton(&self) -> Result<Skeleton> {
+        let sk = turtle::interpret(&self.symbols, &turtle::TurtleParams::of(&self.grammar))
+            .with_context(|| format!("reading {} with the turtle", self.grammar.name))?;
+        Ok(sk)
+    }
+}

@@ -1,0 +1,452 @@
+//! The hand-written grammar format (`.lsys`): `key: value` lines and rules
+//! `X -> successor` or `X (p) -> successor`; `#` starts a comment.
+
+use super::grammar::{
+    check_parameter, check_probability, check_probability_sum, is_symbol, Grammar, Rule,
+    StochasticSuccessor, MAX_ITERATIONS,
+};
+use std::fmt;
+
+/// Where a grammar went wrong: source name, 1-based line and column (0 when
+/// the format keeps no position, as for JSON values), and what.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct ParseError {
+    /// File name or preset name the text came from.
+    pub source_name: String,
+    /// 1-based line; 0 when unknown.
+    pub line: usize,
+    /// 1-based column (characters); 0 when unknown.
+    pub column: usize,
+    /// What is wrong.
+    pub kind: ParseErrorKind,
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line > 0 {
+            write!(
+                f,
+                "{}:{}:{}: {}",
+                self.source_name, self.line, self.column, self.kind
+            )
+        } else {
+            write!(f, "{}: {}", self.source_name, self.kind)
+        }
+    }
+}
+
+/// The kinds of grammar error.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParseErrorKind {
+    /// A `key:` that the format does not know.
+    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations)")]
+    UnknownKey(String),
+    /// The same key twice.
+    #[error("`{key}` is given twice (first on line {first_line})")]
+    DuplicateKey { key: String, first_line: usize },
+    /// A line that is neither `key: value` nor a rule.
+    #[error("expected a rule `X -> successor` (missing `->`) or `key: value`")]
+    MissingArrow,
+    /// Left of `->` is not one symbol.
+    #[error("a rule's left side must be one symbol, found `{0}`")]
+    BadPredecessor(String),
+    /// A byte that cannot be a symbol.
+    #[error("`{0}` is not a symbol (symbols are printable ASCII characters other than `#`)")]
+    InvalidSymbol(char),
+    /// A value that does not parse as a number.
+    #[error("`{key}`: `{text}` is not a number")]
+    BadNumber { key: String, text: String },
+    /// A number that is out of range, NaN or infinite.
+    #[error("{0}")]
+    BadValue(String),
+    /// A probability outside (0, 1] or a bad sum.
+    #[error("symbol `{symbol}`: {message}")]
+    Probability { symbol: char, message: String },
+    /// Two successors without probability for one symbol.
+    #[error("symbol `{symbol}` has two default rules (first on line {first_line})")]
+    DuplicateDefault { symbol: char, first_line: usize },
+    /// `axiom:` with nothing after it.
+    #[error("the axiom is empty")]
+    EmptyAxiom,
+    /// No `axiom:` line.
+    #[error("no `axiom:` line")]
+    MissingAxiom,
+    /// Iterations over [`MAX_ITERATIONS`].
+    #[error("iterations = {0} is over the limit of {MAX_ITERATIONS}")]
+    TooManyIterations(u64),
+    /// JSON that does not parse, or has the wrong shape.
+    #[error("{0}")]
+    Json(String),
+}
+
+struct Cursor<'a> {
+    source: &'a str,
+    line: usize,
+    text: &'a str,
+}
+
+impl Cursor<'_> {
+    fn err_at(&self, byte: usize, kind: ParseErrorKind) -> ParseError {
+        let column = self.text[..byte.min(self.text.len())].chars().count() + 1;
+        ParseError {
+            source_name: self.source.to_string(),
+            line: self.line,
+            column,
+            kind,
+        }
+    }
+    fn offset_of(&self, part: &str) -> usize {
+        part.as_ptr() as usize - self.text.as_ptr() as usize
+    }
+}
+
+/// Parses the text format. `source_name` (a file name) is used in errors.
+pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
+    let mut g = Grammar {
+        name: source_name.to_string(),
+        ..Grammar::default()
+    };
+    let mut seen_keys: Vec<(String, usize)> = Vec::new();
+    let mut default_line = [0usize; 256];
+    let mut stochastic_line = [0usize; 256];
+    let mut axiom_seen = false;
+
+    for (i, raw) in text.lines().enumerate() {
+        let cur = Cursor {
+            source: source_name,
+            line: i + 1,
+            text: raw,
+        };
+        let content = match raw.find('#') {
+            Some(k) => &raw[..k],
+            None => raw,
+        };
+        if content.trim().is_empty() {
+            continue;
+        }
+        if let Some(arrow) = content.find("->") {
+            parse_rule(
+                &cur,
+                content,
+                arrow,
+                &mut g,
+                &mut default_line,
+                &mut stochastic_line,
+            )?;
+            continue;
+        }
+        let Some(colon) = content.find(':') else {
+            let start = content.len() - content.trim_start().len();
+            return Err(cur.err_at(start, ParseErrorKind::MissingArrow));
+        };
+        let key_part = &content[..colon];
+        let key = key_part.trim();
+        let key_at = cur.offset_of(key_part) + (key_part.len() - key_part.trim_start().len());
+        let value_part = &content[colon + 1..];
+        let value = value_part.trim();
+        let value_at =
+            cur.offset_of(value_part) + (value_part.len() - value_part.trim_start().len());
+        if let Some((_, first)) = seen_keys.iter().find(|(k, _)| k == key) {
+            let kind = ParseErrorKind::DuplicateKey {
+                key: key.to_string(),
+                first_line: *first,
+            };
+            return Err(cur.err_at(key_at, kind));
+        }
+        seen_keys.push((key.to_string(), cur.line));
+        match key {
+            "name" => g.name = value.to_string(),
+            "axiom" => {
+                g.axiom = symbols(&cur, value, value_at)?;
+                if g.axiom.is_empty() {
+                    return Err(cur.err_at(value_at, ParseErrorKind::EmptyAxiom));
+                }
+                axiom_seen = true;
+            }
+            "theta" => g.theta = number(&cur, key, value, value_at, true)?,
+            "alpha" => g.alpha = number(&cur, key, value, value_at, false)?,
+            "decay" => g.decay = number(&cur, key, value, value_at, false)?,
+            "iterations" => {
+                let n: u64 = value.parse().map_err(|_| {
+                    let kind = ParseErrorKind::BadValue(format!(
+                        "`iterations`: `{value}` is not a whole number >= 0"
+                    ));
+                    cur.err_at(value_at, kind)
+                })?;
+                if n > MAX_ITERATIONS as u64 {
+                    return Err(cur.err_at(value_at, ParseErrorKind::TooManyIterations(n)));
+                }
+                g.iterations = n as u32;
+            }
+            _ => return Err(cur.err_at(key_at, ParseErrorKind::UnknownKey(key.to_string()))),
+        }
+    }
+    if !axiom_seen {
+        let line = text.lines().count().max(1);
+        return Err(ParseError {
+            source_name: source_name.to_string(),
+            line,
+            column: 1,
+            kind: ParseErrorKind::MissingAxiom,
+        });
+    }
+    for (&sym, rule) in &g.rules {
+        if let Err(message) = check_probability_sum(&rule.stochastic) {
+            return Err(ParseError {
+                source_name: source_name.to_string(),
+                line: stochastic_line[sym as usize],
+                column: 1,
+                kind: ParseErrorKind::Probability {
+                    symbol: sym as char,
+                    message,
+                },
+            });
+        }
+    }
+    Ok(g)
+}
+
+fn parse_rule(
+    cur: &Cursor<'_>,
+    content: &str,
+    arrow: usize,
+    g: &mut Grammar,
+    default_line: &mut [usize; 256],
+    stochastic_line: &mut [usize; 256],
+) -> Result<(), ParseError> {
+    let base = cur.offset_of(content);
+    let lhs = &content[..arrow];
+    let succ_part = &content[arrow + 2..];
+    let succ_at = base + arrow + 2;
+    let lhs_trim = lhs.trim();
+    let lhs_at = base + (lhs.len() - lhs.trim_start().len());
+    let (pred_text, prob) = match (lhs_trim.find('('), lhs_trim.ends_with(')')) {
+        (Some(open), true) => {
+            let inner = &lhs_trim[open + 1..lhs_trim.len() - 1];
+            let at = lhs_at + open + 1;
+            let p: f64 = inner.trim().parse().map_err(|_| {
+                let kind = ParseErrorKind::BadNumber {
+                    key: "probability".into(),
+                    text: inner.into(),
+                };
+                cur.err_at(at, kind)
+            })?;
+            (lhs_trim[..open].trim_end(), Some((p, at)))
+        }
+        _ => (lhs_trim, None),
+    };
+    let pred = match pred_text.as_bytes() {
+        [b] if is_symbol(*b) => *b,
+        [] => return Err(cur.err_at(lhs_at, ParseErrorKind::BadPredecessor(String::new()))),
+        _ => return Err(cur.err_at(lhs_at, ParseErrorKind::BadPredecessor(pred_text.into()))),
+    };
+    let successor = symbols(cur, succ_part, succ_at)?;
+    let rule = g.rules.entry(pred).or_insert_with(Rule::default);
+    match prob {
+        None => {
+            if rule.default.is_some() {
+                let first_line = default_line[pred as usize];
+                let kind = ParseErrorKind::DuplicateDefault {
+                    symbol: pred as char,
+                    first_line,
+                };
+                return Err(cur.err_at(lhs_at, kind));
+            }
+            rule.default = Some(successor);
+            default_line[pred as usize] = cur.line;
+        }
+        Some((probability, at)) => {
+            if let Err(message) = check_probability(probability) {
+                let kind = ParseErrorKind::Probability {
+                    symbol: pred as char,
+                    message,
+                };
+                return Err(cur.err_at(at, kind));
+            }
+            if stochastic_line[pred as usize] == 0 {
+                stochastic_line[pred as usize] = cur.line;
+            }
+            rule.stochastic.push(StochasticSuccessor {
+                probability,
+                successor,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The symbols of `text` (white space ignored); `at` is `text`'s byte offset in the line.
+fn symbols(cur: &Cursor<'_>, text: &str, at: usize) -> Result<Vec<u8>, ParseError> {
+    let mut out = Vec::with_capacity(text.len());
+    for (k, ch) in text.char_indices() {
+        if ch.is_whitespace() {
+            continue;
+        }
+        if !ch.is_ascii() || !is_symbol(ch as u8) {
+            return Err(cur.err_at(at + k, ParseErrorKind::InvalidSymbol(ch)));
+        }
+        out.push(ch as u8);
+    }
+    Ok(out)
+}
+
+/// A number: plain (radians for theta) or, for angles, `18deg` / `18°`.
+fn number(
+    cur: &Cursor<'_>,
+    key: &str,
+    value: &str,
+    at: usize,
+    angle: bool,
+) -> Result<f64, ParseError> {
+    let (digits, scale) = match value
+        .strip_suffix("deg")
+        .or_else(|| value.strip_suffix('°'))
+    {
+        Some(d) if angle => (d.trim_end(), std::f64::consts::PI / 180.0),
+        _ => (value, 1.0),
+    };
+    let v: f64 = digits.parse().map_err(|_| {
+        cur.err_at(
+            at,
+            ParseErrorKind::BadNumber {
+                key: key.into(),
+                text: value.into(),
+            },
+        )
+    })?;
+    let v = v * scale;
+    check_parameter(key, v).map_err(|m| cur.err_at(at, ParseErrorKind::BadValue(m)))?;
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SMALL: &str = "# SmallTree, from the assignment
+axiom: BBBBBA
+theta: 0.3142        # radians; 18deg also accepted
+alpha: 0.2
+decay: 0.88
+iterations: 8
+A -> [++BB[--C][++C][__C][^^C]A]/////+BBB[--C][++C][__C][^^C]A
+B -> \\B
+B (0.5) -> B
+B (0.5) -> \\\\B
+C ->
+";
+
+    #[test]
+    fn parses_the_issue_example() {
+        let g = parse(SMALL, "small.lsys").unwrap();
+        assert_eq!(g.axiom, b"BBBBBA");
+        assert_eq!(g.iterations, 8);
+        assert!((g.theta - 0.3142).abs() < 1e-12);
+        let b = &g.rules[&b'B'];
+        assert_eq!(b.default.as_deref(), Some(&b"\\B"[..]));
+        assert_eq!(b.stochastic.len(), 2);
+        assert_eq!(b.stochastic[1].successor, b"\\\\B");
+        assert_eq!(g.rules[&b'C'].default.as_deref(), Some(&b""[..]));
+    }
+
+    #[test]
+    fn degrees_are_accepted() {
+        let g = parse("axiom: A\ntheta: 18deg\n", "t").unwrap();
+        assert!((g.theta - 18f64.to_radians()).abs() < 1e-12);
+        let g = parse("axiom: A\ntheta: 18 °\n", "t").unwrap();
+        assert!((g.theta - 18f64.to_radians()).abs() < 1e-12);
+    }
+
+    fn err(text: &str) -> ParseError {
+        parse(text, "g.lsys").unwrap_err()
+    }
+
+    #[test]
+    fn errors_name_line_and_column() {
+        let e = err("axiom: A\ncolour: red\n");
+        assert_eq!((e.line, e.column), (2, 1));
+        assert!(matches!(e.kind, ParseErrorKind::UnknownKey(ref k) if k == "colour"));
+        assert_eq!(e.to_string().split(": ").next(), Some("g.lsys:2:1"));
+
+        let e = err("axiom: A\n  A = B\n");
+        assert_eq!(
+            (e.line, e.column, e.kind),
+            (2, 3, ParseErrorKind::MissingArrow)
+        );
+
+        let e = err("axiom: A\nA (1.5) -> B\n");
+        assert_eq!((e.line, e.column), (2, 4));
+        assert!(matches!(
+            e.kind,
+            ParseErrorKind::Probability { symbol: 'A', .. }
+        ));
+
+        let e = err("axiom: A\nA (0) -> B\n");
+        assert!(matches!(e.kind, ParseErrorKind::Probability { .. }));
+
+        let e = err("axiom: A\nA (0.5) -> B\nA (0.4) -> C\n");
+        assert_eq!(e.line, 2);
+        assert!(e.to_string().contains("sum to 0.9"), "{e}");
+
+        let e = err("axiom: A\nA -> B\nA -> C\n");
+        assert_eq!((e.line, e.column), (3, 1));
+        assert_eq!(
+            e.kind,
+            ParseErrorKind::DuplicateDefault {
+                symbol: 'A',
+                first_line: 2
+            }
+        );
+
+        let e = err("axiom: A\nalpha: inf\n");
+        assert_eq!((e.line, e.column), (2, 8));
+        assert!(matches!(e.kind, ParseErrorKind::BadValue(_)));
+        assert!(matches!(
+            err("axiom: A\ndecay: NaN\n").kind,
+            ParseErrorKind::BadValue(_)
+        ));
+        assert!(matches!(
+            err("axiom: A\nalpha: -1\n").kind,
+            ParseErrorKind::BadValue(_)
+        ));
+        assert!(matches!(
+            err("axiom: A\nalpha: 0\n").kind,
+            ParseErrorKind::BadValue(_)
+        ));
+        assert!(matches!(
+            err("axiom: A\ntheta: x\n").kind,
+            ParseErrorKind::BadNumber { .. }
+        ));
+
+        let e = err("axiom:   # nothing\n");
+        assert_eq!(e.kind, ParseErrorKind::EmptyAxiom);
+        assert_eq!(err("A -> B\n").kind, ParseErrorKind::MissingAxiom);
+        assert!(matches!(
+            err("axiom: A\nAB -> B\n").kind,
+            ParseErrorKind::BadPredecessor(_)
+        ));
+        let e = err("axiom: A\nA -> Bé\n");
+        assert_eq!(
+            (e.line, e.column, e.kind),
+            (2, 7, ParseErrorKind::InvalidSymbol('é'))
+        );
+        assert!(matches!(
+            err("axiom: A\niterations: 65\n").kind,
+            ParseErrorKind::TooManyIterations(65)
+        ));
+        assert!(matches!(
+            err("axiom: A\niterations: -1\n").kind,
+            ParseErrorKind::BadValue(_)
+        ));
+        assert!(matches!(
+            err("axiom: A\naxiom: B\n").kind,
+            ParseErrorKind::DuplicateKey { .. }
+        ));
+    }
+
+    #[test]
+    fn sum_within_tolerance_is_accepted() {
+        let g = parse("axiom: A\nA (0.3333333) -> B\nA (0.6666667) -> C\n", "t");
+        assert!(g.is_ok());
+    }
+}

@@ -1,0 +1,35 @@
+//! Wind and gravity: the skeleton moves; meshes follow through a [`Pose`].
+
+use glam::{Affine3A, Quat, Vec3};
+
+/// Per-node rigid transforms from rest: a rest point `x` of node `i` is now at
+/// `rotations[i] * x + translations[i]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pose {
+    /// Rotation of each node from rest.
+    pub rotations: Vec<Quat>,
+    /// Translation of each node from rest (applied after the rotation).
+    pub translations: Vec<Vec3>,
+}
+
+impl Pose {
+    /// The rest pose of `n` nodes (identity everywhere).
+    pub fn rest(n: usize) -> Pose {
+        Pose {
+            rotations: vec![Quat::IDENTITY; n],
+            translations: vec![Vec3::ZERO; n],
+        }
+    }
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.rotations.len()
+    }
+    /// True when the pose has no node.
+    pub fn is_empty(&self) -> bool {
+        self.rotations.is_empty()
+    }
+    /// Node `i`'s transform as an affine map.
+    pub fn affine(&self, i: usize) -> Affine3A {
+        Affine3A::from_rotation_translation(self.rotations[i], self.translations[i])
+    }
+}

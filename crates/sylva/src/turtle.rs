@@ -1,0 +1,202 @@
+//! The turtle: reads a derived string into a [`Skeleton`], as the assignment says.
+//!
+//! The turtle starts at the identity. A letter `A`-`Z` creates a node, child of
+//! the current one, from the turtle's position along its local +Y for `alpha`,
+//! radius `a0` = parent's `a1` (root: `alpha`) and `a1 = a0 * decay`; the turtle
+//! moves to its end and the node becomes current. `[`/`]` push and pop (node,
+//! turtle). `+ -` rotate about local x by ±theta, `/ \` about local y, `^ _`
+//! about local z, composed in the turtle's frame (T <- T * R). Other bytes are
+//! ignored. Orientation and position are kept in f64.
+
+use crate::skeleton::{NodeId, Skeleton};
+use glam::{DMat3, DVec3};
+
+/// The default most nodes one skeleton may have (about 1.5 GB of nodes).
+pub const DEFAULT_MAX_NODES: usize = 20_000_000;
+
+/// Turtle parameters, usually taken from the grammar.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TurtleParams {
+    /// Rotation angle, radians.
+    pub theta: f64,
+    /// Segment length and root radius.
+    pub alpha: f64,
+    /// Radius factor per segment.
+    pub decay: f64,
+    /// Node limit, checked as nodes are made.
+    pub max_nodes: usize,
+}
+
+impl TurtleParams {
+    /// The parameters of a grammar, with the default node limit.
+    pub fn of(g: &crate::lsystem::Grammar) -> Self {
+        TurtleParams {
+            theta: g.theta,
+            alpha: g.alpha,
+            decay: g.decay,
+            max_nodes: DEFAULT_MAX_NODES,
+        }
+    }
+}
+
+/// Why the turtle could not read a string.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TurtleError {
+    /// A `]` with nothing pushed.
+    #[error("`]` at symbol {position} (0-based) has no matching `[`")]
+    UnmatchedPop {
+        /// Its index in the string.
+        position: usize,
+    },
+    /// More nodes than the limit.
+    #[error("the skeleton would have more than max_nodes = {limit} nodes")]
+    TooManyNodes {
+        /// The limit in force.
+        limit: usize,
+    },
+}
+
+#[derive(Clone, Copy)]
+struct State {
+    rot: DMat3,
+    pos: DVec3,
+    node: Option<NodeId>,
+    radius: f64,
+}
+
+/// Reads `symbols` into a skeleton.
+pub fn interpret(symbols: &[u8], p: &TurtleParams) -> Result<Skeleton, TurtleError> {
+    let (c, s) = (p.theta.cos(), p.theta.sin());
+    let rx = |sign: f64| DMat3::from_cols_array(&[1., 0., 0., 0., c, sign * s, 0., -sign * s, c]);
+    let ry = |sign: f64| DMat3::from_cols_array(&[c, 0., -sign * s, 0., 1., 0., sign * s, 0., c]);
+    let rz = |sign: f64| DMat3::from_cols_array(&[c, sign * s, 0., -sign * s, c, 0., 0., 0., 1.]);
+    let mut rot_of = [None; 256];
+    for (b, m) in [
+        (b'+', rx(1.)),
+        (b'-', rx(-1.)),
+        (b'/', ry(1.)),
+        (b'\\', ry(-1.)),
+        (b'^', rz(1.)),
+        (b'_', rz(-1.)),
+    ] {
+        rot_of[b as usize] = Some(m);
+    }
+    let letters = symbols.iter().filter(|b| b.is_ascii_uppercase()).count();
+    if letters > p.max_nodes {
+        return Err(TurtleError::TooManyNodes { limit: p.max_nodes });
+    }
+    let mut sk = Skeleton {
+        nodes: Vec::with_capacity(letters),
+    };
+    let mut t = State {
+        rot: DMat3::IDENTITY,
+        pos: DVec3::ZERO,
+        node: None,
+        radius: p.alpha,
+    };
+    let mut stack: Vec<State> = Vec::new();
+    for (i, &b) in symbols.iter().enumerate() {
+        match b {
+            b'A'..=b'Z' => {
+                let dir = t.rot.y_axis;
+                let p0 = t.pos;
+                let p1 = p0 + dir * p.alpha;
+                let a0 = t.radius;
+                let a1 = a0 * p.decay;
+                let id = sk.push(t.node, p0.as_vec3(), p1.as_vec3(), a0 as f32, a1 as f32);
+                t = State {
+                    rot: t.rot,
+                    pos: p1,
+                    node: Some(id),
+                    radius: a1,
+                };
+            }
+            b'[' => stack.push(t),
+            b']' => {
+                t = stack
+                    .pop()
+                    .ok_or(TurtleError::UnmatchedPop { position: i })?
+            }
+            _ => {
+                if let Some(r) = rot_of[b as usize] {
+                    t.rot *= r;
+                }
+            }
+        }
+    }
+    Ok(sk)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params(theta: f64) -> TurtleParams {
+        TurtleParams {
+            theta,
+            alpha: 1.0,
+            decay: 0.5,
+            max_nodes: DEFAULT_MAX_NODES,
+        }
+    }
+
+    #[test]
+    fn letters_grow_along_local_y() {
+        let s = interpret(b"AB", &params(0.3)).unwrap();
+        assert_eq!(s.len(), 2);
+        assert_eq!(s.nodes[1].p0, glam::Vec3::Y);
+        assert_eq!(s.nodes[1].p1, 2.0 * glam::Vec3::Y);
+        assert_eq!(
+            (s.nodes[0].a0, s.nodes[0].a1, s.nodes[1].a1),
+            (1.0, 0.5, 0.25)
+        );
+        assert_eq!(s.nodes[1].parent, Some(NodeId(0)));
+    }
+
+    #[test]
+    fn rotations_follow_the_right_hand_rule() {
+        let q = std::f64::consts::FRAC_PI_2;
+        // + about x: +Y goes to +Z.
+        let s = interpret(b"+A", &params(q)).unwrap();
+        assert!((s.nodes[0].p1 - glam::Vec3::Z).length() < 1e-6);
+        // ^ about z: +Y goes to -X.
+        let s = interpret(b"^A", &params(q)).unwrap();
+        assert!((s.nodes[0].p1 + glam::Vec3::X).length() < 1e-6);
+        // / about y then + about the new local x: composed in the turtle's frame.
+        let s = interpret(b"/+A", &params(q)).unwrap();
+        // Ry(90) maps local x to -Z; rotating +Y about -Z by 90 gives +X.
+        assert!(
+            (s.nodes[0].p1 - glam::Vec3::X).length() < 1e-6,
+            "{:?}",
+            s.nodes[0].p1
+        );
+    }
+
+    #[test]
+    fn brackets_restore_node_and_turtle() {
+        let s = interpret(b"A[+B]C", &params(0.5)).unwrap();
+        assert_eq!(s.nodes[2].parent, Some(NodeId(0)));
+        assert_eq!(s.nodes[2].p1, 2.0 * glam::Vec3::Y);
+        assert_eq!(s.nodes[2].a0, s.nodes[0].a1);
+    }
+
+    #[test]
+    fn unmatched_pop_is_an_error_with_position() {
+        assert_eq!(
+            interpret(b"A]B", &params(0.5)),
+            Err(TurtleError::UnmatchedPop { position: 1 })
+        );
+    }
+
+    #[test]
+    fn node_limit_is_checked_before_work() {
+        let p = TurtleParams {
+            max_nodes: 2,
+            ..params(0.5)
+        };
+        assert_eq!(
+            interpret(b"AAA", &p),
+            Err(TurtleError::TooManyNodes { limit: 2 })
+        );
+    }
+}
