@@ -1,1 +1,77 @@
-//! wgpu renderer for Sylva trees (see the rendering issue); knows nothing of grammars.
+//! `sylva-render`: Sylva's wgpu renderer. It sits at the end of the data flow
+//! and knows nothing of grammars: it draws what `sylva::scene` describes
+//! (camera, world, materials, line and point batches) and the meshes of
+//! `sylva::mesh`, skinned on the GPU by a `sylva::sim::Pose`.
+//!
+//! - [`Gpu`]: instance, adapter, device, queue on any adapter (llvmpipe included).
+//! - [`Renderer`]: pipelines (Lambert bark, double-sided Phong leaves, ground,
+//!   2048^2 PCF shadow map, ambient + hemisphere + directional light, lines,
+//!   points); draws a [`Frame`] into any colour view of its format, so a window
+//!   can use it with its own device and queue.
+//! - [`GpuTree`]: a tree mesh uploaded once; per frame only its per-node
+//!   transforms are written ([`GpuTree::set_pose`]).
+//! - [`Offscreen`]: a 4x MSAA sRGB target read back into an RGBA image.
+//! - [`animation`]: PNG, GIF and APNG files.
+
+pub mod animation;
+mod gpu;
+mod offscreen;
+mod renderer;
+
+pub use gpu::{describe, Gpu, NO_ADAPTER_HINT};
+pub use offscreen::{Offscreen, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
+pub use renderer::{
+    srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTree, Joint, Renderer, Targets, DEPTH_FORMAT,
+    MAX_JOINTS, SHADOW_FORMAT,
+};
+
+/// Why rendering failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RenderError {
+    /// No adapter at all.
+    #[error("{0}")]
+    NoAdapter(String),
+    /// The adapter refused a device.
+    #[error("the GPU adapter refused to open a device: {0}")]
+    Device(String),
+    /// A GPU operation failed.
+    #[error("GPU error: {0}")]
+    Gpu(String),
+    /// The image size is zero or over the adapter's limit.
+    #[error("image size {width}x{height} is invalid: each side must be 1..={max} pixels on this adapter")]
+    Size {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+        /// The adapter's largest 2D texture side.
+        max: u32,
+    },
+    /// A mesh is inconsistent.
+    #[error("{mesh} mesh: {problem}")]
+    Mesh {
+        /// Which mesh (bark or leaves).
+        mesh: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+    /// Joint count out of range.
+    #[error("a skinned tree needs 1..={limit} joints, not {joints}")]
+    JointCount {
+        /// Requested joints.
+        joints: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// A pose for another tree.
+    #[error("the pose has {pose} nodes but the tree is skinned by {joints} joints")]
+    PoseSize {
+        /// Nodes in the pose.
+        pose: usize,
+        /// Joints of the tree.
+        joints: usize,
+    },
+    /// Writing an image or animation failed.
+    #[error("encoding the image: {0}")]
+    Encode(String),
+}

@@ -1,0 +1,159 @@
+//! Offscreen rendering: a [`Renderer`] drawing into its own sRGB texture,
+//! read back into an RGBA image (for PNG files, tests and animations).
+
+use crate::renderer::{Frame, Renderer, Targets};
+use crate::{Gpu, RenderError};
+
+/// The colour format of offscreen images (sRGB: stored bytes are display colour).
+pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Samples per pixel of offscreen renders (4x MSAA).
+pub const OFFSCREEN_SAMPLES: u32 = 4;
+
+/// A renderer with an offscreen target of a fixed size and a readback buffer.
+pub struct Offscreen {
+    /// The renderer (upload trees, lines and points with it).
+    pub renderer: Renderer,
+    targets: Targets,
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    readback: wgpu::Buffer,
+    padded_row: u32,
+}
+
+impl Offscreen {
+    /// An offscreen target of `width` x `height` pixels.
+    pub fn new(gpu: &Gpu, width: u32, height: u32) -> Result<Offscreen, RenderError> {
+        let max = gpu.device.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(RenderError::Size { width, height, max });
+        }
+        let device = &gpu.device;
+        let renderer = Renderer::new(device, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES);
+        let targets = Targets::new(device, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES, width, height);
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("sylva offscreen"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: OFFSCREEN_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded_row = (width * 4).div_ceil(align) * align;
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("sylva readback"),
+            size: padded_row as u64 * height as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Ok(Offscreen {
+            renderer,
+            targets,
+            texture,
+            view,
+            readback,
+            padded_row,
+        })
+    }
+
+    /// Width and height, pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.targets.width, self.targets.height)
+    }
+
+    /// Draws `frame` and waits for the GPU, without reading the image back (for timing).
+    pub fn draw(&mut self, gpu: &Gpu, frame: &Frame<'_>) -> Result<(), RenderError> {
+        let mut enc = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("sylva frame"),
+            });
+        self.renderer.render(
+            &gpu.device,
+            &gpu.queue,
+            &mut enc,
+            &self.targets,
+            &self.view,
+            frame,
+        );
+        gpu.queue.submit([enc.finish()]);
+        gpu.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        Ok(())
+    }
+
+    /// Draws `frame` and reads it back as an RGBA image (display-encoded sRGB).
+    pub fn render(
+        &mut self,
+        gpu: &Gpu,
+        frame: &Frame<'_>,
+    ) -> Result<image::RgbaImage, RenderError> {
+        let (w, h) = self.size();
+        let mut enc = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("sylva frame"),
+            });
+        self.renderer.render(
+            &gpu.device,
+            &gpu.queue,
+            &mut enc,
+            &self.targets,
+            &self.view,
+            frame,
+        );
+        enc.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &self.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(self.padded_row),
+                    rows_per_image: Some(h),
+                },
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        gpu.queue.submit([enc.finish()]);
+        let slice = self.readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        gpu.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Gpu(e.to_string()))?
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        let mut pixels = Vec::with_capacity((w * h * 4) as usize);
+        {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Gpu(e.to_string()))?;
+            for row in data.chunks_exact(self.padded_row as usize) {
+                pixels.extend_from_slice(&row[..(w * 4) as usize]);
+            }
+        }
+        self.readback.unmap();
+        image::RgbaImage::from_raw(w, h, pixels)
+            .ok_or_else(|| RenderError::Gpu("readback has the wrong size".into()))
+    }
+}

@@ -1,0 +1,216 @@
+// Sylva's shaders: lit skinned meshes (Lambert bark, Phong leaves), the
+// ground, the shadow pass, unlit lines and points.
+//
+// Lighting reproduces three.js's legacy (pre colour-management) model that the
+// assignment's reference renders used: colours are display-encoded values and
+// are shaded as given; `params.x` = 1 decodes the result to linear when the
+// target is an sRGB format, so the stored pixel equals the shaded value.
+
+struct Globals {
+    view_proj: mat4x4<f32>,
+    light_view_proj: mat4x4<f32>,
+    camera_pos: vec4<f32>,
+    viewport: vec4<f32>,     // width, height, 1/width, 1/height
+    sun_dir: vec4<f32>,      // unit vector towards the light; w = 1 when there is a sun
+    sun_color: vec4<f32>,    // colour * intensity; w = 1 when it casts shadows
+    ambient: vec4<f32>,
+    hemi_sky: vec4<f32>,     // colour * intensity
+    hemi_ground: vec4<f32>,  // colour * intensity
+    params: vec4<f32>,       // x: decode to linear, y: shadow bias (depth), z: shadow texel (uv), w: unused
+};
+
+@group(0) @binding(0) var<uniform> g: Globals;
+@group(0) @binding(1) var shadow_map: texture_depth_2d;
+@group(0) @binding(2) var shadow_sampler: sampler_comparison;
+
+struct Material {
+    color: vec4<f32>,
+    specular: vec4<f32>,     // rgb, w = shininess
+    flags: vec4<f32>,        // x: phong, y: double-sided, z: ground half size, w: unused
+};
+@group(1) @binding(0) var<uniform> material: Material;
+
+struct Joint {
+    rotation: vec4<f32>,     // unit quaternion (x, y, z, w)
+    translation: vec4<f32>,
+};
+@group(2) @binding(0) var<storage, read> joints: array<Joint>;
+
+fn quat_rotate(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    let t = 2.0 * cross(q.xyz, v);
+    return v + q.w * t + cross(q.xyz, t);
+}
+
+struct MeshIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) joint: vec2<u32>,
+    @location(3) weight: vec2<f32>,
+};
+
+struct Skinned {
+    position: vec3<f32>,
+    normal: vec3<f32>,
+};
+
+// Linear blend skinning: p' = sum w_k (R_k p + t_k), n' = normalize(sum w_k R_k n).
+fn skin(v: MeshIn) -> Skinned {
+    let a = joints[v.joint.x];
+    let b = joints[v.joint.y];
+    let p = v.weight.x * (quat_rotate(a.rotation, v.position) + a.translation.xyz)
+          + v.weight.y * (quat_rotate(b.rotation, v.position) + b.translation.xyz);
+    let n = v.weight.x * quat_rotate(a.rotation, v.normal)
+          + v.weight.y * quat_rotate(b.rotation, v.normal);
+    var out: Skinned;
+    out.position = p;
+    out.normal = n;
+    return out;
+}
+
+struct MeshOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+};
+
+@vertex
+fn mesh_vs(v: MeshIn) -> MeshOut {
+    let s = skin(v);
+    var out: MeshOut;
+    out.clip = g.view_proj * vec4<f32>(s.position, 1.0);
+    out.world = s.position;
+    out.normal = s.normal;
+    return out;
+}
+
+@vertex
+fn shadow_vs(v: MeshIn) -> @builtin(position) vec4<f32> {
+    let s = skin(v);
+    return g.light_view_proj * vec4<f32>(s.position, 1.0);
+}
+
+@vertex
+fn ground_vs(@builtin(vertex_index) i: u32) -> MeshOut {
+    var corners = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(-1.0, 1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(1.0, -1.0),
+    );
+    let c = corners[i] * material.flags.z;
+    let p = vec3<f32>(c.x, 0.0, c.y);
+    var out: MeshOut;
+    out.clip = g.view_proj * vec4<f32>(p, 1.0);
+    out.world = p;
+    out.normal = vec3<f32>(0.0, 1.0, 0.0);
+    return out;
+}
+
+// Fraction of the sun that reaches `world`: 3x3 PCF over a hardware-filtered
+// comparison, outside the shadow camera: fully lit (as three.js).
+fn sun_visibility(world: vec3<f32>) -> f32 {
+    if (g.sun_color.w < 0.5) {
+        return 1.0;
+    }
+    let lp = g.light_view_proj * vec4<f32>(world, 1.0);
+    let ndc = lp.xyz / lp.w;
+    let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+    if (uv.x < 0.0 || uv.x > 1.0 || uv.y < 0.0 || uv.y > 1.0 || ndc.z > 1.0 || ndc.z < 0.0) {
+        return 1.0;
+    }
+    let depth = ndc.z - g.params.y;
+    let texel = g.params.z;
+    var sum = 0.0;
+    for (var dy = -1; dy <= 1; dy = dy + 1) {
+        for (var dx = -1; dx <= 1; dx = dx + 1) {
+            let o = vec2<f32>(f32(dx), f32(dy)) * texel;
+            sum = sum + textureSampleCompareLevel(shadow_map, shadow_sampler, uv + o, depth);
+        }
+    }
+    return sum / 9.0;
+}
+
+fn srgb_to_linear(c: vec3<f32>) -> vec3<f32> {
+    let lo = c / 12.92;
+    let hi = pow((c + vec3<f32>(0.055)) / 1.055, vec3<f32>(2.4));
+    return select(hi, lo, c <= vec3<f32>(0.04045));
+}
+
+fn encode(c: vec3<f32>) -> vec4<f32> {
+    let d = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
+    if (g.params.x > 0.5) {
+        return vec4<f32>(srgb_to_linear(d), 1.0);
+    }
+    return vec4<f32>(d, 1.0);
+}
+
+@fragment
+fn mesh_fs(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var n = normalize(in.normal);
+    if (material.flags.y > 0.5 && !front) {
+        n = -n;
+    }
+    let albedo = material.color.rgb;
+    // Ambient and hemisphere (three.js: mix(ground, sky, 0.5 * n.y + 0.5)).
+    var irradiance = g.ambient.rgb + mix(g.hemi_ground.rgb, g.hemi_sky.rgb, 0.5 * n.y + 0.5);
+    var specular = vec3<f32>(0.0);
+    if (g.sun_dir.w > 0.5) {
+        let l = g.sun_dir.xyz;
+        let dot_nl = max(dot(n, l), 0.0);
+        let direct = g.sun_color.rgb * dot_nl * sun_visibility(in.world);
+        irradiance = irradiance + direct;
+        if (material.flags.x > 0.5) {
+            // Blinn-Phong as three.js: F_Schlick * 1/4 * D_BlinnPhong, times pi (legacy lights).
+            let v = normalize(g.camera_pos.xyz - in.world);
+            let h = normalize(l + v);
+            let dot_nh = max(dot(n, h), 0.0);
+            let dot_vh = max(dot(v, h), 0.0);
+            let f0 = material.specular.rgb;
+            let fresnel = f0 + (vec3<f32>(1.0) - f0) * pow(1.0 - dot_vh, 5.0);
+            let shininess = material.specular.w;
+            let d = (shininess * 0.5 + 1.0) * pow(dot_nh, shininess);
+            specular = direct * fresnel * 0.25 * d;
+        }
+    }
+    return encode(albedo * irradiance + specular);
+}
+
+struct ColorOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) color: vec3<f32>,
+};
+
+@vertex
+fn line_vs(@location(0) position: vec3<f32>, @location(1) color: vec4<f32>) -> ColorOut {
+    var out: ColorOut;
+    out.clip = g.view_proj * vec4<f32>(position, 1.0);
+    out.color = color.rgb;
+    return out;
+}
+
+// Points as screen-aligned squares of `size` world units at their depth:
+// three.js's gl_PointSize = size * (height / 2) / depth, i.e. a clip-space
+// half-extent of size * height / (2 width) in x and size / 2 in y.
+@vertex
+fn point_vs(
+    @builtin(vertex_index) i: u32,
+    @location(0) position: vec3<f32>,
+    @location(1) size: f32,
+    @location(2) color: vec4<f32>,
+) -> ColorOut {
+    var corners = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    );
+    var clip = g.view_proj * vec4<f32>(position, 1.0);
+    let c = corners[i];
+    clip.x = clip.x + c.x * size * 0.5 * g.viewport.y * g.viewport.z;
+    clip.y = clip.y + c.y * size * 0.5;
+    var out: ColorOut;
+    out.clip = clip;
+    out.color = color.rgb;
+    return out;
+}
+
+@fragment
+fn color_fs(in: ColorOut) -> @location(0) vec4<f32> {
+    return encode(in.color);
+}
