@@ -18,6 +18,7 @@ pub mod lsystem;
 pub mod mesh;
 pub mod preset;
 pub mod rng;
+pub mod scene;
 pub mod sim;
 pub mod skeleton;
 pub mod turtle;
