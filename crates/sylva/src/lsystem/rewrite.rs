@@ -1,18 +1,25 @@
-//! Rewriting: deterministic and seeded stochastic iteration, in parallel.
+//! Rewriting: deterministic and seeded stochastic iteration.
 //!
-//! Each iteration first sums the successor lengths of its input (so the
-//! output's length is known, and checked against the growth limit, before any
-//! allocation), then writes every input chunk's successors into its own slice
-//! of the output, chunks in parallel. The prefix sums of the chunk lengths give
-//! each chunk its place, so the result does not depend on the thread count.
+//! Every iteration's length is known, and checked against the growth limit,
+//! before its string is allocated.
+//!
+//! - Deterministic: lengths come from a per-symbol recurrence, then the final
+//!   string is written by memoised expansion: the first occurrence of a
+//!   symbol's k-fold expansion is written symbol by symbol, every later one is
+//!   a block copy of it (in parallel when long). Memory-bandwidth bound.
+//! - Stochastic: one iteration at a time, the input cut into chunks written in
+//!   parallel into their own regions of the output (sized by each chunk's
+//!   largest possible output), then closed up. The result does not depend on
+//!   the chunking or the thread count.
 //!
 //! **Reproducibility promise.** A stochastic choice depends only on the seed,
 //! the iteration number and the symbol's position in that iteration's input:
 //! it is the `position`-th output of a wyrand stream (Wang Yi's generator: a
 //! Weyl sequence finished by a 64x64->128-bit multiply) keyed by
-//! `(seed, iteration)` through SplitMix64 (see [`choice_bits`]), compared
-//! against the cumulative probabilities scaled to 2^64. Same grammar, iterations and seed: same string
-//! on every platform, thread count and later version of Sylva; a test pins a hash.
+//! `(seed, iteration)` through SplitMix64 (`choice_bits`), compared against
+//! the cumulative probabilities scaled to 2^64. Same grammar, iterations and
+//! seed: same string on every platform, thread count and later version of
+//! Sylva; a test pins a hash.
 
 use super::grammar::Grammar;
 use rayon::prelude::*;
