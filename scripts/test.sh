@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# The test command of README.md: installs what the tests need when it is
+# missing (as root through apt-get and npm; otherwise it says what to install),
+# then runs the whole workspace's tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_apt=()
+# Mesa's software Vulkan driver (llvmpipe) for the renderer's tests.
+ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || need_apt+=(mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri)
+# A virtual X display and input for the viewer's tests.
+command -v Xvfb >/dev/null || need_apt+=(xvfb)
+command -v xdotool >/dev/null || need_apt+=(xdotool)
+command -v xdpyinfo >/dev/null || need_apt+=(x11-utils)
+command -v import >/dev/null || need_apt+=(imagemagick)
+command -v node >/dev/null || need_apt+=(nodejs npm)
+
+if ((${#need_apt[@]})); then
+  if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
+    echo "scripts/test.sh: installing ${need_apt[*]}" >&2
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
+  else
+    echo "scripts/test.sh: missing system packages; install them with:" >&2
+    echo "  sudo apt-get install -y --no-install-recommends ${need_apt[*]}" >&2
+    exit 1
+  fi
+fi
+
+# The Khronos glTF validator and three.js, for the export tests.
+if [[ -f tests/js/package.json && ! -d tests/js/node_modules ]]; then
+  npm ci --prefix tests/js --no-audit --no-fund --loglevel=error
+fi
+
+cargo test --workspace "$@"
