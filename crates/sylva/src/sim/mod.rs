@@ -1,4 +1,13 @@
 //! Wind and gravity: the skeleton moves; meshes follow through a [`Pose`].
+//!
+//! [`model`] holds the simulation ([`Sim`], [`SimParams`], [`FixedStep`] for
+//! real time); [`deform`](mod@deform) applies a pose to a mesh by linear blend skinning.
+
+pub mod deform;
+pub mod model;
+
+pub use deform::{deform, deform_into, deform_tree, DeformError};
+pub use model::{rotation_between, wind, FixedStep, Measures, Sim, SimError, SimParams};
 
 use glam::{Affine3A, Quat, Vec3};
 
