@@ -498,24 +498,25 @@ impl Table {
         let mut state = weyl(key, first);
         for &b in input {
             let e = &self.entries[b as usize];
-            if e.slow {
+            // The common case first: a short deterministic successor.
+            let k = if e.count == 1 && !e.slow {
+                0
+            } else if !e.slow {
+                Self::fast_pick(e, wyrand(state))
+            } else {
                 let (off, len) = self.slow_pick(b, wyrand(state));
                 out[o..o + len].copy_from_slice(&self.bytes[off..off + len]);
                 o += len;
+                state = state.wrapping_add(WY0);
+                continue;
+            };
+            let len = e.lens[k & (FAST_ALTS - 1)] as usize;
+            if let Some(dst) = out.get_mut(o..o + PAD) {
+                dst.copy_from_slice(&e.pads[k & (FAST_ALTS - 1)]);
             } else {
-                let k = if e.count == 1 {
-                    0
-                } else {
-                    Self::fast_pick(e, wyrand(state))
-                };
-                let len = e.lens[k] as usize;
-                if let Some(dst) = out.get_mut(o..o + PAD) {
-                    dst.copy_from_slice(&e.pads[k]);
-                } else {
-                    out[o..o + len].copy_from_slice(&e.pads[k][..len]);
-                }
-                o += len;
+                out[o..o + len].copy_from_slice(&e.pads[k & (FAST_ALTS - 1)][..len]);
             }
+            o += len;
             state = state.wrapping_add(WY0);
         }
         o
