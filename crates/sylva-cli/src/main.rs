@@ -25,6 +25,8 @@ enum Command {
     Grammar(commands::grammar::Args),
     /// Build a tree's skeleton, print its numbers, optionally write it as JSON.
     Skeleton(commands::skeleton::Args),
+    /// Run the wind-and-gravity model headless and print per-second stability figures.
+    Simulate(commands::simulate::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
         Command::Presets(a) => commands::presets::run(a),
         Command::Grammar(a) => commands::grammar::run(a),
         Command::Skeleton(a) => commands::skeleton::run(a),
+        Command::Simulate(a) => commands::simulate::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,4 +2,5 @@
 
 pub mod grammar;
 pub mod presets;
+pub mod simulate;
 pub mod skeleton;

@@ -1,0 +1,275 @@
+//! `sylva simulate`: runs the wind-and-gravity model headless and prints, per
+//! second of simulated time, the numbers that show it is stable (length error,
+//! joint gap, bend, tip speed); `--json` writes them.
+
+use crate::output::write_atomic;
+use crate::progress::Progress;
+use crate::source::TreeArgs;
+use anyhow::{bail, Context, Result};
+use glam::DVec3;
+use std::path::PathBuf;
+use std::time::Instant;
+use sylva::sim::{Sim, SimParams};
+
+/// The model's options, shared by the commands that animate a tree.
+#[derive(clap::Args, Clone, Debug)]
+pub struct WindArgs {
+    /// Step of simulated time, seconds.
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
+    pub dt: f64,
+    /// Velocity kept after each step, in [0, 1].
+    #[arg(long, default_value_t = 0.7, allow_negative_numbers = true)]
+    pub damping: f64,
+    /// Restitution factor (a bend of phi adds stiffness * a0 * phi^2).
+    #[arg(long, default_value_t = 1000.0, allow_negative_numbers = true)]
+    pub stiffness: f64,
+    /// Factor on the wind's strength (0: no wind).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub wind_scale: f64,
+    /// Turn of the wind about +Y, radians.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub wind_direction: f64,
+    /// Factor on gravity (0: no gravity).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub gravity_scale: f64,
+}
+
+impl WindArgs {
+    /// The checked model parameters.
+    pub fn params(&self) -> Result<SimParams> {
+        let p = SimParams {
+            dt: self.dt,
+            damping: self.damping,
+            stiffness: self.stiffness,
+            wind_scale: self.wind_scale,
+            wind_direction: self.wind_direction,
+            gravity_scale: self.gravity_scale,
+        };
+        p.validate().context("invalid wind/gravity option")?;
+        Ok(p)
+    }
+}
+
+/// Most steps one run may take.
+pub const MAX_STEPS: f64 = 10_000_000.0;
+
+/// Arguments of `sylva simulate`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub tree: TreeArgs,
+    /// Merge straight runs first; the optional value is the angle threshold in radians.
+    #[arg(long, num_args = 0..=1, default_missing_value = "1e-4", value_name = "THRESHOLD")]
+    pub simplify: Option<f32>,
+    /// Simulated seconds to run.
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    pub seconds: f64,
+    #[command(flatten)]
+    pub wind: WindArgs,
+    /// Write the per-second statistics to this JSON file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// The worst values over one second of simulated time.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+struct Second {
+    /// Which second (1 = the first).
+    second: u64,
+    max_length_error: f64,
+    max_p0_gap: f64,
+    max_bend_degrees: f64,
+    max_sway_degrees: f64,
+    max_tip_speed: f64,
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<()> {
+    let params = a.wind.params()?;
+    if let Some(t) = a.simplify {
+        if !(t.is_finite() && t >= 0.0) {
+            bail!("--simplify {t}: the threshold must be a finite angle >= 0 (radians)");
+        }
+    }
+    if !(a.seconds.is_finite() && a.seconds > 0.0) {
+        bail!("--seconds {}: must be a positive number", a.seconds);
+    }
+    let steps_f = (a.seconds / params.dt).round();
+    if steps_f > MAX_STEPS {
+        bail!(
+            "--seconds {} at --dt {} is {steps_f} steps, over the limit of {MAX_STEPS}",
+            a.seconds,
+            params.dt
+        );
+    }
+    let steps = (steps_f as u64).max(1);
+    let grown = a.tree.grow()?;
+    let mut sk = grown.skeleton()?;
+    if let Some(t) = a.simplify {
+        sk = sk.simplified(t);
+    }
+    let mut sim = Sim::new(&sk, params).context("setting up the simulation")?;
+    println!(
+        "tree:     {} ({} iterations), {} nodes",
+        grown.grammar.name,
+        grown.iterations,
+        sk.len()
+    );
+    println!(
+        "model:    dt {} s, damping {}, stiffness {}, wind x{} turned {} rad, gravity x{}",
+        params.dt,
+        params.damping,
+        params.stiffness,
+        params.wind_scale,
+        params.wind_direction,
+        params.gravity_scale
+    );
+    println!("second  max_length_error  max_p0_gap  max_bend_deg  max_sway_deg  max_tip_speed");
+    let mut seconds: Vec<Second> = Vec::new();
+    let mut current = Second {
+        second: 1,
+        ..Second::default()
+    };
+    let mut before: Vec<DVec3> = Vec::new();
+    let mut after: Vec<DVec3> = Vec::new();
+    sim.tips_into(&mut before);
+    let mut progress = Progress::new();
+    let mut step_time = 0f64;
+    let flush = |s: &Second| {
+        println!(
+            "{:>6}  {:>16.3e}  {:>10.3e}  {:>12.4}  {:>12.4}  {:>13.5}",
+            s.second,
+            s.max_length_error,
+            s.max_p0_gap,
+            s.max_bend_degrees,
+            s.max_sway_degrees,
+            s.max_tip_speed
+        );
+    };
+    for i in 0..steps {
+        let t0 = Instant::now();
+        sim.step();
+        step_time += t0.elapsed().as_secs_f64();
+        sim.tips_into(&mut after);
+        let speed = after
+            .iter()
+            .zip(&before)
+            .map(|(p, q)| (*p - *q).length())
+            .fold(0.0, f64::max)
+            / params.dt;
+        std::mem::swap(&mut before, &mut after);
+        let m = sim.measure();
+        current.max_length_error = current.max_length_error.max(m.max_length_error);
+        current.max_p0_gap = current.max_p0_gap.max(m.max_p0_gap);
+        current.max_bend_degrees = current.max_bend_degrees.max(m.max_bend_degrees);
+        current.max_sway_degrees = current.max_sway_degrees.max(m.max_sway_degrees);
+        current.max_tip_speed = current.max_tip_speed.max(speed);
+        // A second ends when simulated time reaches it (or at the last step).
+        let done = i + 1 == steps;
+        if sim.time() >= current.second as f64 - 1e-9 || done {
+            flush(&current);
+            seconds.push(current);
+            current = Second {
+                second: current.second + 1,
+                ..Second::default()
+            };
+        }
+        if i % 64 == 0 {
+            progress.update(&format!("simulating: step {i}/{steps}"));
+        }
+    }
+    progress.finish();
+    let per_step = step_time / steps as f64;
+    println!(
+        "steps:    {steps} ({:.4} simulated s), {:.4} ms per step, {:.1} M node-steps/s",
+        sim.time(),
+        per_step * 1e3,
+        sk.len() as f64 / per_step / 1e6
+    );
+    if let Some(path) = &a.json {
+        let doc = serde_json::json!({
+            "tree": {
+                "grammar": grown.grammar.name,
+                "iterations": grown.iterations,
+                "nodes": sk.len(),
+            },
+            "params": params,
+            "steps": steps,
+            "ms_per_step": per_step * 1e3,
+            "seconds": seconds,
+        });
+        write_atomic(path, |w| Ok(serde_json::to_writer_pretty(w, &doc)?))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn args(line: &[&str]) -> Args {
+        Cli::try_parse_from(std::iter::once("simulate").chain(line.iter().copied()))
+            .unwrap()
+            .args
+    }
+
+    #[test]
+    fn writes_per_second_statistics() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("s.json");
+        let o = out.to_str().unwrap();
+        run(args(&[
+            "small-tree",
+            "-n",
+            "4",
+            "--simplify",
+            "--seconds",
+            "3",
+            "--json",
+            o,
+        ]))
+        .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        let seconds = v["seconds"].as_array().unwrap();
+        assert_eq!(seconds.len(), 3);
+        for (i, s) in seconds.iter().enumerate() {
+            assert_eq!(s["second"], i as u64 + 1);
+            assert!(s["max_length_error"].as_f64().unwrap() < 1e-9);
+            assert!(s["max_p0_gap"].as_f64().unwrap() < 1e-5);
+            let bend = s["max_bend_degrees"].as_f64().unwrap();
+            assert!(bend > 0.1 && bend < 90.0, "{bend}");
+            assert!(s["max_tip_speed"].as_f64().unwrap() > 0.0);
+        }
+        assert_eq!(v["steps"], 300);
+        assert_eq!(v["tree"]["nodes"], 111);
+    }
+
+    #[test]
+    fn bad_options_are_errors_and_write_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("s.json");
+        let o = out.to_str().unwrap();
+        for bad in [
+            &["tiny-tree", "--dt", "0", "--json", o][..],
+            &["tiny-tree", "--damping", "2", "--json", o],
+            &["tiny-tree", "--stiffness", "nan", "--json", o],
+            &["tiny-tree", "--seconds", "-1", "--json", o],
+            &["tiny-tree", "--seconds", "1e9", "--json", o],
+            &["no-such-tree", "--json", o],
+        ] {
+            let e = run(args(bad)).unwrap_err();
+            assert!(!format!("{e:#}").is_empty());
+            assert!(!out.exists(), "{bad:?}");
+        }
+        let e = run(args(&["tiny-tree", "--damping", "2"])).unwrap_err();
+        assert!(format!("{e:#}").contains("damping"), "{e:#}");
+    }
+}
