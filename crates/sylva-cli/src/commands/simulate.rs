@@ -72,7 +72,7 @@ pub struct Args {
 }
 
 /// The worst values over one second of simulated time.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Second {
     /// Which second (1 = the first).
     second: u64,
@@ -81,6 +81,19 @@ struct Second {
     max_bend_degrees: f64,
     max_sway_degrees: f64,
     max_tip_speed: f64,
+}
+
+impl Second {
+    fn to_json(self) -> serde_json::Value {
+        serde_json::json!({
+            "second": self.second,
+            "max_length_error": self.max_length_error,
+            "max_p0_gap": self.max_p0_gap,
+            "max_bend_degrees": self.max_bend_degrees,
+            "max_sway_degrees": self.max_sway_degrees,
+            "max_tip_speed": self.max_tip_speed,
+        })
+    }
 }
 
 /// Runs the command.
@@ -196,7 +209,7 @@ pub fn run(a: Args) -> Result<()> {
             "params": params,
             "steps": steps,
             "ms_per_step": per_step * 1e3,
-            "seconds": seconds,
+            "seconds": seconds.iter().map(|s| s.to_json()).collect::<Vec<_>>(),
         });
         write_atomic(path, |w| Ok(serde_json::to_writer_pretty(w, &doc)?))?;
         println!("wrote {}", path.display());
