@@ -27,6 +27,8 @@ enum Command {
     Skeleton(commands::skeleton::Args),
     /// Run the wind-and-gravity model headless and print per-second stability figures.
     Simulate(commands::simulate::Args),
+    /// Draw a scene (a1..d2) or any tree into a PNG, or its animation in the wind into a GIF/APNG.
+    Render(commands::render::Args),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Command::Grammar(a) => commands::grammar::run(a),
         Command::Skeleton(a) => commands::skeleton::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
+        Command::Render(a) => commands::render::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -17,6 +17,7 @@ pub mod animation;
 mod gpu;
 mod offscreen;
 mod renderer;
+mod scene;
 
 pub use gpu::{describe, Gpu, NO_ADAPTER_HINT};
 pub use offscreen::{Offscreen, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
@@ -24,6 +25,7 @@ pub use renderer::{
     srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTree, Joint, Renderer, Targets, DEPTH_FORMAT,
     MAX_JOINTS, SHADOW_FORMAT,
 };
+pub use scene::SceneGpu;
 
 /// Why rendering failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

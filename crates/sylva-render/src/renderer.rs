@@ -884,21 +884,22 @@ impl Renderer {
         };
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
         let m = frame.materials;
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
         let mats = [
             MaterialUniform {
                 color: rgba(m.bark, 1.0),
                 specular: [0.0; 4],
-                flags: [0.0, 0.0, 0.0, 0.0],
+                flags: [0.0, 0.0, 0.0, flag(m.bark_receives_shadows)],
             },
             MaterialUniform {
                 color: rgba(m.leaves, 1.0),
                 specular: rgba(m.leaves_specular, m.leaves_shininess),
-                flags: [1.0, 1.0, 0.0, 0.0],
+                flags: [1.0, 1.0, 0.0, flag(m.leaves_receive_shadows)],
             },
             MaterialUniform {
                 color: rgba(world.ground.map_or(Color::BLACK, |g| g.color), 1.0),
                 specular: [0.0; 4],
-                flags: [0.0, 0.0, world.ground.map_or(0.0, |g| g.size * 0.5), 0.0],
+                flags: [0.0, 0.0, world.ground.map_or(0.0, |g| g.size * 0.5), 1.0],
             },
         ];
         for (b, u) in self.material_buffers.iter().zip(&mats) {

@@ -26,7 +26,7 @@ struct Globals {
 struct Material {
     color: vec4<f32>,
     specular: vec4<f32>,     // rgb, w = shininess
-    flags: vec4<f32>,        // x: phong, y: double-sided, z: ground half size, w: unused
+    flags: vec4<f32>,        // x: phong, y: double-sided, z: ground half size, w: receives shadows
 };
 @group(1) @binding(0) var<uniform> material: Material;
 
@@ -155,7 +155,11 @@ fn mesh_fs(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4
     if (g.sun_dir.w > 0.5) {
         let l = g.sun_dir.xyz;
         let dot_nl = max(dot(n, l), 0.0);
-        let direct = g.sun_color.rgb * dot_nl * sun_visibility(in.world);
+        var visible = 1.0;
+        if (material.flags.w > 0.5) {
+            visible = sun_visibility(in.world);
+        }
+        let direct = g.sun_color.rgb * dot_nl * visible;
         irradiance = irradiance + direct;
         if (material.flags.x > 0.5) {
             // Blinn-Phong as three.js: F_Schlick * 1/4 * D_BlinnPhong, times pi (legacy lights).

@@ -83,6 +83,16 @@ impl Camera {
             far: 1000.0,
         }
     }
+    /// The assignment's camera looking along -Z at the box `lo..hi`, far
+    /// enough that the box's bounding sphere fits the view at `aspect`.
+    pub fn framing(lo: Vec3, hi: Vec3, aspect: f32) -> Camera {
+        let centre = (lo + hi) * 0.5;
+        let r = ((hi - lo).length() * 0.5).max(1e-3);
+        let half_v = 37.5f32.to_radians();
+        let half_h = (half_v.tan() * aspect.max(1e-3)).atan();
+        let d = r / half_v.min(half_h).sin();
+        Camera::looking(centre + Vec3::new(0.0, 0.0, d), centre)
+    }
     /// World to view transform.
     pub fn view(&self) -> Mat4 {
         Mat4::look_at_rh(self.eye, self.target, self.up)
@@ -214,6 +224,10 @@ pub struct Materials {
     pub leaves_specular: Color,
     /// Leaves' shininess (three.js's Phong default 30).
     pub leaves_shininess: f32,
+    /// Whether the bark receives shadows (the references: yes, it is dark under the canopy).
+    pub bark_receives_shadows: bool,
+    /// Whether the leaves receive shadows (the references: no, their lit share matches unshadowed leaves).
+    pub leaves_receive_shadows: bool,
 }
 
 impl Default for Materials {
@@ -223,6 +237,8 @@ impl Default for Materials {
             leaves: Color::hex(0x3a5f0b),
             leaves_specular: Color::hex(0x111111),
             leaves_shininess: 30.0,
+            bark_receives_shadows: true,
+            leaves_receive_shadows: false,
         }
     }
 }
@@ -538,6 +554,22 @@ pub enum SceneError {
         /// Why.
         source: crate::turtle::TurtleError,
     },
+    /// The mesh could not be built.
+    #[error("scene {scene}: {source}")]
+    Mesh {
+        /// The scene.
+        scene: &'static str,
+        /// Why.
+        source: crate::mesh::MeshError,
+    },
+    /// The simulation could not be set up.
+    #[error("scene {scene}: {source}")]
+    Sim {
+        /// The scene.
+        scene: &'static str,
+        /// Why.
+        source: crate::sim::SimError,
+    },
 }
 
 /// One grown tree of a scene: its skeleton as the turtle made it, and the one
@@ -550,6 +582,21 @@ pub struct GrownTree {
     pub raw: Skeleton,
     /// The skeleton the scene shows (simplified or equal to `raw`).
     pub skeleton: Skeleton,
+    /// The grammar's segment length (sizes the leaves).
+    pub alpha: f32,
+}
+
+/// What a renderer draws for a scene at rest: unlit lines and points, and the
+/// lit tree mesh (bark and leaves) of the mesh models, skinned by the nodes
+/// of the first tree's skeleton.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneContent {
+    /// Line batches.
+    pub lines: Vec<LineBatch>,
+    /// Point batches.
+    pub points: Vec<PointBatch>,
+    /// The tree mesh, for the rough and Hermite models.
+    pub mesh: Option<crate::mesh::TreeMesh>,
 }
 
 impl SceneSpec {
@@ -591,9 +638,174 @@ impl SceneSpec {
                 offset,
                 raw,
                 skeleton,
+                alpha: g.alpha as f32,
             });
         }
         Ok(trees)
+    }
+
+    /// The mesh options of the scene's model (leaves seeded by `seed`).
+    pub fn mesh_options(&self, seed: u64) -> crate::mesh::MeshOptions {
+        let leaves = self.leaves.unwrap_or(Leaves {
+            cutoff: 0.0,
+            density: 0,
+        });
+        crate::mesh::MeshOptions {
+            model: if self.model == Model::Rough {
+                crate::mesh::Model::Rough
+            } else {
+                crate::mesh::Model::Hermite
+            },
+            length_divisions: self.length_divisions,
+            radial_divisions: self.radial_divisions,
+            leaves_cutoff: leaves.cutoff,
+            leaves_density: leaves.density,
+            seed,
+            ..Default::default()
+        }
+    }
+
+    /// What to draw for `trees` (grown by [`SceneSpec::grow`]) at rest.
+    pub fn content(&self, trees: &[GrownTree], seed: u64) -> Result<SceneContent, SceneError> {
+        let mut c = SceneContent::default();
+        match self.model {
+            Model::Skeleton => c.lines = skeleton_lines(trees, Color::WHITE),
+            Model::Simplification => {
+                for t in trees {
+                    let (l, p) =
+                        simplification_drawables(&t.raw, &t.raw.simplified(SIMPLIFY_THRESHOLD));
+                    c.lines.extend(l);
+                    c.points.extend(p);
+                }
+            }
+            Model::Segments => {
+                for t in trees {
+                    c.lines.extend(segments_drawables(
+                        &t.skeleton,
+                        self.length_divisions,
+                        self.radial_divisions,
+                    ));
+                }
+            }
+            Model::Rough | Model::Hermite => {
+                if let Some(t) = trees.first() {
+                    let mesh = crate::mesh::build(&t.skeleton, t.alpha, &self.mesh_options(seed))
+                        .map_err(|source| SceneError::Mesh {
+                        scene: self.id.name(),
+                        source,
+                    })?;
+                    c.mesh = Some(mesh);
+                }
+            }
+        }
+        Ok(c)
+    }
+}
+
+/// White (or `color`) lines of every tree's skeleton at its offset.
+pub fn skeleton_lines(trees: &[GrownTree], color: Color) -> Vec<LineBatch> {
+    trees
+        .iter()
+        .map(|t| LineBatch {
+            segments: skeleton_segments(&t.skeleton, t.offset),
+            color,
+        })
+        .collect()
+}
+
+/// The C1 picture: the Hermite centre lines in red, the rings in white and
+/// each ring's frame orientation (centre -> first ring point) in green.
+pub fn segments_drawables(
+    sk: &Skeleton,
+    length_divisions: u32,
+    radial_divisions: u32,
+) -> Vec<LineBatch> {
+    let (mut centre, mut rings, mut frames) = (Vec::new(), Vec::new(), Vec::new());
+    for b in crate::mesh::hermite::sections(sk, length_divisions, radial_divisions) {
+        for w in b.sections.windows(2) {
+            centre.push([w[0].centre, w[1].centre]);
+        }
+        for s in &b.sections {
+            let n = s.ring.len();
+            for k in 0..n {
+                rings.push([s.ring[k], s.ring[(k + 1) % n]]);
+            }
+            if let Some(&first) = s.ring.first() {
+                frames.push([s.centre, first]);
+            }
+        }
+    }
+    vec![
+        LineBatch {
+            segments: rings,
+            color: Color::WHITE,
+        },
+        LineBatch {
+            segments: frames,
+            color: Color::hex(0x00ff00),
+        },
+        LineBatch {
+            segments: centre,
+            color: Color::hex(0xff0000),
+        },
+    ]
+}
+
+/// A scene's tree in the wind: the simulation and its current pose.
+#[derive(Clone, Debug)]
+pub struct Animated {
+    sim: crate::sim::Sim,
+    pose: crate::sim::Pose,
+    offset: Vec3,
+}
+
+impl Animated {
+    /// The tree at rest, moved by the assignment's wind and gravity (`params`).
+    pub fn new(
+        tree: &GrownTree,
+        params: crate::sim::SimParams,
+        scene: SceneId,
+    ) -> Result<Animated, SceneError> {
+        let sim =
+            crate::sim::Sim::new(&tree.skeleton, params).map_err(|source| SceneError::Sim {
+                scene: scene.name(),
+                source,
+            })?;
+        let pose = crate::sim::Pose::rest(tree.skeleton.len());
+        Ok(Animated {
+            sim,
+            pose,
+            offset: tree.offset,
+        })
+    }
+    /// Simulated time, seconds.
+    pub fn time(&self) -> f64 {
+        self.sim.time()
+    }
+    /// Steps until simulated time reaches `t` seconds (never backwards); returns the steps taken.
+    pub fn advance_to(&mut self, t: f64) -> u64 {
+        let dt = self.sim.params().dt;
+        let target = (t / dt).round().max(0.0) as u64;
+        let n = target.saturating_sub(self.sim.step_count());
+        self.sim.steps(n);
+        n
+    }
+    /// The current pose (per node, from rest).
+    pub fn pose(&mut self) -> &crate::sim::Pose {
+        self.sim.write_pose(&mut self.pose);
+        &self.pose
+    }
+    /// The current skeleton as segments, at the tree's offset.
+    pub fn segments(&self) -> Vec<[Vec3; 2]> {
+        self.sim
+            .positions()
+            .into_iter()
+            .map(|(a, b)| [a.as_vec3() + self.offset, b.as_vec3() + self.offset])
+            .collect()
+    }
+    /// The simulation.
+    pub fn sim(&self) -> &crate::sim::Sim {
+        &self.sim
     }
 }
 
@@ -649,6 +861,24 @@ mod tests {
         assert_eq!(b1[0].skeleton.len(), 2560);
         let d1 = SceneId::D1.spec().grow(0).unwrap();
         assert!(d1[0].skeleton.len() < d1[0].raw.len());
+        let c1 = SceneId::C1.spec();
+        let c1c = c1.content(&c1.grow(0).unwrap(), 0).unwrap();
+        assert_eq!(c1c.lines.len(), 3);
+        assert!(c1c.mesh.is_none() && c1c.lines.iter().all(|l| !l.segments.is_empty()));
+        let b2 = SceneId::B2.spec();
+        let b2c = b2.content(&b2.grow(1).unwrap(), 1).unwrap();
+        let m = b2c.mesh.unwrap();
+        assert!(m.bark.triangle_count() > 0 && m.leaves.triangle_count() > 0);
+        let d1 = SceneId::D1.spec();
+        let tree = &d1.grow(0).unwrap()[0];
+        let mut anim = Animated::new(tree, Default::default(), d1.id).unwrap();
+        assert_eq!(anim.advance_to(0.5), 50);
+        assert_eq!(anim.advance_to(0.2), 0, "never backwards");
+        assert_eq!(anim.pose().len(), tree.skeleton.len());
+        assert_ne!(
+            anim.segments(),
+            skeleton_segments(&tree.skeleton, tree.offset)
+        );
         let a2 = SceneId::A2.spec().grow(3).unwrap();
         assert_eq!(a2.len(), 10);
         assert_ne!(a2[0].raw, a2[1].raw, "A2's trees differ");

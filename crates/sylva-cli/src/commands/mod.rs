@@ -2,5 +2,6 @@
 
 pub mod grammar;
 pub mod presets;
+pub mod render;
 pub mod simulate;
 pub mod skeleton;

@@ -1,0 +1,294 @@
+//! `sylva render`: one of the assignment's scenes, or any tree, drawn by
+//! `sylva-render` into a PNG, or an animation (GIF or APNG) of the tree in the wind.
+
+use crate::output::write_atomic;
+use crate::source::TreeArgs;
+use anyhow::{bail, Context, Result};
+use std::path::PathBuf;
+use std::time::Instant;
+use sylva::lsystem;
+use sylva::scene::{self, Animated, Camera, GrownTree, Model, SceneId, SceneSpec};
+use sylva::sim::SimParams;
+use sylva_render::animation::{self, AnimationEncoder, AnimationFormat};
+use sylva_render::{Gpu, Offscreen, SceneGpu};
+
+/// Arguments of `sylva render`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// One of the assignment's scenes: a1, a2, b1, b2, c1, c2, d1, d2.
+    #[arg(long, value_parser = parse_scene, conflicts_with = "source")]
+    pub scene: Option<SceneId>,
+    /// Or a preset name (see `sylva presets`) or a grammar file (.lsys, .json, FILE.json:NAME).
+    pub source: Option<String>,
+    /// Rewriting iterations (default: the grammar's own; with --scene: the scene's).
+    #[arg(long, short = 'n', requires = "source")]
+    pub iterations: Option<u32>,
+    /// Use the stochastic rules (with a source; the scenes say their own mode).
+    #[arg(long, requires = "source")]
+    pub stochastic: bool,
+    /// Seed of the stochastic choices and of the leaves.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Merge straight runs; the optional value is the angle threshold in radians.
+    #[arg(long, num_args = 0..=1, default_missing_value = "1e-4", value_name = "THRESHOLD", requires = "source")]
+    pub simplify: Option<f32>,
+    /// How a source's tree is drawn: skeleton, rough or hermite.
+    #[arg(long, default_value = "hermite", requires = "source")]
+    pub model: String,
+    /// Hermite samples per branch.
+    #[arg(long, default_value_t = 4, requires = "source")]
+    pub length_divisions: u32,
+    /// Points per ring / cylinder sides.
+    #[arg(long, default_value_t = 5, requires = "source")]
+    pub radial_divisions: u32,
+    /// Leaves grow on branches with a0 < alpha * cutoff.
+    #[arg(long, default_value_t = 0.1, requires = "source")]
+    pub leaves_cutoff: f32,
+    /// Leaves per leafy branch.
+    #[arg(long, default_value_t = 10, requires = "source")]
+    pub leaves_density: u32,
+    /// Growth limit: the most symbols one iteration may produce.
+    #[arg(long, default_value_t = lsystem::DEFAULT_MAX_SYMBOLS)]
+    pub max_symbols: u64,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1920x1080")]
+    pub size: String,
+    /// Output file: .png for a picture; .gif or .png (APNG) with --frames.
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// Simulated seconds of wind from rest before the (first) frame (animated scenes, or a source).
+    #[arg(long)]
+    pub time: Option<f64>,
+    /// Write an animation of this many frames.
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Frames per second of the animation.
+    #[arg(long, default_value_t = 30)]
+    pub fps: u32,
+    /// Also draw the frame this many more times and print the mean ms per frame.
+    #[arg(long, value_name = "N")]
+    pub measure: Option<u32>,
+}
+
+fn parse_scene(s: &str) -> Result<SceneId, String> {
+    SceneId::parse(s).map_err(|e| e.to_string())
+}
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size {s}: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
+    let parse = |v: &str, what| -> Result<u32> {
+        let n: u32 = v
+            .trim()
+            .parse()
+            .with_context(|| format!("--size {s}: the {what} `{v}` is not a whole number"))?;
+        if !(1..=16384).contains(&n) {
+            bail!("--size {s}: the {what} must be 1..=16384 pixels");
+        }
+        Ok(n)
+    };
+    Ok((parse(w, "width")?, parse(h, "height")?))
+}
+
+/// The scene to draw and its grown trees.
+fn prepare(a: &Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
+    if let Some(id) = a.scene {
+        let spec = id.spec();
+        let trees = spec
+            .grow(a.seed)
+            .with_context(|| format!("growing scene {}", id.name()))?;
+        return Ok((spec, trees));
+    }
+    let Some(source) = &a.source else {
+        bail!("say what to render: --scene a1..d2, or a preset name or grammar file");
+    };
+    if let Some(t) = a.simplify {
+        if !(t.is_finite() && t >= 0.0) {
+            bail!("--simplify {t}: the threshold must be a finite angle >= 0 (radians)");
+        }
+    }
+    let template = match a.model.as_str() {
+        "skeleton" => SceneId::A1,
+        "rough" => SceneId::B2,
+        "hermite" => SceneId::C2,
+        m => bail!("--model {m}: expected skeleton, rough or hermite"),
+    };
+    let tree_args = TreeArgs {
+        source: source.clone(),
+        iterations: a.iterations,
+        stochastic: a.stochastic,
+        seed: a.seed,
+        max_symbols: a.max_symbols,
+    };
+    let grown = tree_args.grow()?;
+    let raw = grown.skeleton()?;
+    if raw.is_empty() {
+        bail!("{source}: the grammar makes no branch, nothing to draw");
+    }
+    let skeleton = match a.simplify {
+        Some(t) => raw.simplified(t),
+        None => raw.clone(),
+    };
+    let mut spec = template.spec();
+    spec.iterations = grown.iterations;
+    spec.stochastic = a.stochastic;
+    spec.simplify = a.simplify.is_some();
+    spec.length_divisions = a.length_divisions;
+    spec.radial_divisions = a.radial_divisions;
+    if spec.has_mesh() {
+        spec.leaves = Some(scene::Leaves {
+            cutoff: a.leaves_cutoff,
+            density: a.leaves_density,
+        });
+    }
+    let s = skeleton.stats();
+    let (mut lo, mut hi) = (glam::Vec3::from(s.bbox_min), glam::Vec3::from(s.bbox_max));
+    if spec.has_mesh() {
+        // Room for the leaves, and the camera above the ground.
+        let pad = glam::Vec3::splat(grown.grammar.alpha as f32);
+        (lo, hi) = (lo - pad, hi + pad);
+        lo.y = lo.y.max(0.0);
+    }
+    spec.camera = Camera::framing(lo, hi, aspect);
+    if let Some(sun) = &mut spec.world.sun {
+        let reach = lo.abs().max(hi.abs());
+        sun.position.y = sun.position.y.max(hi.y + 5.0);
+        if let Some(sh) = &mut sun.shadow {
+            sh.half_extent = sh.half_extent.max(reach.x.max(reach.z) * 1.1);
+        }
+    }
+    let trees = vec![GrownTree {
+        offset: glam::Vec3::ZERO,
+        raw,
+        skeleton,
+        alpha: grown.grammar.alpha as f32,
+    }];
+    Ok((spec, trees))
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<()> {
+    let (w, h) = parse_size(&a.size)?;
+    if let Some(t) = a.time {
+        if !(t.is_finite() && (0.0..=1e6).contains(&t)) {
+            bail!("--time {t}: expected simulated seconds in 0..=1000000");
+        }
+    }
+    if a.frames == Some(0) {
+        bail!("--frames 0: an animation needs at least one frame");
+    }
+    if !(1..=1000).contains(&a.fps) {
+        bail!("--fps {}: expected 1..=1000", a.fps);
+    }
+    let format = match a.frames {
+        Some(_) => Some(AnimationFormat::from_path(&a.output).with_context(|| {
+            format!(
+                "{}: an animation is written as .gif or .png (APNG)",
+                a.output.display()
+            )
+        })?),
+        None => {
+            if AnimationFormat::from_path(&a.output) != Some(AnimationFormat::Apng) {
+                bail!("{}: a picture is written as .png", a.output.display());
+            }
+            None
+        }
+    };
+    let start = Instant::now();
+    let (spec, trees) = prepare(&a, w as f32 / h as f32)?;
+    let animated = a.time.is_some() || a.frames.is_some();
+    if animated && !(spec.animated || a.source.is_some()) {
+        bail!(
+            "scene {} is not animated: --time and --frames apply to d1, d2 or a source",
+            spec.id.name()
+        );
+    }
+    if animated && matches!(spec.model, Model::Simplification | Model::Segments) {
+        bail!("the {} view is not animated", spec.title);
+    }
+    let content = spec.content(&trees, a.seed)?;
+    let grown_time = start.elapsed();
+
+    let gpu = Gpu::new()?;
+    eprintln!("adapter: {}", gpu.adapter_description());
+    let mut off = Offscreen::new(&gpu, w, h)?;
+    let joints = trees.first().map_or(1, |t| t.skeleton.len().max(1));
+    let mut drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, joints)?;
+    let mut anim = match (animated || spec.animated, trees.first()) {
+        (true, Some(t)) => Some(Animated::new(t, SimParams::default(), spec.id)?),
+        _ => None,
+    };
+    let t0 = a.time.unwrap_or(0.0);
+    let pose_at = |anim: &mut Option<Animated>, drawn: &mut SceneGpu, t: f64| -> Result<()> {
+        if let Some(an) = anim {
+            an.advance_to(t);
+            if spec.has_mesh() {
+                drawn.set_pose(&gpu.queue, an.pose())?;
+            } else {
+                let lines = vec![scene::LineBatch {
+                    segments: an.segments(),
+                    color: scene::Color::WHITE,
+                }];
+                drawn.set_lines(&gpu.device, &gpu.queue, &lines);
+            }
+        }
+        Ok(())
+    };
+    pose_at(&mut anim, &mut drawn, t0)?;
+    let render_start = Instant::now();
+    match (a.frames, format) {
+        (Some(n), Some(fmt)) => {
+            write_atomic(&a.output, |out| {
+                let mut enc = AnimationEncoder::new(out, fmt, w, h, n, a.fps)?;
+                for k in 0..n {
+                    pose_at(&mut anim, &mut drawn, t0 + k as f64 / a.fps as f64)?;
+                    let img = drawn.with_frame(&spec, |f| off.render(&gpu, f))?;
+                    enc.push(&img)?;
+                }
+                enc.finish()?;
+                Ok(())
+            })?;
+            println!(
+                "wrote {} ({n} frames at {} fps, {w}x{h}, {:.1} s)",
+                a.output.display(),
+                a.fps,
+                render_start.elapsed().as_secs_f64()
+            );
+        }
+        _ => {
+            let img = drawn.with_frame(&spec, |f| off.render(&gpu, f))?;
+            write_atomic(&a.output, |out| Ok(animation::write_png(out, &img)?))?;
+            println!(
+                "wrote {} ({w}x{h}, scene {} {}, grown and meshed in {:.0} ms, drawn in {:.0} ms)",
+                a.output.display(),
+                spec.id.name(),
+                spec.title,
+                grown_time.as_secs_f64() * 1e3,
+                render_start.elapsed().as_secs_f64() * 1e3
+            );
+        }
+    }
+    if let Some(tree) = &drawn.tree {
+        println!("triangles: {}", tree.triangle_count());
+    }
+    if let Some(n) = a.measure {
+        let n = n.clamp(1, 10_000);
+        let t = Instant::now();
+        for _ in 0..n {
+            drawn.with_frame(&spec, |f| off.draw(&gpu, f))?;
+        }
+        let draw_ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+        let t = Instant::now();
+        for _ in 0..n {
+            drawn.with_frame(&spec, |f| off.render(&gpu, f))?;
+        }
+        let read_ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+        println!(
+            "{w}x{h} on {}: {draw_ms:.1} ms per frame drawn, {read_ms:.1} ms with readback (mean of {n})",
+            gpu.adapter_description()
+        );
+    }
+    Ok(())
+}
