@@ -1,41 +1,82 @@
 //! Progress on a terminal for work that takes over a second.
 
 use std::io::{IsTerminal, Write};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// Prints a one-line status on stderr, only when stderr is a terminal and the
-/// work has run for over a second; the line is cleared when done.
+struct Shared {
+    /// The current status, and whether the work is finished.
+    state: Mutex<(String, bool)>,
+    wake: Condvar,
+}
+
+/// A one-line status on stderr, shown only when stderr is a terminal and the
+/// work has run for over a second, refreshed by a ticker thread (so a long
+/// single stage still shows what it is doing); cleared when dropped.
 pub struct Progress {
-    start: Instant,
-    enabled: bool,
-    shown: bool,
+    shared: Arc<Shared>,
+    ticker: Option<JoinHandle<()>>,
 }
 
 impl Progress {
-    /// Starts the clock.
+    /// Starts the clock (and the ticker, on a terminal).
     pub fn new() -> Self {
-        Progress {
-            start: Instant::now(),
-            enabled: std::io::stderr().is_terminal(),
-            shown: false,
-        }
+        let shared = Arc::new(Shared {
+            state: Mutex::new((String::new(), false)),
+            wake: Condvar::new(),
+        });
+        let ticker = std::io::stderr().is_terminal().then(|| {
+            let shared = Arc::clone(&shared);
+            std::thread::spawn(move || tick(&shared))
+        });
+        Progress { shared, ticker }
     }
 
-    /// Updates the status line.
+    /// Sets the status line.
     pub fn update(&mut self, message: &str) {
-        if self.enabled && self.start.elapsed() > Duration::from_secs(1) {
-            eprint!("\r\x1b[2K{message}");
-            let _ = std::io::stderr().flush();
-            self.shown = true;
-        }
+        let mut s = self.shared.state.lock().unwrap_or_else(|e| e.into_inner());
+        s.0.clear();
+        s.0.push_str(message);
     }
 
-    /// Clears the status line.
+    /// Stops the ticker and clears the line.
     pub fn finish(&mut self) {
-        if self.shown {
-            eprint!("\r\x1b[2K");
-            self.shown = false;
+        self.shared
+            .state
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .1 = true;
+        self.shared.wake.notify_all();
+        if let Some(t) = self.ticker.take() {
+            let _ = t.join();
         }
+    }
+}
+
+fn tick(shared: &Shared) {
+    let start = Instant::now();
+    let mut shown = false;
+    let mut state = shared.state.lock().unwrap_or_else(|e| e.into_inner());
+    loop {
+        let (s, _) = shared
+            .wake
+            .wait_timeout(state, Duration::from_millis(200))
+            .unwrap_or_else(|e| e.into_inner());
+        state = s;
+        if state.1 {
+            break;
+        }
+        if start.elapsed() > Duration::from_secs(1) && !state.0.is_empty() {
+            let secs = start.elapsed().as_secs_f32();
+            eprint!("\r\x1b[2K{} ({secs:.0} s)", state.0);
+            let _ = std::io::stderr().flush();
+            shown = true;
+        }
+    }
+    if shown {
+        eprint!("\r\x1b[2K");
+        let _ = std::io::stderr().flush();
     }
 }
 

@@ -114,6 +114,8 @@ impl TreeArgs {
 impl Grown {
     /// Reads the string into a skeleton.
     pub fn skeleton(&self) -> Result<Skeleton> {
+        let mut progress = Progress::new();
+        progress.update(&format!("turtle: reading {} symbols", self.symbols.len()));
         let sk = turtle::interpret(&self.symbols, &turtle::TurtleParams::of(&self.grammar))
             .with_context(|| format!("reading {} with the turtle", self.grammar.name))?;
         Ok(sk)

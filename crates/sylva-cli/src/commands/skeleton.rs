@@ -1,6 +1,7 @@
 //! `sylva skeleton`: the turtle's skeleton, its numbers, and JSON for other tools.
 
 use crate::output::write_atomic;
+use crate::progress::Progress;
 use crate::source::TreeArgs;
 use anyhow::{bail, Result};
 use std::path::PathBuf;
@@ -30,6 +31,8 @@ pub fn run(a: Args) -> Result<()> {
     let mut sk = grown.skeleton()?;
     let before = sk.len();
     if let Some(t) = a.simplify {
+        let mut progress = Progress::new();
+        progress.update(&format!("simplifying {before} nodes"));
         sk = sk.simplified(t);
     }
     let s = sk.stats();
