@@ -260,11 +260,13 @@ pub fn run(a: Args) -> Result<()> {
         _ => {
             let img = drawn.with_frame(&spec, |f| off.render(&gpu, f))?;
             write_atomic(&a.output, |out| Ok(animation::write_png(out, &img)?))?;
+            let what = match &a.source {
+                Some(src) => format!("{src} as {}", a.model),
+                None => format!("scene {} {}", spec.id.name(), spec.title),
+            };
             println!(
-                "wrote {} ({w}x{h}, scene {} {}, grown and meshed in {:.0} ms, drawn in {:.0} ms)",
+                "wrote {} ({w}x{h}, {what}, grown and meshed in {:.0} ms, drawn in {:.0} ms)",
                 a.output.display(),
-                spec.id.name(),
-                spec.title,
                 grown_time.as_secs_f64() * 1e3,
                 render_start.elapsed().as_secs_f64() * 1e3
             );

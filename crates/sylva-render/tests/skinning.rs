@@ -1,0 +1,93 @@
+//! GPU skinning against the library's CPU deformation: the same pose drawn
+//! both ways gives the same picture.
+
+use image::RgbaImage;
+use sylva::scene::{Animated, SceneId, SceneSpec};
+use sylva::sim::{deform_tree, Pose, SimParams};
+use sylva_render::{Frame, Gpu, Offscreen};
+
+fn draw(
+    gpu: &Gpu,
+    off: &mut Offscreen,
+    spec: &SceneSpec,
+    mesh: &sylva::mesh::TreeMesh,
+    joints: usize,
+    pose: &Pose,
+) -> RgbaImage {
+    let mut tree = off.renderer.upload_tree(&gpu.device, mesh, joints).unwrap();
+    tree.set_pose(&gpu.queue, pose).unwrap();
+    let frame = Frame {
+        camera: spec.camera,
+        world: &spec.world,
+        materials: &spec.materials,
+        trees: &[&tree],
+        lines: &[],
+        points: &[],
+    };
+    off.render(gpu, &frame).unwrap()
+}
+
+/// (mean absolute channel difference, fraction of pixels differing by more than 48 in a channel).
+fn difference(a: &RgbaImage, b: &RgbaImage) -> (f64, f64) {
+    let (mut sum, mut big) = (0u64, 0usize);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        let d: Vec<u32> = (0..3)
+            .map(|c| (p[c] as i32 - q[c] as i32).unsigned_abs())
+            .collect();
+        sum += d.iter().map(|&x| x as u64).sum::<u64>();
+        big += (d.iter().max().copied().unwrap_or(0) > 48) as usize;
+    }
+    let n = (a.width() * a.height()) as f64;
+    (sum as f64 / (3.0 * n), big as f64 / n)
+}
+
+#[test]
+fn gpu_skinning_matches_cpu_deformation() {
+    let gpu = Gpu::new().expect("a wgpu adapter (install mesa-vulkan-drivers for llvmpipe)");
+    let spec = SceneId::D2.spec();
+    let trees = spec.grow(5).unwrap();
+    let mesh = spec.content(&trees, 5).unwrap().mesh.unwrap();
+    let joints = trees[0].skeleton.len();
+    let mut anim = Animated::new(&trees[0], SimParams::default(), spec.id).unwrap();
+    anim.advance_to(2.5);
+    let pose = anim.pose().clone();
+    let rest = Pose::rest(joints);
+
+    let mut off = Offscreen::new(&gpu, 480, 270).unwrap();
+    let gpu_skinned = draw(&gpu, &mut off, &spec, &mesh, joints, &pose);
+    let cpu_deformed = deform_tree(&mesh, &pose).unwrap();
+    let cpu = draw(&gpu, &mut off, &spec, &cpu_deformed, joints, &rest);
+    let at_rest = draw(&gpu, &mut off, &spec, &mesh, joints, &rest);
+    if let Ok(dir) = std::env::var("SYLVA_TEST_OUT") {
+        gpu_skinned.save(format!("{dir}/skin_gpu.png")).unwrap();
+        cpu.save(format!("{dir}/skin_cpu.png")).unwrap();
+        at_rest.save(format!("{dir}/skin_rest.png")).unwrap();
+    }
+    let (mean, big) = difference(&gpu_skinned, &cpu);
+    let (rest_mean, rest_big) = difference(&gpu_skinned, &at_rest);
+    eprintln!("GPU vs CPU: mean {mean:.3}, {big:.5} of pixels differ; posed vs rest: mean {rest_mean:.3}, {rest_big:.5}");
+    assert!(
+        big < 0.002 && mean < 0.5,
+        "GPU skinning differs from CPU deform: {mean} {big}"
+    );
+    // The comparison can fail: the pose visibly moves the tree.
+    assert!(
+        rest_big > 5.0 * big.max(1e-4) && rest_big > 0.005,
+        "the pose did not move the tree: {rest_big}"
+    );
+}
+
+#[test]
+fn a_pose_of_the_wrong_size_is_refused() {
+    let gpu = Gpu::new().expect("a wgpu adapter");
+    let off = Offscreen::new(&gpu, 8, 8).unwrap();
+    let spec = SceneId::C2.spec();
+    let trees = spec.grow(0).unwrap();
+    let mesh = spec.content(&trees, 0).unwrap().mesh.unwrap();
+    let n = trees[0].skeleton.len();
+    let mut tree = off.renderer.upload_tree(&gpu.device, &mesh, n).unwrap();
+    assert!(tree.set_pose(&gpu.queue, &Pose::rest(n + 1)).is_err());
+    // Joints beyond the skeleton are refused at upload.
+    assert!(off.renderer.upload_tree(&gpu.device, &mesh, 3).is_err());
+    assert!(off.renderer.upload_tree(&gpu.device, &mesh, 0).is_err());
+}
