@@ -14,6 +14,7 @@
 //! Every stage is a plain function over plain data; randomness is always
 //! seeded and explicit. No GPU, window, global state or printing here.
 
+pub mod curve;
 pub mod lsystem;
 pub mod mesh;
 pub mod preset;

@@ -5,8 +5,99 @@
 //! their weights (linear blend: `p' = Σ w_k (R_k p + t_k)` over the node
 //! transforms of a [`crate::sim::Pose`]), so one mesh serves CPU deformation,
 //! GPU skinning and glTF skins.
+//!
+//! Skeleton -> [`build`] (options in [`MeshOptions`]) -> [`TreeMesh`]: the
+//! bark from [`rough`] or [`hermite`], the leaves from [`leaves`]; [`check`]
+//! counts defects; [`crate::export`] writes files.
+//!
+//! ```
+//! use sylva::{lsystem, mesh, preset, turtle};
+//! let g = preset::get("small-tree").unwrap();
+//! let d = lsystem::derive(&g, &lsystem::RewriteOptions::new(5, lsystem::Mode::Deterministic)).unwrap();
+//! let sk = turtle::interpret(&d.symbols, &turtle::TurtleParams::of(&g)).unwrap();
+//! let opts = mesh::MeshOptions::default();
+//! let tree = mesh::build(&sk, g.alpha as f32, &opts).unwrap();
+//! let counts = mesh::Counts::of(&sk, g.alpha as f32, &opts);
+//! assert_eq!(tree.bark.vertex_count() as u64, counts.bark_vertices);
+//! assert_eq!(mesh::check::check(&tree.bark).boundary_edges, 0);
+//! ```
 
+pub mod check;
+pub(crate) mod fill;
+pub mod hermite;
+pub mod leaves;
+pub mod options;
+pub mod rough;
+
+pub use leaves::LeafShape;
+pub use options::{Counts, MeshError, MeshOptions, Model, Topology};
+
+use crate::skeleton::Skeleton;
 use glam::{Vec2, Vec3};
+
+/// Dresses `sk` in bark and leaves; `alpha` (the grammar's segment length)
+/// sizes the leaves and scales `leaves_cutoff`. Options and the skeleton are
+/// checked, and the output sized by [`Counts::formula`], before any work.
+pub fn build(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Result<TreeMesh, MeshError> {
+    opts.validate()?;
+    if !(alpha.is_finite() && alpha > 0.0) {
+        return Err(MeshError::InvalidOption {
+            option: "alpha",
+            value: alpha.to_string(),
+            reason: "must be a finite number > 0".into(),
+        });
+    }
+    check_nodes(sk)?;
+    let counts = Counts::of(sk, alpha, opts);
+    let total = counts.bark_vertices + counts.leaf_vertices;
+    if total > opts.max_vertices {
+        return Err(MeshError::TooLarge {
+            count: total,
+            limit: opts.max_vertices,
+        });
+    }
+    let (bark, shape) = match opts.model {
+        Model::Rough => (rough::bark(sk, opts.radial_divisions), LeafShape::Square),
+        Model::Hermite => (
+            hermite::bark(sk, opts.length_divisions, opts.radial_divisions),
+            LeafShape::Triangle,
+        ),
+    };
+    let leaves = leaves::leaves(
+        sk,
+        alpha,
+        opts.leaves_cutoff,
+        opts.leaves_density,
+        shape,
+        opts.seed,
+    );
+    Ok(TreeMesh { bark, leaves })
+}
+
+/// Refuses non-finite points and non-finite or negative radii.
+fn check_nodes(sk: &Skeleton) -> Result<(), MeshError> {
+    for (i, n) in sk.nodes.iter().enumerate() {
+        let bad = |what: &'static str, value: String, negative: bool| MeshError::BadNode {
+            node: i as u32,
+            what,
+            value,
+            negative,
+        };
+        if !n.p0.is_finite() {
+            return Err(bad("p0", format!("{}", n.p0), false));
+        }
+        if !n.p1.is_finite() {
+            return Err(bad("p1", format!("{}", n.p1), false));
+        }
+        if !(n.a0.is_finite() && n.a0 >= 0.0) {
+            return Err(bad("a0", n.a0.to_string(), true));
+        }
+        if !(n.a1.is_finite() && n.a1 >= 0.0) {
+            return Err(bad("a1", n.a1.to_string(), true));
+        }
+    }
+    Ok(())
+}
 
 /// An indexed triangle mesh with skinning data.
 #[derive(Clone, Debug, Default, PartialEq)]

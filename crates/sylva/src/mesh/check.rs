@@ -1,0 +1,265 @@
+//! Mesh checks: the defects a closed, consistently wound triangle mesh must
+//! not have, counted. Used by the tests of every model and by `sylva check`
+//! on files read back by [`crate::export`].
+//!
+//! Edges are undirected index pairs; an edge used by one face is a boundary
+//! edge, by more than two a non-manifold edge. A used edge whose faces all
+//! run it in the same direction is inconsistently wound (two neighbours that
+//! face opposite ways). Duplicate faces have the same three indices in any
+//! order; degenerate faces have a repeated index or (nearly) zero area.
+//! Duplicate vertices are vertices within `1e-6` of another one.
+
+use super::Mesh;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Distance under which two vertices are duplicates.
+pub const DUPLICATE_DISTANCE: f32 = 1e-6;
+
+/// The counts of each defect in one mesh.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct CheckReport {
+    /// Vertices.
+    pub vertices: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Indices past the last vertex (such triangles are skipped by the other checks).
+    pub bad_indices: usize,
+    /// Non-finite positions, normals, uvs or weights (count of vertices).
+    pub non_finite: usize,
+    /// Edges used by one face.
+    pub boundary_edges: usize,
+    /// Edges used by more than two faces.
+    pub non_manifold_edges: usize,
+    /// Edges whose faces all run them the same way.
+    pub inconsistent_edges: usize,
+    /// Faces whose index set repeats an earlier face's.
+    pub duplicate_faces: usize,
+    /// Faces with a repeated index or zero area.
+    pub degenerate_faces: usize,
+    /// Vertices within [`DUPLICATE_DISTANCE`] of another vertex.
+    pub duplicate_vertices: usize,
+}
+
+impl CheckReport {
+    /// True when the mesh is a closed, manifold, consistently wound surface
+    /// without duplicate or degenerate faces or duplicate vertices.
+    pub fn is_clean_closed(&self) -> bool {
+        self.bad_indices == 0
+            && self.non_finite == 0
+            && self.boundary_edges == 0
+            && self.non_manifold_edges == 0
+            && self.inconsistent_edges == 0
+            && self.duplicate_faces == 0
+            && self.degenerate_faces == 0
+            && self.duplicate_vertices == 0
+    }
+}
+
+/// Runs every check on `mesh` (normals, uvs and weights are checked for
+/// finiteness when present).
+pub fn check(mesh: &Mesh) -> CheckReport {
+    let mut r = check_triangles(&mesh.positions, &mesh.indices);
+    let bad_vertex = |i: usize| {
+        !mesh.positions[i].is_finite()
+            || mesh.normals.get(i).is_some_and(|n| !n.is_finite())
+            || mesh.uvs.get(i).is_some_and(|u| !u.is_finite())
+            || mesh
+                .weights
+                .get(i)
+                .is_some_and(|w| !(w[0].is_finite() && w[1].is_finite()))
+    };
+    r.non_finite = (0..mesh.positions.len()).filter(|&i| bad_vertex(i)).count();
+    r
+}
+
+/// The checks that need only positions and indices (`non_finite` counts
+/// non-finite positions).
+pub fn check_triangles(positions: &[Vec3], indices: &[u32]) -> CheckReport {
+    let nv = positions.len();
+    let mut r = CheckReport {
+        vertices: nv,
+        triangles: indices.len() / 3,
+        non_finite: positions.iter().filter(|p| !p.is_finite()).count(),
+        ..CheckReport::default()
+    };
+    let tris: Vec<[u32; 3]> = indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .filter(|t| t.iter().all(|&i| (i as usize) < nv))
+        .collect();
+    r.bad_indices = r.triangles - tris.len();
+
+    // Degenerate: a repeated index, or twice the area below f32 resolution of
+    // the longest edge squared (a needle or a collapsed triangle).
+    r.degenerate_faces = tris
+        .par_iter()
+        .filter(|&&[a, b, c]| {
+            if a == b || b == c || a == c {
+                return true;
+            }
+            let (pa, pb, pc) = (
+                positions[a as usize],
+                positions[b as usize],
+                positions[c as usize],
+            );
+            let (e0, e1, e2) = (pb - pa, pc - pb, pa - pc);
+            let longest = e0
+                .length_squared()
+                .max(e1.length_squared())
+                .max(e2.length_squared());
+            let cross = e0.cross(pc - pa).length();
+            !(cross > f32::EPSILON * longest)
+        })
+        .count();
+
+    // Duplicate faces: sorted index triples.
+    let mut sorted: Vec<[u32; 3]> = tris
+        .iter()
+        .map(|t| {
+            let mut s = *t;
+            s.sort_unstable();
+            s
+        })
+        .collect();
+    sorted.par_sort_unstable();
+    r.duplicate_faces = sorted.windows(2).filter(|w| w[0] == w[1]).count();
+    drop(sorted);
+
+    // Edges: (min, max, direction) packed in a u128-free way: sort pairs.
+    let mut edges: Vec<(u64, bool)> = Vec::with_capacity(tris.len() * 3);
+    for t in &tris {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            if a == b {
+                continue;
+            }
+            let (lo, hi, fwd) = if a < b { (a, b, true) } else { (b, a, false) };
+            edges.push(((lo as u64) << 32 | hi as u64, fwd));
+        }
+    }
+    edges.par_sort_unstable();
+    let mut i = 0;
+    while i < edges.len() {
+        let key = edges[i].0;
+        let mut j = i;
+        let mut fwd = 0usize;
+        while j < edges.len() && edges[j].0 == key {
+            fwd += edges[j].1 as usize;
+            j += 1;
+        }
+        let uses = j - i;
+        match uses {
+            1 => r.boundary_edges += 1,
+            2 => {}
+            _ => r.non_manifold_edges += 1,
+        }
+        if uses >= 2 && (fwd == 0 || fwd == uses) {
+            r.inconsistent_edges += 1;
+        }
+        i = j;
+    }
+    drop(edges);
+
+    r.duplicate_vertices = duplicate_vertices(positions, DUPLICATE_DISTANCE);
+    r
+}
+
+/// Number of (finite) vertices within `eps` of another vertex.
+pub fn duplicate_vertices(positions: &[Vec3], eps: f32) -> usize {
+    duplicate_vertex_list(positions, eps).len()
+}
+
+/// The (finite) vertices within `eps` of another vertex, in index order: a
+/// grid of cells of side `eps`, each vertex compared with the 27 cells around it.
+pub fn duplicate_vertex_list(positions: &[Vec3], eps: f32) -> Vec<u32> {
+    let cell = |p: Vec3| -> Option<[i64; 3]> {
+        let q = (p / eps).floor();
+        (q.is_finite() && q.abs().max_element() < 1e18)
+            .then(|| [q.x as i64, q.y as i64, q.z as i64])
+    };
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(positions.len());
+    for (i, &p) in positions.iter().enumerate() {
+        if let Some(c) = cell(p) {
+            grid.entry(c).or_default().push(i as u32);
+        }
+    }
+    let eps2 = eps * eps;
+    positions
+        .par_iter()
+        .enumerate()
+        .filter(|&(i, &p)| {
+            let Some(c) = cell(p) else { return false };
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                            if list.iter().any(|&k| {
+                                k as usize != i
+                                    && (positions[k as usize] - p).length_squared() <= eps2
+                            }) {
+                                return true;
+                            }
+                        }
+                    }
+                }
+            }
+            false
+        })
+        .map(|(i, _)| i as u32)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tetra() -> (Vec<Vec3>, Vec<u32>) {
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+        // Counter-clockwise seen from outside.
+        let i = vec![0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3];
+        (p, i)
+    }
+
+    #[test]
+    fn a_tetrahedron_is_clean_and_closed() {
+        let (p, i) = tetra();
+        let r = check_triangles(&p, &i);
+        assert!(r.is_clean_closed(), "{r:?}");
+        assert_eq!((r.vertices, r.triangles), (4, 4));
+    }
+
+    #[test]
+    fn each_defect_is_counted() {
+        let (p, mut i) = tetra();
+        // Flip one face: its three edges become inconsistent.
+        i.swap(0, 1);
+        let r = check_triangles(&p, &i);
+        assert_eq!(r.inconsistent_edges, 3, "{r:?}");
+        // Drop a face: three boundary edges.
+        let (p, i) = tetra();
+        let r = check_triangles(&p, &i[..9]);
+        assert_eq!(r.boundary_edges, 3);
+        // Repeat a face: duplicate, and its edges get three faces.
+        let mut j = i.clone();
+        j.extend_from_slice(&[2, 1, 0]);
+        let r = check_triangles(&p, &j);
+        assert_eq!((r.duplicate_faces, r.non_manifold_edges), (1, 3));
+        // A degenerate face and a bad index.
+        let mut j = i.clone();
+        j.extend_from_slice(&[0, 0, 1, 0, 1, 9]);
+        let r = check_triangles(&p, &j);
+        assert_eq!((r.degenerate_faces, r.bad_indices), (1, 1));
+        let mut q = p.clone();
+        q.push(Vec3::new(0.5, 0.5, 0.5));
+        q.push(Vec3::new(0.5, 0.5, 0.5 + 5e-7));
+        q.push(Vec3::new(f32::NAN, 0.0, 0.0));
+        let mut j = i.clone();
+        j.extend_from_slice(&[0, 1, 4]);
+        let r = check_triangles(&q, &j);
+        assert_eq!((r.duplicate_vertices, r.non_finite), (2, 1));
+        // Collinear points: zero area.
+        let q = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        assert_eq!(check_triangles(&q, &[0, 1, 2]).degenerate_faces, 1);
+    }
+}

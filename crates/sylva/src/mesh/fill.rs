@@ -1,0 +1,133 @@
+//! Parallel filling of a preallocated [`Mesh`]: items (branches, leafy
+//! branches) own known vertex and index ranges, so blocks of items are written
+//! on all cores into disjoint slices. The result does not depend on the
+//! number of threads: every value depends only on its item.
+
+use super::Mesh;
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+
+/// Mutable views of a range of a mesh's vertex and index arrays.
+pub(crate) struct Slices<'a> {
+    pub positions: &'a mut [Vec3],
+    pub normals: &'a mut [Vec3],
+    pub uvs: &'a mut [Vec2],
+    pub joints: &'a mut [[u32; 2]],
+    pub weights: &'a mut [[f32; 2]],
+    pub indices: &'a mut [u32],
+}
+
+impl<'a> Slices<'a> {
+    fn of(m: &'a mut Mesh) -> Self {
+        Slices {
+            positions: &mut m.positions,
+            normals: &mut m.normals,
+            uvs: &mut m.uvs,
+            joints: &mut m.joints,
+            weights: &mut m.weights,
+            indices: &mut m.indices,
+        }
+    }
+
+    /// Splits after `v` vertices and `i` indices.
+    fn split(self, v: usize, i: usize) -> (Self, Self) {
+        let (p0, p1) = self.positions.split_at_mut(v);
+        let (n0, n1) = self.normals.split_at_mut(v);
+        let (u0, u1) = self.uvs.split_at_mut(v);
+        let (j0, j1) = self.joints.split_at_mut(v);
+        let (w0, w1) = self.weights.split_at_mut(v);
+        let (i0, i1) = self.indices.split_at_mut(i);
+        (
+            Slices {
+                positions: p0,
+                normals: n0,
+                uvs: u0,
+                joints: j0,
+                weights: w0,
+                indices: i0,
+            },
+            Slices {
+                positions: p1,
+                normals: n1,
+                uvs: u1,
+                joints: j1,
+                weights: w1,
+                indices: i1,
+            },
+        )
+    }
+
+    /// Writes vertex `k` of the slice.
+    #[inline(always)]
+    pub fn vertex(&mut self, k: usize, p: Vec3, n: Vec3, uv: Vec2, j: [u32; 2], w: [f32; 2]) {
+        self.positions[k] = p;
+        self.normals[k] = n;
+        self.uvs[k] = uv;
+        self.joints[k] = j;
+        self.weights[k] = w;
+    }
+}
+
+impl Mesh {
+    /// A mesh of `vertices` zeroed vertices and `triangles` zeroed triangles.
+    pub fn zeroed(vertices: usize, triangles: usize) -> Mesh {
+        Mesh {
+            positions: vec![Vec3::ZERO; vertices],
+            normals: vec![Vec3::ZERO; vertices],
+            uvs: vec![Vec2::ZERO; vertices],
+            joints: vec![[0; 2]; vertices],
+            weights: vec![[0.0; 2]; vertices],
+            indices: vec![0; 3 * triangles],
+        }
+    }
+}
+
+/// Prefix sums: `off[i]` = sum of `count(j)` for `j < i`, `n + 1` entries.
+pub(crate) fn prefix(n: usize, mut count: impl FnMut(usize) -> (u32, u32)) -> (Vec<u32>, Vec<u32>) {
+    let (mut v, mut t) = (Vec::with_capacity(n + 1), Vec::with_capacity(n + 1));
+    let (mut sv, mut st) = (0u32, 0u32);
+    for i in 0..n {
+        v.push(sv);
+        t.push(st);
+        let (a, b) = count(i);
+        sv += a;
+        st += b;
+    }
+    v.push(sv);
+    t.push(st);
+    (v, t)
+}
+
+/// Fills `mesh` (already sized to `voff[n]` vertices and `toff[n]` triangles)
+/// by calling `f(item, slices, first_vertex)` for every item, in parallel
+/// blocks; `slices` starts at the item's block, `first_vertex` is the
+/// absolute index of the block's first vertex. Item `i` owns vertices
+/// `voff[i]..voff[i+1]` and triangles `toff[i]..toff[i+1]`.
+pub(crate) fn fill<F>(mesh: &mut Mesh, voff: &[u32], toff: &[u32], f: F)
+where
+    F: Fn(std::ops::Range<usize>, Slices<'_>, u32, u32) + Sync,
+{
+    let n = voff.len() - 1;
+    if n == 0 {
+        return;
+    }
+    // Blocks of about 8192 vertices, at least one item each.
+    const TARGET: u32 = 8192;
+    let mut blocks = Vec::new();
+    let mut rest = Slices::of(mesh);
+    let mut start = 0usize;
+    while start < n {
+        let mut end = start + 1;
+        while end < n && voff[end] - voff[start] < TARGET {
+            end += 1;
+        }
+        let (v, t) = (voff[end] - voff[start], toff[end] - toff[start]);
+        let (head, tail) = rest.split(v as usize, 3 * t as usize);
+        blocks.push((start..end, head, voff[start], toff[start]));
+        rest = tail;
+        start = end;
+    }
+    blocks
+        .into_par_iter()
+        .for_each(|(range, slices, v0, t0)| f(range, slices, v0, t0));
+}

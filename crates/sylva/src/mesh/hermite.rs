@@ -1,0 +1,384 @@
+//! The continuous model (the assignment's `generateSegmentsHermite` +
+//! `drawTreeHermite`): every branch is a generalized cylinder along a cubic
+//! Hermite curve, and the whole tree is one connected bark mesh.
+//!
+//! Skeleton -> per-branch samples and rotation-minimising frames
+//! ([`crate::curve`]) -> rings -> [`Mesh`]. Branch `i` follows the curve
+//! `h0 = p0`, `h1 = p1`, `v0` = its parent's `p1 - p0` (a root: its own),
+//! `v1 = p1 - p0`, sampled at `t = k / L`. A child starts from its parent's
+//! last frame, and its `t = 0` ring IS its parent's `t = 1` ring (the same
+//! vertices). The root's first ring and every terminal branch's last ring are
+//! closed by a fan around one centre vertex.
+//!
+//! Vertex layout, node by node in id order: a root's first ring (`R`
+//! vertices), then rings `k = 1..=L` (`L R`), then a root's start-cap centre,
+//! then a terminal's end-cap centre. Skinning: a ring at `0 < t < 1` of a
+//! non-root follows (parent, own node) with weights `(1 - t, t)`; a `t = 1`
+//! ring, every ring of a root, and the caps follow their own node with weight 1.
+
+use super::fill::{fill, prefix};
+use super::Mesh;
+use crate::curve::{any_perpendicular, bezier, hermite_to_bezier, rmf_step};
+use crate::skeleton::{NodeId, Skeleton};
+use glam::{Vec2, Vec3};
+
+/// One sample of a branch: where a ring sits and how it is oriented.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Section {
+    /// Curve parameter in [0, 1].
+    pub t: f32,
+    /// Point on the curve (the ring's centre).
+    pub centre: Vec3,
+    /// Unit tangent of the curve.
+    pub tangent: Vec3,
+    /// The rotation-minimising frame's normal: unit, perpendicular to the
+    /// tangent, pointing from the centre to the ring's first point.
+    pub normal: Vec3,
+    /// Ring radius (linear from `a0` to `a1`, never below [`radius_floor`]).
+    pub radius: f32,
+    /// The ring's `R` points, counter-clockwise seen from the tangent's tip.
+    pub ring: Vec<Vec3>,
+}
+
+/// The sampled sections of one branch, `t = 0, 1/L, ..., 1`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BranchSections {
+    /// The branch.
+    pub node: NodeId,
+    /// `L + 1` sections.
+    pub sections: Vec<Section>,
+}
+
+/// Per-node samples of the curve with their frames: `(L + 1)` per node.
+pub(crate) struct Frames {
+    l: usize,
+    /// Sample point, unit tangent, frame normal.
+    pub samples: Vec<(Vec3, Vec3, Vec3)>,
+    /// Curve length (chord) of each node and its distance from the root along the tree.
+    pub len_and_v0: Vec<(f32, f32)>,
+}
+
+impl Frames {
+    #[inline]
+    fn get(&self, node: usize, k: usize) -> (Vec3, Vec3, Vec3) {
+        self.samples[node * (self.l + 1) + k]
+    }
+}
+
+/// The Bezier control points of branch `i`'s Hermite curve.
+#[inline]
+fn curve_of(sk: &Skeleton, i: usize) -> [Vec3; 4] {
+    let n = &sk.nodes[i];
+    let v1 = n.axis();
+    let v0 = n.parent.map_or(v1, |p| sk.nodes[p.index()].axis());
+    hermite_to_bezier(n.p0, n.p1, v0, v1)
+}
+
+/// Samples every branch and carries the frames down the tree (parents first).
+pub(crate) fn frames(sk: &Skeleton, l: u32) -> Frames {
+    let l = l as usize;
+    let n = sk.len();
+    let mut samples = Vec::with_capacity(n * (l + 1));
+    let mut len_and_v0 = Vec::with_capacity(n);
+    let inv_l = 1.0 / l as f32;
+    for i in 0..n {
+        let node = &sk.nodes[i];
+        let b = curve_of(sk, i);
+        let (x0, t0, r0, v0) = match node.parent {
+            None => {
+                let t0 = bezier(&b, 0.0).1;
+                (node.p0, t0, any_perpendicular(t0), 0.0)
+            }
+            Some(p) => {
+                let p = p.index();
+                let (x, t, r) = samples[p * (l + 1) + l];
+                let (plen, pv0) = len_and_v0[p];
+                (x, t, r, pv0 + plen)
+            }
+        };
+        len_and_v0.push((node.length(), v0));
+        samples.push((x0, t0, r0));
+        let (mut x, mut t, mut r) = (x0, t0, r0);
+        for k in 1..=l {
+            let (mut x1, t1) = bezier(&b, k as f32 * inv_l);
+            if k == l {
+                x1 = node.p1;
+            }
+            r = rmf_step(x, t, r, x1, t1);
+            (x, t) = (x1, t1);
+            samples.push((x, t, r));
+        }
+    }
+    Frames {
+        l,
+        samples,
+        len_and_v0,
+    }
+}
+
+/// The smallest ring radius used: `2^-16` of the ring centre's largest
+/// coordinate or of the sample spacing `step`, and at least `R * 1e-6`, so
+/// that a ring's points stay distinct in f32 and no face is degenerate
+/// however thin a grammar's twigs get (it only touches sub-resolution radii).
+#[inline]
+pub fn radius_floor(centre: Vec3, step: f32, radial_divisions: u32) -> f32 {
+    let rel = centre.abs().max_element().max(step) * (1.0 / 65536.0);
+    rel.max(radial_divisions as f32 * 1e-6)
+}
+
+/// Cosines and sines of the ring angles `2 pi j / R`.
+pub(crate) fn ring_table(r: u32) -> Vec<(f32, f32)> {
+    (0..r)
+        .map(|j| {
+            let a = std::f64::consts::TAU * j as f64 / r as f64;
+            (a.cos() as f32, a.sin() as f32)
+        })
+        .collect()
+}
+
+/// The sections of every branch: the debug geometry of the continuous model
+/// (centre line, rings, frame normals), the very frames the mesh is made of.
+pub fn sections(
+    sk: &Skeleton,
+    length_divisions: u32,
+    radial_divisions: u32,
+) -> Vec<BranchSections> {
+    let (l, rd) = (length_divisions.max(1), radial_divisions.max(3));
+    let fr = frames(sk, l);
+    let table = ring_table(rd);
+    (0..sk.len())
+        .map(|i| {
+            let node = &sk.nodes[i];
+            let sections = (0..=l as usize)
+                .map(|k| {
+                    let t = k as f32 / l as f32;
+                    let (x, tan, r) = fr.get(i, k);
+                    let step = node.length() / l as f32;
+                    let radius = (node.a0 + (node.a1 - node.a0) * t).max(radius_floor(x, step, rd));
+                    let b = tan.cross(r);
+                    Section {
+                        t,
+                        centre: x,
+                        tangent: tan,
+                        normal: r,
+                        radius,
+                        ring: table
+                            .iter()
+                            .map(|&(c, s)| x + (r * c + b * s) * radius)
+                            .collect(),
+                    }
+                })
+                .collect();
+            BranchSections {
+                node: NodeId(i as u32),
+                sections,
+            }
+        })
+        .collect()
+}
+
+/// Vertices and triangles of node `i` in the layout above.
+#[inline]
+fn node_counts(sk: &Skeleton, i: usize, l: u32, r: u32) -> (u32, u32) {
+    let n = &sk.nodes[i];
+    let root = n.parent.is_none() as u32;
+    let term = n.children.is_empty() as u32;
+    (r * (root + l) + root + term, 2 * r * l + r * (root + term))
+}
+
+/// The continuous bark mesh (`L` length and `R` radial divisions, both >= 1
+/// and >= 3; see [`super::MeshOptions::validate`]). Sizes come from
+/// [`super::Counts::formula`]; the work runs on all cores of rayon's pool.
+pub fn bark(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> Mesh {
+    let (l, rd) = (length_divisions.max(1), radial_divisions.max(3));
+    let fr = frames(sk, l);
+    let (voff, toff) = prefix(sk.len(), |i| node_counts(sk, i, l, rd));
+    let mut mesh = Mesh::zeroed(voff[sk.len()] as usize, toff[sk.len()] as usize);
+    let table = ring_table(rd);
+    let (ru, lu) = (rd as usize, l as usize);
+    let inv_l = 1.0 / l as f32;
+    let inv_r = 1.0 / rd as f32;
+    // First vertex of node p's t = 1 ring.
+    let last_ring = |p: usize| voff[p] + rd * (l - 1 + sk.nodes[p].parent.is_none() as u32);
+    fill(&mut mesh, &voff, &toff, |items, mut out, vblock, tblock| {
+        for i in items {
+            let node = &sk.nodes[i];
+            let id = i as u32;
+            let root = node.parent.is_none();
+            let (len, v_start) = fr.len_and_v0[i];
+            let slope = if len > 0.0 {
+                (node.a1 - node.a0) / len
+            } else {
+                0.0
+            };
+            let inv_norm = (1.0 + slope * slope).sqrt().recip();
+            let mut v = (voff[i] - vblock) as usize;
+            let mut ti = 3 * (toff[i] - tblock) as usize;
+            // The ring the first quad row starts from.
+            let mut prev = match node.parent {
+                Some(p) => last_ring(p.index()),
+                None => voff[i],
+            };
+            let k_first = if root { 0 } else { 1 };
+            for k in k_first..=lu {
+                let t = k as f32 * inv_l;
+                let (x, tan, r) = fr.get(i, k);
+                let b = tan.cross(r);
+                let radius =
+                    (node.a0 + (node.a1 - node.a0) * t).max(radius_floor(x, len * inv_l, rd));
+                let along = tan * slope;
+                let (j2, w2) = if k == lu || root {
+                    ([id, id], [1.0, 0.0])
+                } else {
+                    let p = node.parent.map_or(id, |p| p.0);
+                    ([p, id], [1.0 - t, t])
+                };
+                let vcoord = v_start + len * t;
+                for (j, &(c, s)) in table.iter().enumerate() {
+                    let dir = r * c + b * s;
+                    out.vertex(
+                        v + j,
+                        x + dir * radius,
+                        (dir - along) * inv_norm,
+                        Vec2::new(j as f32 * inv_r, vcoord),
+                        j2,
+                        w2,
+                    );
+                }
+                if k > 0 {
+                    let cur = vblock + v as u32;
+                    let quads = &mut out.indices[ti..ti + 6 * ru];
+                    for j in 0..rd {
+                        let j1 = if j + 1 == rd { 0 } else { j + 1 };
+                        let q = &mut quads[6 * j as usize..6 * j as usize + 6];
+                        q.copy_from_slice(&[
+                            prev + j,
+                            prev + j1,
+                            cur + j,
+                            prev + j1,
+                            cur + j1,
+                            cur + j,
+                        ]);
+                    }
+                    ti += 6 * ru;
+                    prev = cur;
+                }
+                v += ru;
+            }
+            let last = prev;
+            let cap = |out: &mut super::fill::Slices<'_>,
+                       v: &mut usize,
+                       ti: &mut usize,
+                       ring: u32,
+                       at: Vec3,
+                       normal: Vec3,
+                       vcoord: f32,
+                       start: bool| {
+                let c = vblock + *v as u32;
+                out.vertex(*v, at, normal, Vec2::new(0.5, vcoord), [id, id], [1.0, 0.0]);
+                *v += 1;
+                for j in 0..rd {
+                    let j1 = if j + 1 == rd { 0 } else { j + 1 };
+                    let tri = if start {
+                        [c, ring + j1, ring + j]
+                    } else {
+                        [c, ring + j, ring + j1]
+                    };
+                    out.indices[*ti..*ti + 3].copy_from_slice(&tri);
+                    *ti += 3;
+                }
+            };
+            if root {
+                let (x, tan, _) = fr.get(i, 0);
+                cap(&mut out, &mut v, &mut ti, voff[i], x, -tan, v_start, true);
+            }
+            if node.children.is_empty() {
+                let (x, tan, _) = fr.get(i, lu);
+                cap(
+                    &mut out,
+                    &mut v,
+                    &mut ti,
+                    last,
+                    x,
+                    tan,
+                    v_start + len,
+                    false,
+                );
+            }
+        }
+    });
+    mesh
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_branches() -> Skeleton {
+        let mut sk = Skeleton::default();
+        let a = sk.push(None, Vec3::ZERO, Vec3::Y, 0.2, 0.15);
+        sk.push(Some(a), Vec3::Y, Vec3::new(0.5, 1.8, 0.0), 0.15, 0.1);
+        sk.push(Some(a), Vec3::Y, Vec3::new(-0.5, 1.8, 0.2), 0.15, 0.1);
+        sk
+    }
+
+    #[test]
+    fn children_share_their_parents_last_ring() {
+        let sk = two_branches();
+        let (l, r) = (4u32, 5u32);
+        let m = bark(&sk, l, r);
+        // Root: R(L+1) ring vertices + cap; children: R L + cap each.
+        assert_eq!(m.vertex_count(), (5 * 5 + 1) + 2 * (4 * 5 + 1));
+        // The first quad row of child 1 starts at the root's last ring.
+        let root_last = r * l;
+        let child_first_tri = 2 * r * l + r; // after the root's quads and cap
+        let t = &m.indices[3 * child_first_tri as usize..][..3];
+        assert_eq!(&t[..2], &[root_last, root_last + 1]);
+        let s = sections(&sk, l, r);
+        for (a, b) in s[0].sections[4].ring.iter().zip(&s[1].sections[0].ring) {
+            assert_eq!(a, b);
+        }
+        assert_eq!(s[1].sections[0].normal, s[0].sections[4].normal);
+    }
+
+    #[test]
+    fn frames_are_orthonormal_and_normals_point_out() {
+        let sk = two_branches();
+        for b in sections(&sk, 6, 7) {
+            for s in &b.sections {
+                assert!((s.tangent.length() - 1.0).abs() < 1e-5);
+                assert!((s.normal.length() - 1.0).abs() < 1e-5);
+                assert!(s.tangent.dot(s.normal).abs() < 1e-5);
+                assert!(((s.ring[0] - s.centre).normalize() - s.normal).length() < 1e-4);
+            }
+        }
+        let m = bark(&sk, 6, 7);
+        let s = sections(&sk, 6, 7);
+        // Ring vertices of the root: normal within 90 degrees of the radial direction.
+        for k in 0..=6 {
+            let sec = &s[0].sections[k];
+            for j in 0..7 {
+                let v = k * 7 + j;
+                let radial = m.positions[v] - sec.centre;
+                assert!(m.normals[v].dot(radial) > 0.0);
+                assert!((m.normals[v].length() - 1.0).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn skin_weights_follow_the_rule() {
+        let sk = two_branches();
+        let m = bark(&sk, 4, 3);
+        // Root: every vertex weight 1 on node 0.
+        for v in 0..(5 * 3 + 1) {
+            assert_eq!((m.joints[v], m.weights[v]), ([0, 0], [1.0, 0.0]));
+        }
+        // Child 1's ring k=1 (t = 0.25): (parent 0, own 1), (0.75, 0.25).
+        let v = 16;
+        assert_eq!((m.joints[v], m.weights[v]), ([0, 1], [0.75, 0.25]));
+        // Its t = 1 ring: own node.
+        let v = 16 + 3 * 3;
+        assert_eq!((m.joints[v], m.weights[v]), ([1, 1], [1.0, 0.0]));
+    }
+}

@@ -1,0 +1,291 @@
+//! The options of the mesh models, their limits and validation, and the
+//! counting formula that sizes every output before the work starts.
+
+use crate::skeleton::Skeleton;
+
+/// Which bark model to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Model {
+    /// One closed cylinder per branch, square leaves (the assignment's `drawTreeRough`).
+    Rough,
+    /// Continuous generalized cylinders along Hermite curves, triangle leaves.
+    #[default]
+    Hermite,
+}
+
+impl Model {
+    /// The model's name as the CLI spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::Rough => "rough",
+            Model::Hermite => "hermite",
+        }
+    }
+}
+
+impl std::str::FromStr for Model {
+    type Err = MeshError;
+    fn from_str(s: &str) -> Result<Self, MeshError> {
+        match s {
+            "rough" => Ok(Model::Rough),
+            "hermite" => Ok(Model::Hermite),
+            _ => Err(MeshError::UnknownModel(s.to_string())),
+        }
+    }
+}
+
+/// The most `length_divisions`.
+pub const MAX_LENGTH_DIVISIONS: u32 = 256;
+/// The most `radial_divisions`.
+pub const MAX_RADIAL_DIVISIONS: u32 = 256;
+/// The most `leaves_density` (leaves per branch).
+pub const MAX_LEAVES_DENSITY: u32 = 1000;
+/// The most `leaves_cutoff` (a multiple of `alpha`).
+pub const MAX_LEAVES_CUTOFF: f32 = 1e6;
+/// The default most vertices of the two meshes together (about 7 GB of mesh).
+pub const DEFAULT_MAX_VERTICES: u64 = 100_000_000;
+
+/// How to dress a skeleton in meshes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshOptions {
+    /// Bark model.
+    pub model: Model,
+    /// Hermite samples per branch after the first (`L`): rings at t = 0, 1/L, ..., 1.
+    pub length_divisions: u32,
+    /// Points per ring (`R`).
+    pub radial_divisions: u32,
+    /// Branches with `a0 < alpha * leaves_cutoff` carry leaves.
+    pub leaves_cutoff: f32,
+    /// Leaves per leafy branch.
+    pub leaves_density: u32,
+    /// Seed of the leaves' positions and rotations.
+    pub seed: u64,
+    /// Limit on the vertices of bark and leaves together, checked before the work.
+    pub max_vertices: u64,
+}
+
+impl Default for MeshOptions {
+    /// The assignment's settings: Hermite, L = 4, R = 5, cutoff 0.1, density 10, seed 0.
+    fn default() -> Self {
+        MeshOptions {
+            model: Model::Hermite,
+            length_divisions: 4,
+            radial_divisions: 5,
+            leaves_cutoff: 0.1,
+            leaves_density: 10,
+            seed: 0,
+            max_vertices: DEFAULT_MAX_VERTICES,
+        }
+    }
+}
+
+/// Why a mesh could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeshError {
+    /// An option out of its range.
+    #[error("{option} = {value}: {reason}")]
+    InvalidOption {
+        /// The option's name.
+        option: &'static str,
+        /// Its value, as given.
+        value: String,
+        /// What it must be.
+        reason: String,
+    },
+    /// A model name that is not `rough` or `hermite`.
+    #[error("unknown mesh model `{0}` (known: rough, hermite)")]
+    UnknownModel(String),
+    /// A node with a non-finite or negative coordinate or radius.
+    #[error("skeleton node {node}: {what} is {value} (must be finite{})", if *.negative { " and >= 0" } else { "" })]
+    BadNode {
+        /// Its id.
+        node: u32,
+        /// Which field.
+        what: &'static str,
+        /// Its value.
+        value: String,
+        /// Whether negative values are also refused.
+        negative: bool,
+    },
+    /// The output would exceed `max_vertices`.
+    #[error("the meshes would have {count} vertices, over max_vertices = {limit}")]
+    TooLarge {
+        /// Vertices the options ask for.
+        count: u64,
+        /// The limit in force.
+        limit: u64,
+    },
+}
+
+fn invalid(option: &'static str, value: impl ToString, reason: impl Into<String>) -> MeshError {
+    MeshError::InvalidOption {
+        option,
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+impl MeshOptions {
+    /// Checks every option against its range; errors name the option.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let l = self.length_divisions;
+        if !(1..=MAX_LENGTH_DIVISIONS).contains(&l) {
+            return Err(invalid(
+                "length_divisions",
+                l,
+                format!("must be in 1..={MAX_LENGTH_DIVISIONS}"),
+            ));
+        }
+        let r = self.radial_divisions;
+        if !(3..=MAX_RADIAL_DIVISIONS).contains(&r) {
+            return Err(invalid(
+                "radial_divisions",
+                r,
+                format!("must be in 3..={MAX_RADIAL_DIVISIONS}"),
+            ));
+        }
+        let c = self.leaves_cutoff;
+        if !(c.is_finite() && (0.0..=MAX_LEAVES_CUTOFF).contains(&c)) {
+            return Err(invalid(
+                "leaves_cutoff",
+                c,
+                format!("must be a finite number in 0..={MAX_LEAVES_CUTOFF}"),
+            ));
+        }
+        let d = self.leaves_density;
+        if d > MAX_LEAVES_DENSITY {
+            return Err(invalid(
+                "leaves_density",
+                d,
+                format!("must be in 0..={MAX_LEAVES_DENSITY}"),
+            ));
+        }
+        if self.max_vertices > u32::MAX as u64 {
+            return Err(invalid(
+                "max_vertices",
+                self.max_vertices,
+                format!("must be at most {} (u32 indices)", u32::MAX),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Vertex and triangle counts of a tree's meshes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Counts {
+    /// Bark vertices.
+    pub bark_vertices: u64,
+    /// Bark triangles.
+    pub bark_triangles: u64,
+    /// Leaf vertices.
+    pub leaf_vertices: u64,
+    /// Leaf triangles.
+    pub leaf_triangles: u64,
+    /// Branches carrying leaves.
+    pub leafy_branches: u64,
+}
+
+/// Shape facts of a skeleton that the counting formula needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Topology {
+    /// Nodes.
+    pub nodes: u64,
+    /// Nodes without a parent.
+    pub roots: u64,
+    /// Nodes without children.
+    pub terminals: u64,
+}
+
+impl Topology {
+    /// Counts nodes, roots and terminals.
+    pub fn of(sk: &Skeleton) -> Topology {
+        let mut t = Topology {
+            nodes: sk.len() as u64,
+            ..Topology::default()
+        };
+        for n in &sk.nodes {
+            t.roots += n.parent.is_none() as u64;
+            t.terminals += n.children.is_empty() as u64;
+        }
+        t
+    }
+}
+
+/// Number of branches with `a0 < alpha * cutoff` (those that carry leaves).
+pub fn leafy_branches(sk: &Skeleton, alpha: f32, cutoff: f32) -> u64 {
+    let limit = alpha * cutoff;
+    sk.nodes.iter().filter(|n| n.a0 < limit).count() as u64
+}
+
+impl Counts {
+    /// The counting formula. With `n` nodes, `r` roots, `c` terminal nodes,
+    /// `R` radial and `L` length divisions, `f` leafy branches and density `d`:
+    ///
+    /// - Hermite bark: `R (r + n L) + (r + c)` vertices (the rings, one centre
+    ///   per cap), `2 R L n + R (r + c)` triangles (quads, one fan per cap).
+    /// - Rough bark: `(2 R + 2) n` vertices, `4 R n` triangles.
+    /// - Leaves: `f d` leaves; Hermite triangles 3 vertices / 1 triangle each,
+    ///   rough squares 4 vertices / 2 triangles.
+    pub fn formula(t: Topology, opts: &MeshOptions, leafy_branches: u64) -> Counts {
+        let (n, r, c) = (t.nodes, t.roots, t.terminals);
+        let (rd, ld) = (opts.radial_divisions as u64, opts.length_divisions as u64);
+        let leaves = leafy_branches * opts.leaves_density as u64;
+        match opts.model {
+            Model::Hermite => Counts {
+                bark_vertices: rd * (r + n * ld) + r + c,
+                bark_triangles: 2 * rd * ld * n + rd * (r + c),
+                leaf_vertices: 3 * leaves,
+                leaf_triangles: leaves,
+                leafy_branches,
+            },
+            Model::Rough => Counts {
+                bark_vertices: (2 * rd + 2) * n,
+                bark_triangles: 4 * rd * n,
+                leaf_vertices: 4 * leaves,
+                leaf_triangles: 2 * leaves,
+                leafy_branches,
+            },
+        }
+    }
+
+    /// The counts of `sk` dressed with `opts` (leaf size and cutoff scale `alpha`).
+    pub fn of(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Counts {
+        Counts::formula(
+            Topology::of(sk),
+            opts,
+            leafy_branches(sk, alpha, opts.leaves_cutoff),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_errors_name_the_option() {
+        MeshOptions::default().validate().unwrap();
+        let bad = |f: fn(&mut MeshOptions), name: &str| {
+            let mut o = MeshOptions::default();
+            f(&mut o);
+            let e = o.validate().unwrap_err().to_string();
+            assert!(e.starts_with(name), "{e}");
+        };
+        bad(|o| o.radial_divisions = 2, "radial_divisions = 2");
+        bad(|o| o.radial_divisions = 100_000, "radial_divisions");
+        bad(|o| o.length_divisions = 0, "length_divisions = 0");
+        bad(|o| o.length_divisions = 1000, "length_divisions");
+        bad(|o| o.leaves_cutoff = f32::NAN, "leaves_cutoff = NaN");
+        bad(|o| o.leaves_cutoff = -0.5, "leaves_cutoff = -0.5");
+        bad(|o| o.leaves_cutoff = f32::INFINITY, "leaves_cutoff = inf");
+        bad(|o| o.leaves_density = 5000, "leaves_density = 5000");
+        bad(|o| o.max_vertices = u64::MAX, "max_vertices");
+        assert_eq!("rough".parse::<Model>().unwrap(), Model::Rough);
+        assert!("smooth"
+            .parse::<Model>()
+            .unwrap_err()
+            .to_string()
+            .contains("smooth"));
+    }
+}
