@@ -12,7 +12,7 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("bush", include_str!("../presets/bush.lsys")),
     ("conifer", include_str!("../presets/conifer.lsys")),
     ("willow", include_str!("../presets/willow.lsys")),
-    ("shrub", include_str!("../presets/shrub.lsys")),
+    ("weed", include_str!("../presets/weed.lsys")),
 ];
 
 /// Names of the built-in presets.
