@@ -22,10 +22,10 @@ mod scene;
 pub use gpu::{describe, Gpu, NO_ADAPTER_HINT};
 pub use offscreen::{Offscreen, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
 pub use renderer::{
-    srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTree, Joint, Renderer, Targets, DEPTH_FORMAT,
-    MAX_JOINTS, SHADOW_FORMAT,
+    srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTree, Joint, Renderer, Targets, TextureTarget,
+    DEPTH_FORMAT, MAX_JOINTS, SHADOW_FORMAT,
 };
-pub use scene::SceneGpu;
+pub use scene::{preview, SceneGpu};
 
 /// Why rendering failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

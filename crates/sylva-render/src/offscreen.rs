@@ -1,7 +1,7 @@
 //! Offscreen rendering: a [`Renderer`] drawing into its own sRGB texture,
 //! read back into an RGBA image (for PNG files, tests and animations).
 
-use crate::renderer::{Frame, Renderer, Targets};
+use crate::renderer::{Frame, Renderer, TextureTarget};
 use crate::{Gpu, RenderError};
 
 /// The colour format of offscreen images (sRGB: stored bytes are display colour).
@@ -13,38 +13,40 @@ pub const OFFSCREEN_SAMPLES: u32 = 4;
 pub struct Offscreen {
     /// The renderer (upload trees, lines and points with it).
     pub renderer: Renderer,
-    targets: Targets,
-    texture: wgpu::Texture,
-    view: wgpu::TextureView,
+    target: TextureTarget,
     readback: wgpu::Buffer,
     padded_row: u32,
 }
 
 impl Offscreen {
-    /// An offscreen target of `width` x `height` pixels.
+    /// An offscreen target of `width` x `height` pixels ([`OFFSCREEN_FORMAT`]).
     pub fn new(gpu: &Gpu, width: u32, height: u32) -> Result<Offscreen, RenderError> {
+        Self::with_format(gpu, width, height, OFFSCREEN_FORMAT)
+    }
+
+    /// An offscreen target of another 4-byte RGBA format (e.g. `Rgba8Unorm`,
+    /// as a window surface without sRGB would be); images read back as they are stored.
+    pub fn with_format(
+        gpu: &Gpu,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+    ) -> Result<Offscreen, RenderError> {
+        if !matches!(
+            format,
+            wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Rgba8UnormSrgb
+        ) {
+            return Err(RenderError::Gpu(format!(
+                "offscreen images are Rgba8Unorm or Rgba8UnormSrgb, not {format:?}"
+            )));
+        }
         let max = gpu.device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
             return Err(RenderError::Size { width, height, max });
         }
         let device = &gpu.device;
-        let renderer = Renderer::new(device, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES);
-        let targets = Targets::new(device, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES, width, height);
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("sylva offscreen"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: OFFSCREEN_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let renderer = Renderer::new(device, format, OFFSCREEN_SAMPLES);
+        let target = TextureTarget::new(device, format, OFFSCREEN_SAMPLES, width, height);
         let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let padded_row = (width * 4).div_ceil(align) * align;
         let readback = device.create_buffer(&wgpu::BufferDescriptor {
@@ -55,17 +57,20 @@ impl Offscreen {
         });
         Ok(Offscreen {
             renderer,
-            targets,
-            texture,
-            view,
+            target,
             readback,
             padded_row,
         })
     }
 
+    /// The colour target (its texture holds the last frame).
+    pub fn target(&self) -> &TextureTarget {
+        &self.target
+    }
+
     /// Width and height, pixels.
     pub fn size(&self) -> (u32, u32) {
-        (self.targets.width, self.targets.height)
+        self.target.size()
     }
 
     /// Draws `frame` and waits for the GPU, without reading the image back (for timing).
@@ -79,8 +84,8 @@ impl Offscreen {
             &gpu.device,
             &gpu.queue,
             &mut enc,
-            &self.targets,
-            &self.view,
+            &self.target.targets,
+            &self.target.view,
             frame,
         );
         gpu.queue.submit([enc.finish()]);
@@ -106,13 +111,13 @@ impl Offscreen {
             &gpu.device,
             &gpu.queue,
             &mut enc,
-            &self.targets,
-            &self.view,
+            &self.target.targets,
+            &self.target.view,
             frame,
         );
         enc.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
-                texture: &self.texture,
+                texture: &self.target.texture,
                 mip_level: 0,
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,

@@ -158,6 +158,70 @@ impl Targets {
     }
 }
 
+/// A colour texture with its multisampled attachments: where a window draws
+/// a frame it then shows as an image (e.g. registered with `egui_wgpu`'s
+/// renderer as a native texture), or reads back.
+pub struct TextureTarget {
+    /// The resolved colour texture (render attachment, sampled, copy source).
+    pub texture: wgpu::Texture,
+    /// Its view.
+    pub view: wgpu::TextureView,
+    /// The multisampled colour and depth attachments.
+    pub targets: Targets,
+    format: wgpu::TextureFormat,
+    sample_count: u32,
+}
+
+impl TextureTarget {
+    /// A `width` x `height` target of `format` at `sample_count` samples.
+    pub fn new(
+        device: &wgpu::Device,
+        format: wgpu::TextureFormat,
+        sample_count: u32,
+        width: u32,
+        height: u32,
+    ) -> TextureTarget {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("sylva target"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        TextureTarget {
+            texture,
+            view,
+            targets: Targets::new(device, format, sample_count, width, height),
+            format,
+            sample_count,
+        }
+    }
+    /// Width and height, pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.targets.width, self.targets.height)
+    }
+    /// Recreates the textures when the size changed; returns whether it did
+    /// (a window must then re-register the texture).
+    pub fn ensure_size(&mut self, device: &wgpu::Device, width: u32, height: u32) -> bool {
+        let (width, height) = (width.max(1), height.max(1));
+        if self.size() == (width, height) {
+            return false;
+        }
+        *self = TextureTarget::new(device, self.format, self.sample_count, width, height);
+        true
+    }
+}
+
 struct MeshBuffers {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
@@ -640,6 +704,18 @@ impl Renderer {
             line_pipeline,
             point_pipeline,
         }
+    }
+
+    /// Records `frame` into `target` (see [`Renderer::render`]).
+    pub fn render_to(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &TextureTarget,
+        frame: &Frame<'_>,
+    ) {
+        self.render(device, queue, encoder, &target.targets, &target.view, frame);
     }
 
     fn make_shadow(device: &wgpu::Device, size: u32) -> Shadow {

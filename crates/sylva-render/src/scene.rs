@@ -63,3 +63,38 @@ impl SceneGpu {
         f(&frame)
     }
 }
+
+/// Renders `mesh` (skinned by `joints` nodes, at rest) in the assignment's
+/// world, framed by its bounds: a preview picture of any tree (e.g. beside an export).
+pub fn preview(
+    gpu: &crate::Gpu,
+    mesh: &sylva::mesh::TreeMesh,
+    joints: usize,
+    width: u32,
+    height: u32,
+) -> Result<image::RgbaImage, RenderError> {
+    use sylva::scene::{Camera, Materials, World};
+    let (mut lo, mut hi) = mesh.bark.bounds();
+    if !mesh.leaves.positions.is_empty() {
+        let (l, h) = mesh.leaves.bounds();
+        if mesh.bark.positions.is_empty() {
+            (lo, hi) = (l, h);
+        } else {
+            (lo, hi) = (lo.min(l), hi.max(h));
+        }
+    }
+    lo.y = lo.y.max(0.0);
+    hi.y = hi.y.max(lo.y);
+    let mut off = crate::Offscreen::new(gpu, width, height)?;
+    let tree = off.renderer.upload_tree(&gpu.device, mesh, joints)?;
+    let world = World::assignment().covering(lo, hi);
+    let frame = Frame {
+        camera: Camera::framing(lo, hi, width as f32 / height as f32),
+        world: &world,
+        materials: &Materials::default(),
+        trees: &[&tree],
+        lines: &[],
+        points: &[],
+    };
+    off.render(gpu, &frame)
+}

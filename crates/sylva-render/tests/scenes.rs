@@ -205,3 +205,54 @@ fn the_checks_can_fail() {
     a.bbox = (0.0, 0.0, 40.0, 40.0);
     assert!(std::panic::catch_unwind(|| check_lines(&a, "moved", &[[255, 255, 255]])).is_err());
 }
+
+#[test]
+fn a_linear_target_stores_the_same_colours() {
+    // A window surface may be a non-sRGB format: the shaders then write display colour directly.
+    let gpu = Gpu::new().expect("a wgpu adapter");
+    let spec = SceneId::C2.spec();
+    let trees = spec.grow(2).unwrap();
+    let content = spec.content(&trees, 2).unwrap();
+    let n = trees[0].skeleton.len();
+    let mut images = Vec::new();
+    for format in [
+        wgpu::TextureFormat::Rgba8UnormSrgb,
+        wgpu::TextureFormat::Rgba8Unorm,
+    ] {
+        let mut off = Offscreen::with_format(&gpu, W, H, format).unwrap();
+        let drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, n).unwrap();
+        images.push(drawn.with_frame(&spec, |f| off.render(&gpu, f)).unwrap());
+    }
+    let differ = images[0]
+        .pixels()
+        .zip(images[1].pixels())
+        .filter(|(p, q)| (0..3).any(|c| (p[c] as i32 - q[c] as i32).abs() > 8))
+        .count();
+    // Only anti-aliased edges differ (MSAA resolves in linear light on sRGB targets).
+    assert!(differ < (W * H / 20) as usize, "{differ} pixels differ");
+    assert!(near(images[1].get_pixel(3, 3), [0x87, 0xce, 0xeb], 1));
+    assert!(near(images[1].get_pixel(3, H - 3), [151, 219, 113], 2));
+}
+
+#[test]
+fn preview_frames_any_tree() {
+    let gpu = Gpu::new().expect("a wgpu adapter");
+    let g = sylva::preset::get("fan-tree").unwrap();
+    let d = sylva::lsystem::derive(
+        &g,
+        &sylva::lsystem::RewriteOptions::new(5, sylva::lsystem::Mode::Deterministic),
+    )
+    .unwrap();
+    let sk = sylva::turtle::interpret(&d.symbols, &sylva::turtle::TurtleParams::of(&g)).unwrap();
+    let mesh = sylva::mesh::build(&sk, g.alpha as f32, &Default::default()).unwrap();
+    let img = sylva_render::preview(&gpu, &mesh, sk.len(), W, H).unwrap();
+    if let Ok(dir) = std::env::var("SYLVA_TEST_OUT") {
+        img.save(format!("{dir}/preview.png")).unwrap();
+    }
+    assert!(near(img.get_pixel(3, 3), [0x87, 0xce, 0xeb], 2));
+    assert!(near(img.get_pixel(3, H - 3), [151, 219, 113], 3));
+    let centre = count(&img, (W / 3, H / 4, 2 * W / 3, 3 * H / 4), |p| {
+        !near(p, [0x87, 0xce, 0xeb], 4) && !near(p, [151, 219, 113], 4)
+    });
+    assert!(centre > 300, "only {centre} tree pixels in the middle");
+}

@@ -181,6 +181,19 @@ impl World {
             sun: None,
         }
     }
+    /// This world with its sun and shadow camera widened to cover the box
+    /// `lo..hi` (trees larger than the assignment's): the sun stays at least
+    /// 5 above the top, the shadow camera spans at least the box's reach.
+    pub fn covering(mut self, lo: Vec3, hi: Vec3) -> World {
+        if let Some(sun) = &mut self.sun {
+            let reach = lo.abs().max(hi.abs());
+            sun.position.y = sun.position.y.max(hi.y + 5.0);
+            if let Some(sh) = &mut sun.shadow {
+                sh.half_extent = sh.half_extent.max(reach.x.max(reach.z) * 1.1);
+            }
+        }
+        self
+    }
     /// The assignment's "world": sky 0x87CEEB, ground 2000 x 2000 Lambert 0x567D46,
     /// directional light 1 from (0,10,0) with a 2048^2 shadow map over -5..5,
     /// ambient 0x404040, hemisphere 0xFFFFBB / 0x080820 at 0.5.

@@ -152,13 +152,7 @@ fn prepare(a: &Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
         lo.y = lo.y.max(0.0);
     }
     spec.camera = Camera::framing(lo, hi, aspect);
-    if let Some(sun) = &mut spec.world.sun {
-        let reach = lo.abs().max(hi.abs());
-        sun.position.y = sun.position.y.max(hi.y + 5.0);
-        if let Some(sh) = &mut sun.shadow {
-            sh.half_extent = sh.half_extent.max(reach.x.max(reach.z) * 1.1);
-        }
-    }
+    spec.world = spec.world.covering(lo, hi);
     let trees = vec![GrownTree {
         offset: glam::Vec3::ZERO,
         raw,

@@ -1,0 +1,87 @@
+//! Frame costs: the GPU frame of C2 and D2 at 1920x1080 on whatever adapter
+//! wgpu picks (llvmpipe here), and the CPU cost of one animated frame
+//! (simulate 1/60 s + write the pose + upload the per-node transforms) for D2
+//! and for the mesh issue's large tree (SmallTree, 14 iterations, simplified).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::time::Duration;
+use sylva::mesh::{Mesh, TreeMesh};
+use sylva::scene::{Animated, SceneId, SceneSpec};
+use sylva::sim::SimParams;
+use sylva_render::{Gpu, Offscreen, SceneGpu};
+
+fn gpu_frames(c: &mut Criterion) {
+    let gpu = Gpu::new().expect("a wgpu adapter");
+    eprintln!("adapter: {}", gpu.adapter_description());
+    let mut g = c.benchmark_group("gpu_frame_1920x1080");
+    g.sample_size(10).measurement_time(Duration::from_secs(8));
+    for id in [SceneId::C2, SceneId::D2] {
+        let spec = id.spec();
+        let trees = spec.grow(0).unwrap();
+        let content = spec.content(&trees, 0).unwrap();
+        let mut off = Offscreen::new(&gpu, 1920, 1080).unwrap();
+        let n = trees[0].skeleton.len();
+        let mut drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, n).unwrap();
+        let mut anim = Animated::new(&trees[0], SimParams::default(), id).unwrap();
+        let mut t = 0.0;
+        g.bench_function(id.name(), |b| {
+            b.iter(|| {
+                if spec.animated {
+                    t += 1.0 / 60.0;
+                    anim.advance_to(t);
+                    drawn.set_pose(&gpu.queue, anim.pose()).unwrap();
+                }
+                drawn.with_frame(&spec, |f| off.draw(&gpu, f)).unwrap();
+            })
+        });
+    }
+    g.finish();
+}
+
+/// A one-triangle mesh skinned by `joints` nodes: the per-frame upload is the
+/// joints buffer alone, whatever the mesh's size.
+fn stub_mesh() -> TreeMesh {
+    let mut m = Mesh::default();
+    for p in [glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y] {
+        m.push_vertex(p, glam::Vec3::Z, glam::Vec2::ZERO, [0, 0], [1.0, 0.0]);
+    }
+    m.indices = vec![0, 1, 2];
+    TreeMesh {
+        bark: m,
+        leaves: Mesh::default(),
+    }
+}
+
+fn cpu_frame(c: &mut Criterion) {
+    let gpu = Gpu::new().expect("a wgpu adapter");
+    let off = Offscreen::new(&gpu, 16, 16).unwrap();
+    let mut g = c.benchmark_group("cpu_animated_frame");
+    let d2 = SceneId::D2.spec();
+    let mut large = SceneId::D1.spec();
+    large.iterations = 14;
+    large.title = "large";
+    for (name, spec) in [("d2", d2), ("large_14_iterations", large)] {
+        let spec: SceneSpec = spec;
+        let trees = spec.grow(0).unwrap();
+        let n = trees[0].skeleton.len();
+        eprintln!("{name}: {n} nodes");
+        let mut tree = off
+            .renderer
+            .upload_tree(&gpu.device, &stub_mesh(), n)
+            .unwrap();
+        let mut anim = Animated::new(&trees[0], SimParams::default(), spec.id).unwrap();
+        let mut t = 0.0;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                t += 1.0 / 60.0;
+                anim.advance_to(t);
+                tree.set_pose(&gpu.queue, anim.pose()).unwrap();
+                gpu.queue.submit([]);
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, cpu_frame, gpu_frames);
+criterion_main!(benches);
