@@ -1,0 +1,287 @@
+//! `sylva view`: the interactive tree editor, an eframe (wgpu) window over
+//! `sylva-render`. It only composes the library's stages:
+//!
+//! ```text
+//! side panel ──Params──▶ worker thread: rewrite → turtle → simplify → mesh / drawables
+//!     ▲                                   │ Built (newest job only)
+//!     │                                   ▼
+//! settings (JSON)          viewport: SceneGpu upload ─▶ Renderer → sRGB texture → egui image
+//!                                         ▲
+//!                     motion: Sim per frame → Pose (GPU skinning) or lines
+//! ```
+//!
+//! - [`app`]: state and the per-frame loop; [`panel`]: the side panel.
+//! - [`camera`]: the OrbitControls-like camera; [`viewport`]: the 3D view.
+//! - [`worker`]: generation off the UI thread; [`motion`]: the wind.
+//! - [`params`]: what is shown; [`settings`]: persistence; [`stats`]: timing.
+
+pub mod app;
+pub mod camera;
+pub mod export;
+pub mod motion;
+pub mod panel;
+pub mod params;
+pub mod settings;
+pub mod stats;
+pub mod viewport;
+pub mod worker;
+
+use anyhow::{bail, Context, Result};
+use eframe::egui;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use sylva::scene::SceneId;
+
+/// Arguments of `sylva view`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Start on one of the assignment's scenes: a1, a2, b1, b2, c1, c2, d1, d2.
+    #[arg(long, value_parser = parse_scene, conflicts_with = "source")]
+    pub scene: Option<SceneId>,
+    /// Or start on a preset name (see `sylva presets`) or a grammar file (.lsys, .json, FILE.json:NAME).
+    pub source: Option<String>,
+    /// Seed of the stochastic rules and the leaves.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// How the tree is shown: skeleton, simplification, rough, segments or hermite.
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Rewriting iterations.
+    #[arg(long, short = 'n')]
+    pub iterations: Option<u32>,
+    /// Window size (inside), WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x800")]
+    pub size: String,
+    /// Scripted run: after this many frames showing the tree, save --screenshot (if given) and quit.
+    #[arg(long, value_name = "N")]
+    pub quit_after_frames: Option<u64>,
+    /// With --quit-after-frames: write a PNG of the whole window here first.
+    #[arg(long, value_name = "PNG", requires = "quit_after_frames")]
+    pub screenshot: Option<PathBuf>,
+    /// Settings file (default: $XDG_CONFIG_HOME/sylva/view.json or ~/.config/sylva/view.json).
+    #[arg(long, value_name = "FILE")]
+    pub settings: Option<PathBuf>,
+    /// Neither read nor write settings.
+    #[arg(long, conflicts_with = "settings")]
+    pub no_settings: bool,
+    /// Print what happens (trees built, grammar errors, screenshots) on stderr.
+    #[arg(long)]
+    pub log: bool,
+    /// Print frame time, fps and the UI thread's CPU time per frame on exit.
+    #[arg(long)]
+    pub stats: bool,
+    /// Redraw every frame even when nothing moves (for measuring).
+    #[arg(long)]
+    pub continuous: bool,
+    /// Present without waiting for vertical sync.
+    #[arg(long)]
+    pub no_vsync: bool,
+}
+
+/// The options the running app needs.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// Scripted run: frames before quitting.
+    pub quit_after_frames: Option<u64>,
+    /// Scripted run: screenshot path.
+    pub screenshot: Option<PathBuf>,
+    /// Log events on stderr.
+    pub log: bool,
+    /// Print timing on exit.
+    pub stats: bool,
+    /// Redraw continuously.
+    pub continuous: bool,
+}
+
+fn parse_scene(s: &str) -> Result<SceneId, String> {
+    SceneId::parse(s).map_err(|e| e.to_string())
+}
+
+/// Parses `WIDTHxHEIGHT` for the window.
+fn parse_window_size(s: &str) -> Result<(f32, f32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size {s}: expected WIDTHxHEIGHT, e.g. 1280x800"))?;
+    let num = |v: &str, what: &str| -> Result<f32> {
+        let n: u32 = v
+            .trim()
+            .parse()
+            .with_context(|| format!("--size {s}: the {what} `{v}` is not a whole number"))?;
+        if !(200..=8192).contains(&n) {
+            bail!("--size {s}: the {what} must be 200..=8192 pixels");
+        }
+        Ok(n as f32)
+    };
+    Ok((num(w, "width")?, num(h, "height")?))
+}
+
+/// Runs the viewer until its window closes.
+pub fn run(a: Args) -> Result<()> {
+    let (w, h) = parse_window_size(&a.size)?;
+    let model = match &a.model {
+        Some(m) => Some(params::ViewModel::parse(m).with_context(|| {
+            format!("--model {m}: expected skeleton, simplification, rough, segments or hermite")
+        })?),
+        None => None,
+    };
+    if let Some(n) = a.iterations {
+        if n > sylva::lsystem::MAX_ITERATIONS {
+            bail!(
+                "--iterations {n} is over the limit of {}",
+                sylva::lsystem::MAX_ITERATIONS
+            );
+        }
+    }
+    if a.quit_after_frames == Some(0) {
+        bail!("--quit-after-frames 0: give at least one frame");
+    }
+    if let Some(p) = &a.screenshot {
+        if p.extension().and_then(|e| e.to_str()) != Some("png") {
+            bail!(
+                "--screenshot {}: screenshots are written as .png",
+                p.display()
+            );
+        }
+    }
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        bail!(
+            "no display: DISPLAY (X11) and WAYLAND_DISPLAY are unset. On a machine without one, \
+             run under a virtual X server, e.g. `Xvfb :99 -screen 0 1280x800x24 & DISPLAY=:99 sylva view`"
+        );
+    }
+    // A file named on the command line must open, or the command fails.
+    if let Some(src) = &a.source {
+        if sylva::preset::get(src).is_none() {
+            app::read_grammar_file(src)?;
+        }
+    }
+
+    let settings_path = if a.no_settings {
+        None
+    } else {
+        a.settings.clone().or_else(settings::default_path)
+    };
+    let mut loaded = None;
+    let mut settings_path_ok = settings_path.clone();
+    if let Some(p) = &settings_path {
+        match settings::load(p) {
+            Ok(s) => loaded = s,
+            Err(e) => {
+                eprintln!("warning: {e:#}; starting from defaults and not saving over it");
+                settings_path_ok = None;
+            }
+        }
+    }
+    let restored = loaded.is_some();
+    let (mut params, mut orbit, path_field) = match loaded {
+        Some(s) => (s.params, s.camera.unwrap_or_default(), s.path_field),
+        None => {
+            let p = params::Params::default();
+            let spec = SceneId::D2.spec();
+            (
+                p,
+                camera::Orbit::of_camera(&spec.camera, true),
+                String::new(),
+            )
+        }
+    };
+    if let Some(id) = a.scene {
+        params = params::Params::of_scene(id);
+        let spec = id.spec();
+        orbit = camera::Orbit::of_camera(&spec.camera, spec.world.ground.is_some());
+    }
+    // A restored file source is read again (it may have changed on disk).
+    let reopen = match (&a.source, a.scene, &params.source) {
+        (Some(s), _, _) => Some(s.clone()),
+        (None, None, params::Source::File(f)) if restored => {
+            match app::read_grammar_file(f) {
+                Ok(_) => Some(f.clone()),
+                Err(_) => None, // keep the saved text
+            }
+        }
+        _ => None,
+    };
+    let opts = Options {
+        quit_after_frames: a.quit_after_frames,
+        screenshot: a.screenshot.clone(),
+        log: a.log,
+        stats: a.stats,
+        continuous: a.continuous,
+    };
+    let exit_error = Arc::new(Mutex::new(None::<String>));
+    let exit_for_app = exit_error.clone();
+    let mut native = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("Sylva")
+            .with_app_id("sylva")
+            .with_inner_size([w, h])
+            .with_drag_and_drop(true),
+        persist_window: false,
+        ..Default::default()
+    };
+    if a.no_vsync {
+        native.wgpu_options.surface.present_mode = eframe::wgpu::PresentMode::AutoNoVsync;
+    }
+    let (seed, iterations, source_is_preset) = (
+        a.seed,
+        a.iterations,
+        a.source
+            .as_deref()
+            .is_some_and(|s| sylva::preset::get(s).is_some()),
+    );
+    let source = a.source.clone();
+    let result = eframe::run_native(
+        "sylva",
+        native,
+        Box::new(move |cc| {
+            let rs = cc
+                .wgpu_render_state
+                .clone()
+                .ok_or("eframe started without its wgpu renderer")?;
+            let mut app = app::ViewerApp::new(
+                rs,
+                &cc.egui_ctx,
+                params,
+                orbit,
+                path_field,
+                opts,
+                settings_path_ok,
+                exit_for_app,
+            );
+            match (&source, reopen) {
+                (Some(s), _) if source_is_preset => app.pick_preset(s),
+                (_, Some(f)) => {
+                    let keep = (app.params.clone(), app.orbit);
+                    app.open_file(&f);
+                    if source.is_none() {
+                        // Restoring: keep the saved sliders and camera, only the text is re-read.
+                        let text = app.params.text.clone();
+                        app.params = keep.0;
+                        app.params.text = text;
+                        app.orbit = keep.1;
+                    }
+                }
+                _ => {}
+            }
+            if let Some(m) = model {
+                app.params.model = m;
+                app.orbit.above_ground = m.has_mesh();
+            }
+            if let Some(s) = seed {
+                app.params.seed = s;
+            }
+            if let Some(n) = iterations {
+                app.params.iterations = n;
+            }
+            if restored {
+                app.mark_saved();
+            }
+            Ok(Box::new(app))
+        }),
+    );
+    result.map_err(|e| anyhow::anyhow!("the viewer's window failed: {e}"))?;
+    if let Some(e) = exit_error.lock().ok().and_then(|mut e| e.take()) {
+        bail!("{e}");
+    }
+    Ok(())
+}

@@ -1,0 +1,432 @@
+//! What the viewer shows, as plain data: the grammar's source and text, the
+//! parameters of every stage (rewriting, turtle, simplification, model,
+//! mesh, leaves) and of the wind. The side panel edits a [`Params`]; the
+//! worker turns a snapshot of it into a tree; settings persist it as JSON.
+
+use serde::{Deserialize, Serialize};
+use sylva::lsystem::{self, Grammar};
+use sylva::scene::{Model, SceneId, SceneSpec};
+use sylva::sim::SimParams;
+
+/// How the tree is shown: the assignment's five pictures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ViewModel {
+    /// The skeleton as white lines (A1, A2, D1).
+    Skeleton,
+    /// End points before and after simplification (B1).
+    Simplification,
+    /// Rough cylinders and square leaves (B2).
+    Rough,
+    /// Hermite sections: centre lines, rings, frames (C1).
+    Segments,
+    /// Continuous generalized cylinders and triangle leaves (C2, D2).
+    #[default]
+    Hermite,
+}
+
+impl ViewModel {
+    /// All models, in menu order.
+    pub const ALL: [ViewModel; 5] = [
+        ViewModel::Skeleton,
+        ViewModel::Simplification,
+        ViewModel::Rough,
+        ViewModel::Segments,
+        ViewModel::Hermite,
+    ];
+    /// Its name in the menu.
+    pub fn label(self) -> &'static str {
+        match self {
+            ViewModel::Skeleton => "skeleton",
+            ViewModel::Simplification => "simplification",
+            ViewModel::Rough => "rough",
+            ViewModel::Segments => "segments",
+            ViewModel::Hermite => "hermite",
+        }
+    }
+    /// Parses a label.
+    pub fn parse(s: &str) -> Option<ViewModel> {
+        ViewModel::ALL.into_iter().find(|m| m.label() == s)
+    }
+    /// The scene model it corresponds to.
+    pub fn scene_model(self) -> Model {
+        match self {
+            ViewModel::Skeleton => Model::Skeleton,
+            ViewModel::Simplification => Model::Simplification,
+            ViewModel::Rough => Model::Rough,
+            ViewModel::Segments => Model::Segments,
+            ViewModel::Hermite => Model::Hermite,
+        }
+    }
+    /// The model of a scene.
+    pub fn of_scene(m: Model) -> ViewModel {
+        match m {
+            Model::Skeleton => ViewModel::Skeleton,
+            Model::Simplification => ViewModel::Simplification,
+            Model::Rough => ViewModel::Rough,
+            Model::Segments => ViewModel::Segments,
+            Model::Hermite => ViewModel::Hermite,
+        }
+    }
+    /// Lit meshes in the world (rough, hermite) rather than lines on black.
+    pub fn has_mesh(self) -> bool {
+        matches!(self, ViewModel::Rough | ViewModel::Hermite)
+    }
+    /// Can the wind move it (the debug views of simplification and sections stay still).
+    pub fn animatable(self) -> bool {
+        matches!(
+            self,
+            ViewModel::Skeleton | ViewModel::Rough | ViewModel::Hermite
+        )
+    }
+}
+
+/// Where the grammar text came from.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", content = "name", rename_all = "lowercase")]
+pub enum Source {
+    /// A built-in preset.
+    Preset(String),
+    /// A file (`.lsys`, or `.json` with an optional preset name after `:`).
+    File(String),
+}
+
+impl Source {
+    /// Its name for titles and errors.
+    pub fn label(&self) -> String {
+        match self {
+            Source::Preset(n) => n.clone(),
+            Source::File(p) => p.clone(),
+        }
+    }
+    /// For a JSON file: the file path and the preset picked in it.
+    pub fn json_parts(&self) -> Option<(&str, Option<&str>)> {
+        let Source::File(p) = self else { return None };
+        if p.ends_with(".json") {
+            return Some((p, None));
+        }
+        match p.rsplit_once(':') {
+            Some((f, n)) if f.ends_with(".json") => Some((f, Some(n))),
+            _ => None,
+        }
+    }
+    /// The path of the file to read (without a `:NAME` suffix).
+    pub fn path(&self) -> Option<&str> {
+        match self {
+            Source::Preset(_) => None,
+            Source::File(p) => Some(self.json_parts().map_or(p.as_str(), |(f, _)| f)),
+        }
+    }
+}
+
+/// The wind and time controls.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Wind {
+    /// Factor on the wind's strength (1: the assignment's).
+    pub strength: f64,
+    /// Turn of the wind about +Y, degrees.
+    pub direction_degrees: f64,
+    /// Factor on gravity.
+    pub gravity: f64,
+    /// Restitution factor.
+    pub stiffness: f64,
+    /// Velocity kept per step.
+    pub damping: f64,
+    /// Simulated seconds per wall-clock second.
+    pub time_scale: f64,
+    /// Is the wind blowing (time running)?
+    pub playing: bool,
+}
+
+impl Default for Wind {
+    fn default() -> Self {
+        let s = SimParams::default();
+        Wind {
+            strength: s.wind_scale,
+            direction_degrees: s.wind_direction.to_degrees(),
+            gravity: s.gravity_scale,
+            stiffness: s.stiffness,
+            damping: s.damping,
+            time_scale: 1.0,
+            playing: false,
+        }
+    }
+}
+
+impl Wind {
+    /// The simulation's parameters.
+    pub fn sim_params(&self) -> SimParams {
+        SimParams {
+            wind_scale: self.strength,
+            wind_direction: self.direction_degrees.to_radians(),
+            gravity_scale: self.gravity,
+            stiffness: self.stiffness,
+            damping: self.damping,
+            ..SimParams::default()
+        }
+    }
+}
+
+/// Everything that decides the tree on screen.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Params {
+    /// The scene whose layout is used (A2's ten trees), if one was picked and not left.
+    pub scene: Option<String>,
+    /// Where the grammar came from.
+    pub source: Source,
+    /// The grammar text (edited in the editor).
+    pub text: String,
+    /// Rewriting iterations.
+    pub iterations: u32,
+    /// Turtle rotation angle, radians.
+    pub theta: f64,
+    /// Segment length and root radius.
+    pub alpha: f64,
+    /// Radius factor per segment.
+    pub decay: f64,
+    /// Seed of the stochastic rules and of the leaves.
+    pub seed: u64,
+    /// Use the stochastic rules.
+    pub stochastic: bool,
+    /// Merge straight runs of branches.
+    pub simplify: bool,
+    /// The simplification's angle threshold, radians.
+    pub threshold: f32,
+    /// How the tree is shown.
+    pub model: ViewModel,
+    /// Hermite samples per branch.
+    pub length_divisions: u32,
+    /// Points per ring / cylinder sides.
+    pub radial_divisions: u32,
+    /// Leaves grow on branches with `a0 < alpha * cutoff`.
+    pub leaves_cutoff: f32,
+    /// Leaves per leafy branch.
+    pub leaves_density: u32,
+    /// Wind and time.
+    pub wind: Wind,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params::of_scene(SceneId::D2)
+    }
+}
+
+/// Most iterations the sliders offer (the growth limit guards beyond).
+pub const MAX_ITERATIONS_SLIDER: u32 = 16;
+
+impl Params {
+    /// The parameters of one of the assignment's scenes.
+    pub fn of_scene(id: SceneId) -> Params {
+        let spec = id.spec();
+        let text = sylva::preset::text(spec.preset)
+            .unwrap_or_default()
+            .to_string();
+        let g = sylva::preset::get(spec.preset).unwrap_or_default();
+        let leaves = spec.leaves.unwrap_or(sylva::scene::Leaves {
+            cutoff: 0.1,
+            density: 10,
+        });
+        Params {
+            scene: Some(id.name().to_string()),
+            source: Source::Preset(spec.preset.to_string()),
+            text,
+            iterations: spec.iterations,
+            theta: g.theta,
+            alpha: g.alpha,
+            decay: g.decay,
+            seed: 0,
+            stochastic: spec.stochastic,
+            simplify: spec.simplify,
+            threshold: sylva::scene::SIMPLIFY_THRESHOLD,
+            model: ViewModel::of_scene(spec.model),
+            length_divisions: spec.length_divisions,
+            radial_divisions: spec.radial_divisions,
+            leaves_cutoff: leaves.cutoff,
+            leaves_density: leaves.density,
+            wind: Wind {
+                playing: spec.animated,
+                ..Wind::default()
+            },
+        }
+    }
+
+    /// The scene picked, if any.
+    pub fn scene_id(&self) -> Option<SceneId> {
+        self.scene.as_deref().and_then(|s| SceneId::parse(s).ok())
+    }
+
+    /// Takes a grammar's own parameters (a preset or file was loaded).
+    pub fn take_grammar_parameters(&mut self, g: &Grammar) {
+        self.theta = g.theta;
+        self.alpha = g.alpha;
+        self.decay = g.decay;
+        self.iterations = g.iterations;
+        self.stochastic = self.stochastic && g.is_stochastic();
+    }
+
+    /// Parses the editor's text as the source's format says.
+    pub fn parse(&self) -> Result<Grammar, lsystem::ParseError> {
+        let name = self.source.label();
+        match self.source.json_parts() {
+            Some((file, preset)) => lsystem::json::parse_json(&self.text, file, preset),
+            None => lsystem::parse(&self.text, &name),
+        }
+    }
+
+    /// The grammar to grow: `parsed` with the sliders' turtle parameters and
+    /// iterations, checked.
+    pub fn grammar(&self, parsed: &Grammar) -> Result<Grammar, String> {
+        let mut g = parsed.clone();
+        g.theta = self.theta;
+        g.alpha = self.alpha;
+        g.decay = self.decay;
+        g.iterations = self.iterations;
+        g.validate()?;
+        Ok(g)
+    }
+
+    /// The scene description the renderer and the stages follow: the picked
+    /// scene's layout and camera (or one tree), this model, these divisions and
+    /// leaves, the world for the mesh models and the black void for lines.
+    pub fn spec(&self) -> SceneSpec {
+        let template = self.scene_id().unwrap_or(match self.model {
+            ViewModel::Skeleton => SceneId::A1,
+            ViewModel::Simplification => SceneId::B1,
+            ViewModel::Rough => SceneId::B2,
+            ViewModel::Segments => SceneId::C1,
+            ViewModel::Hermite => SceneId::C2,
+        });
+        let mut spec = template.spec();
+        spec.iterations = self.iterations;
+        spec.stochastic = self.stochastic;
+        spec.simplify = self.simplify;
+        spec.model = self.model.scene_model();
+        spec.length_divisions = self.length_divisions;
+        spec.radial_divisions = self.radial_divisions;
+        spec.leaves = self.model.has_mesh().then_some(sylva::scene::Leaves {
+            cutoff: self.leaves_cutoff,
+            density: self.leaves_density,
+        });
+        spec.world = if self.model.has_mesh() {
+            sylva::scene::World::assignment()
+        } else {
+            sylva::scene::World::void()
+        };
+        if self.model.has_mesh() {
+            // One lit tree: A2's row of ten is a skeleton picture.
+            spec.tree_offsets.truncate(1);
+        }
+        spec.animated = self.model.animatable();
+        spec
+    }
+
+    /// Does the space bar give a new tree (a stochastic grammar shown stochastically)?
+    pub fn reseedable(&self, grammar_is_stochastic: bool) -> bool {
+        self.stochastic && grammar_is_stochastic
+    }
+
+    /// Brings every value into its range (settings files are user input).
+    pub fn sanitize(&mut self) {
+        let finite = |v: f64, d: f64| if v.is_finite() { v } else { d };
+        self.iterations = self.iterations.min(lsystem::MAX_ITERATIONS);
+        self.theta = finite(self.theta, 0.3142).clamp(0.0, std::f64::consts::TAU);
+        self.alpha = finite(self.alpha, 0.2).clamp(1e-4, 100.0);
+        self.decay = finite(self.decay, 0.88).clamp(1e-3, 2.0);
+        self.threshold = if self.threshold.is_finite() {
+            self.threshold.clamp(0.0, 3.2)
+        } else {
+            sylva::scene::SIMPLIFY_THRESHOLD
+        };
+        self.length_divisions = self.length_divisions.clamp(1, 64);
+        self.radial_divisions = self.radial_divisions.clamp(3, 64);
+        self.leaves_cutoff = if self.leaves_cutoff.is_finite() {
+            self.leaves_cutoff.clamp(0.0, 10.0)
+        } else {
+            0.1
+        };
+        self.leaves_density = self.leaves_density.min(100);
+        let w = &mut self.wind;
+        let d = Wind::default();
+        w.strength = finite(w.strength, d.strength).clamp(-100.0, 100.0);
+        w.direction_degrees = finite(w.direction_degrees, 0.0).clamp(-360.0, 360.0);
+        w.gravity = finite(w.gravity, d.gravity).clamp(-100.0, 100.0);
+        w.stiffness = finite(w.stiffness, d.stiffness).clamp(0.0, 1e5);
+        w.damping = finite(w.damping, d.damping).clamp(0.0, 1.0);
+        w.time_scale = finite(w.time_scale, 1.0).clamp(0.0, 10.0);
+        if self.scene_id().is_none() {
+            self.scene = None;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scenes_round_trip_through_the_spec() {
+        for id in SceneId::ALL {
+            let p = Params::of_scene(id);
+            let spec = p.spec();
+            let want = id.spec();
+            assert_eq!(spec.iterations, want.iterations, "{id:?}");
+            assert_eq!(spec.stochastic, want.stochastic, "{id:?}");
+            assert_eq!(spec.simplify, want.simplify, "{id:?}");
+            assert_eq!(spec.model, want.model, "{id:?}");
+            assert_eq!(spec.world, want.world, "{id:?}");
+            assert_eq!(spec.camera, want.camera, "{id:?}");
+            assert_eq!(spec.tree_offsets.len(), want.tree_offsets.len(), "{id:?}");
+            assert_eq!(p.wind.playing, want.animated, "{id:?}");
+            let g = p.parse().unwrap();
+            assert_eq!(g.axiom, sylva::preset::get("small-tree").unwrap().axiom);
+        }
+    }
+
+    #[test]
+    fn the_sliders_override_the_grammar_and_are_checked() {
+        let mut p = Params::of_scene(SceneId::C2);
+        let g = p.parse().unwrap();
+        p.theta = 0.5;
+        p.iterations = 3;
+        let grown = p.grammar(&g).unwrap();
+        assert_eq!((grown.theta, grown.iterations), (0.5, 3));
+        p.alpha = f64::NAN;
+        assert!(p.grammar(&g).unwrap_err().contains("alpha"));
+        p.sanitize();
+        assert!(p.grammar(&g).is_ok());
+    }
+
+    #[test]
+    fn json_sources_parse_as_json() {
+        let s = Source::File("presets.json:SmallTree".into());
+        assert_eq!(s.json_parts(), Some(("presets.json", Some("SmallTree"))));
+        assert_eq!(s.path(), Some("presets.json"));
+        assert_eq!(Source::File("a.lsys".into()).json_parts(), None);
+        let p = Params {
+            source: Source::File("t.json".into()),
+            text: r#"{"theta": 0.3, "alpha": 0.2, "decay": 0.9, "iters": 2, "str": "A", "dict": {"A": {"default": "BA"}}}"#.into(),
+            ..Params::default()
+        };
+        assert_eq!(p.parse().unwrap().iterations, 2);
+    }
+
+    #[test]
+    fn settings_json_round_trips_and_bad_values_are_repaired() {
+        let p = Params::of_scene(SceneId::A2);
+        let json = serde_json::to_string(&p).unwrap();
+        let back: Params = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, p);
+        let mut odd: Params = serde_json::from_str(
+            r#"{"scene": "zz", "radial_divisions": 0, "wind": {"damping": 7}}"#,
+        )
+        .unwrap();
+        odd.sanitize();
+        assert_eq!(odd.scene, None);
+        assert_eq!(odd.radial_divisions, 3);
+        assert_eq!(odd.wind.damping, 1.0);
+        assert!(odd.wind.sim_params().validate().is_ok());
+    }
+}

@@ -1,0 +1,169 @@
+//! Frame timing: wall time between frames (frame time, fps) and the UI
+//! thread's CPU time, both per frame (the thread's own CPU clock, so the
+//! software rasteriser's threads and waits for vsync are not counted).
+
+use std::collections::VecDeque;
+use std::time::Instant;
+
+/// The calling thread's CPU time, seconds (0 where the clock is missing).
+pub fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return 0.0;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Rolling frame statistics over the last `window` frames, and totals.
+pub struct FrameStats {
+    window: usize,
+    last_start: Option<(Instant, f64)>,
+    /// (wall seconds between frame starts, thread CPU seconds of the whole frame, CPU seconds in `ui`).
+    recent: VecDeque<(f64, f64, f64)>,
+    /// Frames counted.
+    pub frames: u64,
+    totals: (f64, f64, f64),
+    ui_start_cpu: f64,
+    pending_ui: f64,
+}
+
+/// A summary of frame timings.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// Frames in the summary.
+    pub frames: u64,
+    /// Mean wall time between frames, ms.
+    pub frame_ms: f64,
+    /// Frames per second (1000 / frame_ms).
+    pub fps: f64,
+    /// Mean UI-thread CPU time per frame (everything the thread did), ms.
+    pub thread_cpu_ms: f64,
+    /// Mean CPU time of the app's own per-frame code (input, wind, upload, draw calls, UI layout), ms.
+    pub ui_cpu_ms: f64,
+}
+
+impl FrameStats {
+    /// Statistics over the last `window` frames.
+    pub fn new(window: usize) -> FrameStats {
+        FrameStats {
+            window: window.max(1),
+            last_start: None,
+            recent: VecDeque::new(),
+            frames: 0,
+            totals: (0.0, 0.0, 0.0),
+            ui_start_cpu: 0.0,
+            pending_ui: 0.0,
+        }
+    }
+
+    /// Call first thing in a frame.
+    pub fn begin(&mut self) {
+        let now = (Instant::now(), thread_cpu_seconds());
+        if let Some((t, c)) = self.last_start {
+            let sample = (
+                now.0.duration_since(t).as_secs_f64(),
+                (now.1 - c).max(0.0),
+                self.pending_ui,
+            );
+            self.push(sample);
+        }
+        self.last_start = Some(now);
+        self.ui_start_cpu = now.1;
+    }
+
+    /// Call last thing in the app's frame code.
+    pub fn end(&mut self) {
+        self.pending_ui = (thread_cpu_seconds() - self.ui_start_cpu).max(0.0);
+    }
+
+    fn push(&mut self, s: (f64, f64, f64)) {
+        self.frames += 1;
+        self.totals.0 += s.0;
+        self.totals.1 += s.1;
+        self.totals.2 += s.2;
+        self.recent.push_back(s);
+        while self.recent.len() > self.window {
+            self.recent.pop_front();
+        }
+    }
+
+    /// Forgets everything (e.g. after the first frames, which compile shaders).
+    pub fn reset_totals(&mut self) {
+        self.frames = 0;
+        self.totals = (0.0, 0.0, 0.0);
+    }
+
+    /// The recent frames.
+    pub fn recent(&self) -> Summary {
+        let n = self.recent.len();
+        let sum = self
+            .recent
+            .iter()
+            .fold((0.0, 0.0, 0.0), |a, s| (a.0 + s.0, a.1 + s.1, a.2 + s.2));
+        summary(n as u64, sum)
+    }
+
+    /// All frames since the last reset.
+    pub fn total(&self) -> Summary {
+        summary(self.frames, self.totals)
+    }
+}
+
+fn summary(n: u64, sum: (f64, f64, f64)) -> Summary {
+    if n == 0 {
+        return Summary::default();
+    }
+    let k = 1e3 / n as f64;
+    let frame_ms = sum.0 * k;
+    Summary {
+        frames: n,
+        frame_ms,
+        fps: if frame_ms > 0.0 { 1e3 / frame_ms } else { 0.0 },
+        thread_cpu_ms: sum.1 * k,
+        ui_cpu_ms: sum.2 * k,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_thread_clock_counts_work_not_sleep() {
+        let c0 = thread_cpu_seconds();
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        let slept = thread_cpu_seconds() - c0;
+        let c1 = thread_cpu_seconds();
+        let mut x = 0u64;
+        let t = Instant::now();
+        while t.elapsed().as_millis() < 30 {
+            x = x.wrapping_add(std::hint::black_box(1));
+        }
+        let worked = thread_cpu_seconds() - c1;
+        assert!(x > 0);
+        assert!(c0 > 0.0);
+        assert!(worked > slept, "busy {worked} s vs asleep {slept} s");
+    }
+
+    #[test]
+    fn summaries_average_frames() {
+        let mut s = FrameStats::new(2);
+        for _ in 0..4 {
+            s.begin();
+            s.end();
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        assert_eq!(s.total().frames, 3);
+        assert_eq!(s.recent().frames, 2);
+        let t = s.total();
+        assert!(t.frame_ms >= 5.0 && t.fps > 0.0 && t.fps <= 200.0, "{t:?}");
+        assert!(t.ui_cpu_ms <= t.thread_cpu_ms + 1e-9);
+        s.reset_totals();
+        assert_eq!(s.total(), Summary::default());
+    }
+}
