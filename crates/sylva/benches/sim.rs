@@ -3,7 +3,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sylva::lsystem::{derive, Mode, RewriteOptions};
-use sylva::sim::{Sim, SimParams};
+use sylva::sim::{deform_into, Sim, SimParams};
 use sylva::turtle::{interpret, TurtleParams};
 use sylva::Skeleton;
 
@@ -41,5 +41,39 @@ fn step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, step);
+fn deform(c: &mut Criterion) {
+    let one = one_thread();
+    let g = sylva::preset::get("small-tree").unwrap();
+    let sk = tree(14);
+    // The mesh issue's large tree: L = 4, R = 8, leaves on.
+    let opts = sylva::mesh::MeshOptions {
+        radial_divisions: 8,
+        ..Default::default()
+    };
+    let mesh = sylva::mesh::build(&sk, g.alpha as f32, &opts).unwrap();
+    let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
+    sim.steps(100);
+    let pose = sim.pose();
+    let mut group = c.benchmark_group("sim/deform");
+    group.sample_size(20);
+    for (name, m) in [("bark", &mesh.bark), ("leaves", &mesh.leaves)] {
+        let (mut p, mut n) = (Vec::new(), Vec::new());
+        group.throughput(Throughput::Elements(m.vertex_count() as u64));
+        let id = format!("small-tree-14it-{name}-{}vertices", m.vertex_count());
+        group.bench_function(BenchmarkId::new("1-thread", &id), |b| {
+            b.iter(|| one.install(|| deform_into(m, &pose, &mut p, &mut n).unwrap()))
+        });
+        group.bench_function(BenchmarkId::new("all-threads", &id), |b| {
+            b.iter(|| deform_into(m, &pose, &mut p, &mut n).unwrap())
+        });
+    }
+    group.throughput(Throughput::Elements(sk.len() as u64));
+    group.bench_function("write-pose/small-tree-14it", |b| {
+        let mut pose = pose.clone();
+        b.iter(|| sim.write_pose(&mut pose))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, step, deform);
 criterion_main!(benches);

@@ -15,6 +15,7 @@
 //! seeded and explicit. No GPU, window, global state or printing here.
 
 pub mod curve;
+pub mod export;
 pub mod lsystem;
 pub mod mesh;
 pub mod preset;

@@ -1,0 +1,85 @@
+//! Export: the last stage of the data flow. A [`TreeMesh`] is written as
+//! glTF 2.0 binary ([`glb`]: meshes `bark` and `leaves` with materials and
+//! normals) or Wavefront OBJ + MTL ([`obj`]); both formats can be read back
+//! ([`read_glb`], [`read_obj`]) for `sylva check` and the tests.
+//!
+//! [`glb::Glb`] is a small GLB builder (buffer views, accessors with bounds,
+//! meshes, materials, nodes) that other exporters in this module reuse.
+
+pub mod animated;
+pub mod glb;
+mod glb_read;
+pub mod obj;
+
+pub use glb::{glb_bytes, write_glb};
+pub use glb_read::read_glb;
+pub use obj::{read_obj, write_mtl, write_obj};
+
+use crate::mesh::Mesh;
+
+/// Bark colour, sRGB 0x8B5A2B.
+pub const BARK_SRGB: u32 = 0x8B5A2B;
+/// Leaves colour, sRGB 0x3A5F0B.
+pub const LEAVES_SRGB: u32 = 0x3A5F0B;
+
+/// One sRGB channel in [0, 1] converted to linear light (IEC 61966-2-1).
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// The channels of a 0xRRGGBB colour in [0, 1], still sRGB.
+pub fn srgb_channels(rgb: u32) -> [f32; 3] {
+    [(rgb >> 16) & 255, (rgb >> 8) & 255, rgb & 255].map(|c| c as f32 / 255.0)
+}
+
+/// A mesh read back from a file, with its name there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedMesh {
+    /// The mesh's (or OBJ object's) name.
+    pub name: String,
+    /// Positions, normals when the file has them, and triangles.
+    pub mesh: Mesh,
+}
+
+/// Why a file could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    /// The writer failed.
+    #[error("writing failed: {0}")]
+    Io(#[from] std::io::Error),
+    /// The output would exceed the format's size limit.
+    #[error("{what} would be {size} bytes, over the format's limit of {limit}")]
+    TooLarge {
+        /// What is too large.
+        what: &'static str,
+        /// Its size.
+        size: u64,
+        /// The limit.
+        limit: u64,
+    },
+}
+
+/// Why a file could not be read back.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ReadError {
+    /// A GLB structure error (`at` says where: header, chunk, accessor N...).
+    #[error("invalid GLB ({at}): {message}")]
+    Glb {
+        /// Where in the file.
+        at: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// An OBJ line that cannot be read.
+    #[error("line {line}: {message}")]
+    Obj {
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
