@@ -5,6 +5,7 @@ mod commands;
 mod output;
 mod progress;
 mod source;
+mod view;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -29,6 +30,8 @@ enum Command {
     Simulate(commands::simulate::Args),
     /// Draw a scene (a1..d2) or any tree into a PNG, or its animation in the wind into a GIF/APNG.
     Render(commands::render::Args),
+    /// Open the interactive viewer: scenes, presets, a live grammar editor, the wind.
+    View(commands::view::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +42,7 @@ fn main() -> ExitCode {
         Command::Skeleton(a) => commands::skeleton::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Render(a) => commands::render::run(a),
+        Command::View(a) => commands::view::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

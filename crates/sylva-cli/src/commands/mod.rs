@@ -5,3 +5,4 @@ pub mod presets;
 pub mod render;
 pub mod simulate;
 pub mod skeleton;
+pub mod view;
