@@ -6,6 +6,7 @@
 //! [`glb::Glb`] is a small GLB builder (buffer views, accessors with bounds,
 //! meshes, materials, nodes) that other exporters in this module reuse.
 
+pub mod animated;
 pub mod glb;
 mod glb_read;
 pub mod obj;

@@ -1,0 +1,372 @@
+//! Animated glTF: a tree's meshes skinned to its skeleton, with the wind's
+//! motion as an animation clip. Reads a [`Skeleton`], its [`TreeMesh`] and a
+//! [`Sim`]; writes a binary glTF (`.glb`) for any viewer (Three.js's
+//! `AnimationMixer`, Blender, ...).
+//!
+//! Layout: a root node `tree` holds one joint node per skeleton node, in the
+//! skeleton's hierarchy. Joint `i` sits at the branch's rest `p0` (its local
+//! translation is `p0 - parent.p0`, constant) and turns by the node's rotation
+//! from rest relative to its parent: then its world transform is
+//! `x -> R_i x + p0_i(now)` and, with the inverse bind matrix
+//! `translate(-p0_i(rest))`, skinning gives exactly the model's
+//! [`crate::sim::Pose`]. The clip animates only these rotations, sampled
+//! every `1 / fps` seconds at the simulated time of the nearest step. The
+//! meshes `bark` and `leaves` (root nodes, as skinned meshes must be) carry
+//! `JOINTS_0`/`WEIGHTS_0` from the mesh's blend weights.
+
+use super::glb::{Glb, ARRAY_BUFFER};
+use super::{ExportError, BARK_SRGB, LEAVES_SRGB};
+use crate::mesh::{Mesh, TreeMesh};
+use crate::sim::{Sim, SimError};
+use crate::skeleton::Skeleton;
+use glam::{Mat4, Quat, Vec3};
+use serde_json::json;
+use std::io::Write;
+
+/// Most joints one skin may have (`JOINTS_0` holds unsigned shorts).
+pub const MAX_JOINTS: usize = 65_536;
+/// Most bytes of animation data (joints x frames x 16) one file may hold.
+pub const MAX_ANIMATION_BYTES: u64 = 1 << 30;
+/// Most seconds of animation.
+pub const MAX_SECONDS: f64 = 3600.0;
+
+/// How much of the wind to record, and how finely.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnimationOptions {
+    /// Length of the clip, seconds of simulated time.
+    pub seconds: f64,
+    /// Samples per second (at most one per simulation step).
+    pub fps: f64,
+}
+
+impl Default for AnimationOptions {
+    fn default() -> Self {
+        AnimationOptions {
+            seconds: 10.0,
+            fps: 30.0,
+        }
+    }
+}
+
+/// Why an animated glTF could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum AnimatedError {
+    /// An option out of range.
+    #[error("animation option {name} = {value}: {expected}")]
+    Option {
+        /// The option.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        expected: String,
+    },
+    /// More skeleton nodes than a skin's joints can address.
+    #[error("the skeleton has {joints} nodes, over the {limit} joints one glTF skin can address (use fewer iterations or --simplify)")]
+    TooManyJoints {
+        /// Nodes in the skeleton.
+        joints: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// The clip would be too large.
+    #[error("the animation would take {bytes} bytes ({joints} joints x {frames} frames), over the limit of {limit}")]
+    TooLarge {
+        /// Its size.
+        bytes: u64,
+        /// Joints.
+        joints: usize,
+        /// Frames.
+        frames: usize,
+        /// The limit.
+        limit: u64,
+    },
+    /// The mesh does not fit the skeleton.
+    #[error("{mesh} mesh: {what}")]
+    Mesh {
+        /// `bark` or `leaves`.
+        mesh: &'static str,
+        /// What is wrong.
+        what: String,
+    },
+    /// Nothing to export.
+    #[error("the tree has no skeleton node or no bark vertex to export")]
+    Empty,
+    /// The simulation's own error.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// Writing failed or the file would be too large.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+}
+
+/// A recorded clip: per frame its simulated time and every node's rotation
+/// from rest relative to its parent (by node id).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clip {
+    /// Simulated time of each frame, seconds, strictly increasing from 0.
+    pub times: Vec<f32>,
+    /// Steps taken before each frame.
+    pub steps: Vec<u64>,
+    /// `rotations[frame][node]`.
+    pub rotations: Vec<Vec<Quat>>,
+}
+
+impl AnimationOptions {
+    /// Checks the options against a step of `dt` seconds and returns the
+    /// number of frames (including the one at time 0).
+    pub fn frames(&self, dt: f64) -> Result<usize, AnimatedError> {
+        let bad = |name, value, expected: String| {
+            Err(AnimatedError::Option {
+                name,
+                value,
+                expected,
+            })
+        };
+        if !(self.seconds.is_finite() && self.seconds > 0.0 && self.seconds <= MAX_SECONDS) {
+            return bad(
+                "seconds",
+                self.seconds,
+                format!("a duration in (0, {MAX_SECONDS}]"),
+            );
+        }
+        let max_fps = 1.0 / dt;
+        if !(self.fps.is_finite() && self.fps >= 1.0 && self.fps <= max_fps * (1.0 + 1e-9)) {
+            return bad(
+                "fps",
+                self.fps,
+                format!("a rate in [1, {max_fps}] (at most one frame per step of {dt} s)"),
+            );
+        }
+        Ok((self.seconds * self.fps).round() as usize + 1)
+    }
+}
+
+/// Steps `sim` from where it is for `opts.seconds`, recording a frame every
+/// `1 / fps` seconds (the step nearest each frame time). Frame 0 is the
+/// current state.
+pub fn record(sim: &mut Sim, opts: &AnimationOptions) -> Result<Clip, AnimatedError> {
+    let dt = sim.params().dt;
+    let frames = opts.frames(dt)?;
+    check_size(sim.len(), frames)?;
+    let start_steps = sim.step_count();
+    let start_time = sim.time();
+    let mut clip = Clip {
+        times: Vec::with_capacity(frames),
+        steps: Vec::with_capacity(frames),
+        rotations: Vec::with_capacity(frames),
+    };
+    for k in 0..frames {
+        let target = ((k as f64 / opts.fps) / dt).round() as u64;
+        while sim.step_count() - start_steps < target {
+            sim.step();
+        }
+        clip.times.push((sim.time() - start_time) as f32);
+        clip.steps.push(sim.step_count() - start_steps);
+        clip.rotations.push(sim.local_rotations());
+    }
+    Ok(clip)
+}
+
+fn check_size(joints: usize, frames: usize) -> Result<(), AnimatedError> {
+    if joints > MAX_JOINTS {
+        return Err(AnimatedError::TooManyJoints {
+            joints,
+            limit: MAX_JOINTS,
+        });
+    }
+    let bytes = joints as u64 * frames as u64 * 16;
+    if bytes > MAX_ANIMATION_BYTES {
+        return Err(AnimatedError::TooLarge {
+            bytes,
+            joints,
+            frames,
+            limit: MAX_ANIMATION_BYTES,
+        });
+    }
+    Ok(())
+}
+
+/// `JOINTS_0`/`WEIGHTS_0` of one vertex as glTF wants them: distinct joints
+/// for non-zero weights, joint 0 for zero weights, weights summing to 1.
+fn skin_pair(
+    mesh: &'static str,
+    v: usize,
+    [j0, j1]: [u32; 2],
+    [w0, w1]: [f32; 2],
+    joints: usize,
+) -> Result<([u16; 4], [f32; 4]), AnimatedError> {
+    let bad = |what: String| AnimatedError::Mesh { mesh, what };
+    for j in [j0, j1] {
+        if j as usize >= joints {
+            return Err(bad(format!(
+                "vertex {v} follows node {j}, but the skeleton has {joints} nodes"
+            )));
+        }
+    }
+    if !(w0.is_finite() && w1.is_finite() && w0 >= 0.0 && w1 >= 0.0 && w0 + w1 > 0.0) {
+        return Err(bad(format!("vertex {v} has weights {w0}, {w1}")));
+    }
+    Ok(if j0 == j1 || w1 == 0.0 {
+        ([j0 as u16, 0, 0, 0], [1.0, 0.0, 0.0, 0.0])
+    } else if w0 == 0.0 {
+        ([j1 as u16, 0, 0, 0], [1.0, 0.0, 0.0, 0.0])
+    } else {
+        let a = w0 / (w0 + w1);
+        ([j0 as u16, j1 as u16, 0, 0], [a, 1.0 - a, 0.0, 0.0])
+    })
+}
+
+/// Adds one skinned mesh (left out when empty) and its node; returns the node.
+fn skinned_mesh(
+    g: &mut Glb,
+    name: &'static str,
+    mesh: &Mesh,
+    srgb: u32,
+    double_sided: bool,
+    joints: usize,
+) -> Result<Option<usize>, AnimatedError> {
+    let n = mesh.vertex_count();
+    if n == 0 || mesh.indices.is_empty() {
+        return Ok(None);
+    }
+    let bad = |what: String| AnimatedError::Mesh { mesh: name, what };
+    for (what, len) in [
+        ("normals", mesh.normals.len()),
+        ("joints", mesh.joints.len()),
+        ("weights", mesh.weights.len()),
+    ] {
+        if len != n {
+            return Err(bad(format!("{len} {what} for {n} vertices")));
+        }
+    }
+    if let Some(&i) = mesh.indices.iter().find(|&&i| i as usize >= n) {
+        return Err(bad(format!("index {i} past the last vertex ({n})")));
+    }
+    let mut js = Vec::with_capacity(n);
+    let mut ws = Vec::with_capacity(n);
+    for v in 0..n {
+        let (j, w) = skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)?;
+        js.push(j);
+        ws.push(w);
+    }
+    let material = g.material(name, srgb, double_sided);
+    let mut attributes = g.mesh_attributes(mesh);
+    attributes.insert("JOINTS_0".into(), json!(g.u16x4(&js)));
+    attributes.insert(
+        "WEIGHTS_0".into(),
+        json!(g.floats(&ws, "VEC4", Some(ARRAY_BUFFER), false)),
+    );
+    let indices = g.indices(&mesh.indices);
+    let m = g.mesh(name, attributes, indices, material);
+    // Skinned meshes are scene roots without a transform of their own.
+    let node = g.node(json!({ "name": name, "mesh": m, "skin": 0 }));
+    Ok(Some(node))
+}
+
+/// The animated binary glTF of `skeleton` dressed in `tree`, moving as `clip`.
+pub fn glb(skeleton: &Skeleton, tree: &TreeMesh, clip: &Clip) -> Result<Vec<u8>, AnimatedError> {
+    let n = skeleton.len();
+    if n == 0 || tree.bark.vertex_count() == 0 {
+        return Err(AnimatedError::Empty);
+    }
+    check_size(n, clip.times.len())?;
+    if clip.times.is_empty()
+        || clip.rotations.len() != clip.times.len()
+        || clip.rotations.iter().any(|r| r.len() != n)
+    {
+        return Err(AnimatedError::Option {
+            name: "clip",
+            value: clip.times.len() as f64,
+            expected: format!("at least one frame, each with {n} rotations"),
+        });
+    }
+    let mut g = Glb::new();
+    // Node 0 is the tree; joint i is node 1 + i.
+    let joint = |i: usize| i + 1;
+    let roots: Vec<usize> = skeleton.roots().map(|r| joint(r.index())).collect();
+    let tree_node = g.node(json!({ "name": "tree", "children": roots }));
+    g.root(tree_node);
+    for (i, node) in skeleton.nodes.iter().enumerate() {
+        let rest_parent = node.parent.map_or(Vec3::ZERO, |p| skeleton.node(p).p0);
+        let mut j = json!({ "name": format!("node_{i}") });
+        let t = node.p0 - rest_parent;
+        if t != Vec3::ZERO {
+            j["translation"] = json!(t.to_array());
+        }
+        if !node.children.is_empty() {
+            j["children"] = json!(node
+                .children
+                .iter()
+                .map(|c| joint(c.index()))
+                .collect::<Vec<_>>());
+        }
+        let id = g.node(j);
+        debug_assert_eq!(id, joint(i));
+    }
+    for (name, mesh, srgb, double_sided) in [
+        ("bark", &tree.bark, BARK_SRGB, false),
+        ("leaves", &tree.leaves, LEAVES_SRGB, true),
+    ] {
+        if let Some(node) = skinned_mesh(&mut g, name, mesh, srgb, double_sided, n)? {
+            g.root(node);
+        }
+    }
+    // Skin: inverse bind matrices translate(-p0(rest)).
+    let ibm: Vec<Mat4> = skeleton
+        .nodes
+        .iter()
+        .map(|node| Mat4::from_translation(-node.p0))
+        .collect();
+    let ibm = g.mat4s(&ibm);
+    g.set(
+        "skins",
+        json!([{
+            "name": "skeleton",
+            "inverseBindMatrices": ibm,
+            "joints": (0..n).map(joint).collect::<Vec<_>>(),
+            "skeleton": tree_node,
+        }]),
+    );
+    // Animation: shared times, one rotation track per joint (sign-continuous,
+    // so interpolation takes the short way).
+    let times: Vec<[f32; 1]> = clip.times.iter().map(|&t| [t]).collect();
+    let input = g.floats(&times, "SCALAR", None, true);
+    let mut samplers = Vec::with_capacity(n);
+    let mut channels = Vec::with_capacity(n);
+    let mut track = Vec::with_capacity(clip.times.len());
+    for j in 0..n {
+        track.clear();
+        let mut prev = Quat::IDENTITY;
+        for rot in &clip.rotations {
+            let mut q = rot[j].normalize();
+            if q.dot(prev) < 0.0 {
+                q = -q;
+            }
+            prev = q;
+            track.push(q.to_array());
+        }
+        let output = g.floats(&track, "VEC4", None, false);
+        samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
+        channels.push(json!({ "sampler": j, "target": { "node": joint(j), "path": "rotation" } }));
+    }
+    g.set(
+        "animations",
+        json!([{ "name": "wind", "samplers": samplers, "channels": channels }]),
+    );
+    Ok(g.finish()?)
+}
+
+/// Records `opts.seconds` of `sim` and writes the animated GLB to `w`.
+pub fn write_animated_glb(
+    skeleton: &Skeleton,
+    tree: &TreeMesh,
+    sim: &mut Sim,
+    opts: &AnimationOptions,
+    w: &mut dyn Write,
+) -> Result<Clip, AnimatedError> {
+    let clip = record(sim, opts)?;
+    let bytes = glb(skeleton, tree, &clip)?;
+    w.write_all(&bytes).map_err(ExportError::from)?;
+    Ok(clip)
+}
