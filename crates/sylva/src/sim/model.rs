@@ -24,7 +24,7 @@
 
 use super::Pose;
 use crate::skeleton::{NodeId, Skeleton};
-use glam::{DQuat, DVec3, Quat, Vec3};
+use glam::{DMat3, DQuat, DVec3, Quat, Vec3};
 use rayon::prelude::*;
 
 /// The assignment's wind at simulated time `t`: `(u(t), v(t))`, the x and z
@@ -185,6 +185,8 @@ struct Fixed {
     dir0: DVec3,
     /// Rest length.
     len: f64,
+    /// `1 / len` (0 for a zero-length branch).
+    inv_len: f64,
     /// `1 / sqrt(mass)` (0 for a massless branch: no wind load).
     inv_sqrt_mass: f64,
     /// Subtree mass: `a1` plus the children's masses.
@@ -234,11 +236,13 @@ struct StepConsts {
 /// (a root: identity and zero).
 #[inline(always)]
 fn step_node(f: &Fixed, k: &StepConsts, rp: DQuat, pp1: DVec3, d: &mut Dynamic) {
+    // The parent's rotation as a matrix: three products with it below.
+    let m = DMat3::from_quat(rp);
     // 1. Carry.
     let p0 = if f.offset == DVec3::ZERO {
         pp1
     } else {
-        pp1 + rp * f.offset
+        pp1 + m * f.offset
     };
     if f.len == 0.0 {
         d.world = rp * d.local;
@@ -253,14 +257,17 @@ fn step_node(f: &Fixed, k: &StepConsts, rp: DQuat, pp1: DVec3, d: &mut Dynamic) 
     vel.y -= f.mass * k.gravity_dt;
     // 3. Projection, done in the parent's frame (the same rotation, conjugated):
     // the tip goes to p0 + len * dir(q), the branch turns by the shortest arc.
-    let q = dl + rp.inverse() * (vel * k.dt);
+    let v = vel * k.dt;
+    let q = dl + DVec3::new(m.x_axis.dot(v), m.y_axis.dot(v), m.z_axis.dot(v));
     let q_len2 = q.length_squared();
     let (local, dl2) = if q_len2 > 0.0 && q_len2.is_finite() {
         let q_len = q_len2.sqrt();
-        let w = f.len * q_len + dl.dot(q);
-        let turn = if w > 1e-12 * f.len * q_len {
+        let lq = f.len * q_len;
+        let w = lq + dl.dot(q);
+        let turn = if w > 1e-12 * lq {
+            // |(dl x q, w)|^2 = 2 |dl| |q| w exactly.
             let c = dl.cross(q);
-            DQuat::from_xyzw(c.x, c.y, c.z, w).normalize()
+            DQuat::from_xyzw(c.x, c.y, c.z, w) * (1.0 / (2.0 * lq * w).sqrt())
         } else {
             rotation_between(dl, q) // (nearly) opposite
         };
@@ -270,12 +277,13 @@ fn step_node(f: &Fixed, k: &StepConsts, rp: DQuat, pp1: DVec3, d: &mut Dynamic) 
     };
     let mut vl = (dl2 - dl) * k.inv_dt;
     // 4. Restitution towards the rest direction (dir0 in the parent's frame).
-    let cur = dl2 * (1.0 / f.len);
-    let s = cur.cross(f.dir0).length();
+    let cur = dl2 * f.inv_len;
+    let s2 = cur.cross(f.dir0).length_squared();
     let c = cur.dot(f.dir0);
-    if s > 1e-12 || c < 0.0 {
+    if s2 > 1e-24 || c < 0.0 {
+        let s = s2.sqrt();
         let phi = angle_of(s, c);
-        let towards = if s > 1e-12 {
+        let towards = if s2 > 1e-24 {
             (f.dir0 - cur * c) * (1.0 / s)
         } else {
             cur.any_orthonormal_vector()
@@ -283,27 +291,29 @@ fn step_node(f: &Fixed, k: &StepConsts, rp: DQuat, pp1: DVec3, d: &mut Dynamic) 
         vl += towards * (k.stiffness * f.a0 * phi * phi);
     }
     // 5. Damping; back to world.
-    d.vel = rp * (vl * k.damping);
+    d.vel = m * (vl * k.damping);
     d.local = local;
     d.world = rp * local;
-    d.p1 = p0 + rp * dl2;
+    d.p1 = p0 + m * dl2;
 }
 
 /// The angle in `[0, pi]` whose sine and cosine are proportional to `s >= 0`
 /// and `c`: `atan2(s, c)` to about 1e-12 radians, without a libm call (a
-/// quarter of a step's time otherwise). Range reduction to `|x| <= tan(pi/12)`,
-/// then the odd series of `atan` up to `x^17`.
+/// quarter of a step's time otherwise). Range reduction to `|x| <= tan(pi/12)`
+/// (one division), then the odd series of `atan` up to `x^17`.
 #[inline(always)]
 pub fn angle_of(s: f64, c: f64) -> f64 {
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI};
     const TAN_PI_12: f64 = 0.267_949_192_431_122_7;
     const SQRT_3: f64 = 1.732_050_807_568_877_2;
+    /// atan(num / den) for 0 <= num <= den, den > 0.
     #[inline(always)]
-    fn atan01(t: f64) -> f64 {
-        let (base, x) = if t > TAN_PI_12 {
-            (FRAC_PI_6, (SQRT_3 * t - 1.0) / (SQRT_3 + t))
+    fn atan_ratio(num: f64, den: f64) -> f64 {
+        let (base, x) = if num > TAN_PI_12 * den {
+            // atan(t) = pi/6 + atan((sqrt3 t - 1) / (sqrt3 + t)).
+            (FRAC_PI_6, (SQRT_3 * num - den) / (SQRT_3 * den + num))
         } else {
-            (0.0, t)
+            (0.0, num / den)
         };
         let z = x * x;
         let series = 1.0
@@ -321,9 +331,9 @@ pub fn angle_of(s: f64, c: f64) -> f64 {
         return 0.0; // NaN, or both zero
     }
     let a = if s <= ac {
-        atan01(s / ac)
+        atan_ratio(s, ac)
     } else {
-        FRAC_PI_2 - atan01(ac / s)
+        FRAC_PI_2 - atan_ratio(ac, s)
     };
     if c < 0.0 {
         PI - a
@@ -452,6 +462,7 @@ impl Sim {
                 parent,
                 dir0: if len > 0.0 { axis / len } else { DVec3::ZERO },
                 len,
+                inv_len: if len > 0.0 { 1.0 / len } else { 0.0 },
                 inv_sqrt_mass: if m > 0.0 { 1.0 / m.sqrt() } else { 0.0 },
                 mass: m,
                 a0: node.a0 as f64,
