@@ -315,14 +315,14 @@ pub fn angle_of(s: f64, c: f64) -> f64 {
         } else {
             (0.0, num / den)
         };
+        // The series in z = x^2 by Estrin's scheme (short dependency chains).
         let z = x * x;
-        let series = 1.0
-            + z * (-1.0 / 3.0
-                + z * (1.0 / 5.0
-                    + z * (-1.0 / 7.0
-                        + z * (1.0 / 9.0
-                            + z * (-1.0 / 11.0
-                                + z * (1.0 / 13.0 + z * (-1.0 / 15.0 + z * (1.0 / 17.0))))))));
+        let z2 = z * z;
+        let z4 = z2 * z2;
+        let series = (1.0 - z * (1.0 / 3.0))
+            + z2 * (1.0 / 5.0 - z * (1.0 / 7.0))
+            + z4 * ((1.0 / 9.0 - z * (1.0 / 11.0)) + z2 * (1.0 / 13.0 - z * (1.0 / 15.0)))
+            + z4 * z4 * (1.0 / 17.0);
         base + x * series
     }
     let s = s.abs();
