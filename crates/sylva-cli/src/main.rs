@@ -26,6 +26,10 @@ enum Command {
     Grammar(commands::grammar::Args),
     /// Build a tree's skeleton, print its numbers, optionally write it as JSON.
     Skeleton(commands::skeleton::Args),
+    /// Grow a tree and write its meshes (bark, leaves) as .glb or .obj, with counts and timings.
+    Generate(commands::generate::Args),
+    /// Read a .glb or .obj back and report the mesh checks of each mesh.
+    Check(commands::check::Args),
     /// Run the wind-and-gravity model headless and print per-second stability figures.
     Simulate(commands::simulate::Args),
     /// Draw a scene (a1..d2) or any tree into a PNG, or its animation in the wind into a GIF/APNG.
@@ -40,6 +44,8 @@ fn main() -> ExitCode {
         Command::Presets(a) => commands::presets::run(a),
         Command::Grammar(a) => commands::grammar::run(a),
         Command::Skeleton(a) => commands::skeleton::run(a),
+        Command::Generate(a) => commands::generate::run(a),
+        Command::Check(a) => commands::check::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Render(a) => commands::render::run(a),
         Command::View(a) => commands::view::run(a),

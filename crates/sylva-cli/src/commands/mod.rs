@@ -1,5 +1,7 @@
 //! One module per subcommand.
 
+pub mod check;
+pub mod generate;
 pub mod grammar;
 pub mod presets;
 pub mod render;

@@ -24,6 +24,24 @@ pub(crate) const UNSIGNED_INT: u32 = 5125;
 /// glTF component type `UNSIGNED_SHORT`.
 pub(crate) const UNSIGNED_SHORT: u32 = 5123;
 
+/// A value written as 4 little-endian bytes.
+pub(crate) trait Word: Copy {
+    /// Its bytes.
+    fn le_bytes(self) -> [u8; 4];
+}
+impl Word for f32 {
+    #[inline]
+    fn le_bytes(self) -> [u8; 4] {
+        self.to_le_bytes()
+    }
+}
+impl Word for u32 {
+    #[inline]
+    fn le_bytes(self) -> [u8; 4] {
+        self.to_le_bytes()
+    }
+}
+
 /// A GLB under construction: one binary buffer and the JSON arrays that
 /// index into it. Methods return the index of what they add.
 #[derive(Default)]
@@ -55,7 +73,26 @@ impl Glb {
             self.bin.push(0);
         }
         let offset = self.bin.len();
+        let bytes = bytes.into_iter();
+        self.bin.reserve(bytes.size_hint().0);
         self.bin.extend(bytes);
+        self.finish_view(offset, target)
+    }
+
+    /// Appends `values` (each as 4 little-endian bytes) as a buffer view.
+    pub(crate) fn view_words(&mut self, values: &[impl Word], target: Option<u32>) -> usize {
+        while self.bin.len() % 4 != 0 {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        self.bin.reserve(4 * values.len());
+        for v in values {
+            self.bin.extend_from_slice(&v.le_bytes());
+        }
+        self.finish_view(offset, target)
+    }
+
+    fn finish_view(&mut self, offset: usize, target: Option<u32>) -> usize {
         let mut v =
             json!({ "buffer": 0, "byteOffset": offset, "byteLength": self.bin.len() - offset });
         if let Some(t) = target {
@@ -107,7 +144,7 @@ impl Glb {
             }
             (lo.to_vec(), hi.to_vec())
         });
-        let view = self.view(data.iter().flatten().flat_map(|f| f.to_le_bytes()), target);
+        let view = self.view_words(data.as_flattened(), target);
         self.accessor(view, FLOAT, data.len(), ty, bounds)
     }
 
@@ -140,10 +177,7 @@ impl Glb {
 
     /// Triangle indices (`UNSIGNED_INT`).
     pub(crate) fn indices(&mut self, data: &[u32]) -> usize {
-        let view = self.view(
-            data.iter().flat_map(|i| i.to_le_bytes()),
-            Some(ELEMENT_ARRAY_BUFFER),
-        );
+        let view = self.view_words(data, Some(ELEMENT_ARRAY_BUFFER));
         self.accessor(view, UNSIGNED_INT, data.len(), "SCALAR", None)
     }
 
@@ -215,30 +249,47 @@ impl Glb {
     }
 
     /// The finished GLB file.
-    pub(crate) fn finish(mut self) -> Result<Vec<u8>, ExportError> {
+    pub(crate) fn finish(self) -> Result<Vec<u8>, ExportError> {
+        let (mut head, bin) = self.into_parts()?;
+        head.reserve_exact(bin.len());
+        head.extend_from_slice(&bin);
+        Ok(head)
+    }
+
+    /// Writes the finished GLB file to `w` without copying the binary buffer.
+    pub(crate) fn write_to(self, w: &mut dyn Write) -> Result<(), ExportError> {
+        let (head, bin) = self.into_parts()?;
+        w.write_all(&head)?;
+        w.write_all(&bin)?;
+        Ok(())
+    }
+
+    /// The file up to the BIN chunk's data (header, JSON chunk, BIN chunk
+    /// header), and that data.
+    fn into_parts(mut self) -> Result<(Vec<u8>, Vec<u8>), ExportError> {
         while self.bin.len() % 4 != 0 {
             self.bin.push(0);
         }
         let mut doc = json!({
             "asset": { "version": "2.0", "generator": concat!("sylva ", env!("CARGO_PKG_VERSION")) },
             "scene": 0,
-            "scenes": [{ "nodes": self.scene_nodes }],
-            "nodes": self.nodes,
+            "scenes": [{}],
         });
+        if !self.scene_nodes.is_empty() {
+            doc["scenes"][0]["nodes"] = json!(self.scene_nodes);
+        }
         let put = |doc: &mut Value, key: &str, v: Vec<Value>| {
             if !v.is_empty() {
                 doc[key] = Value::Array(v);
             }
         };
+        put(&mut doc, "nodes", self.nodes);
         put(&mut doc, "meshes", self.meshes);
         put(&mut doc, "materials", self.materials);
         put(&mut doc, "accessors", self.accessors);
         put(&mut doc, "bufferViews", self.buffer_views);
         if !self.bin.is_empty() {
             doc["buffers"] = json!([{ "byteLength": self.bin.len() }]);
-        }
-        if doc["nodes"].as_array().is_some_and(|n| n.is_empty()) {
-            doc.as_object_mut().unwrap().remove("nodes");
         }
         for (k, v) in self.extra {
             doc[k] = v;
@@ -260,25 +311,28 @@ impl Glb {
                 limit: u32::MAX as u64,
             });
         }
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(text.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&text);
+        let mut head = Vec::with_capacity(28 + text.len());
+        head.extend_from_slice(b"glTF");
+        head.extend_from_slice(&2u32.to_le_bytes());
+        head.extend_from_slice(&(total as u32).to_le_bytes());
+        head.extend_from_slice(&(text.len() as u32).to_le_bytes());
+        head.extend_from_slice(b"JSON");
+        head.extend_from_slice(&text);
         if !self.bin.is_empty() {
-            out.extend_from_slice(&(self.bin.len() as u32).to_le_bytes());
-            out.extend_from_slice(b"BIN\0");
-            out.extend_from_slice(&self.bin);
+            head.extend_from_slice(&(self.bin.len() as u32).to_le_bytes());
+            head.extend_from_slice(b"BIN\0");
         }
-        Ok(out)
+        Ok((head, self.bin))
     }
 }
 
 /// The static tree as a GLB file: meshes `bark` and `leaves` (each left
 /// out when empty), one node each, with their materials.
 pub fn glb_bytes(tree: &TreeMesh) -> Result<Vec<u8>, ExportError> {
+    static_glb(tree).finish()
+}
+
+fn static_glb(tree: &TreeMesh) -> Glb {
     let mut g = Glb::new();
     for (name, mesh, colour, double_sided) in [
         ("bark", &tree.bark, BARK_SRGB, false),
@@ -294,13 +348,12 @@ pub fn glb_bytes(tree: &TreeMesh) -> Result<Vec<u8>, ExportError> {
         let n = g.node(json!({ "name": name, "mesh": m }));
         g.root(n);
     }
-    g.finish()
+    g
 }
 
 /// Writes the static tree as GLB to `w`.
 pub fn write_glb(tree: &TreeMesh, w: &mut dyn Write) -> Result<(), ExportError> {
-    w.write_all(&glb_bytes(tree)?)?;
-    Ok(())
+    static_glb(tree).write_to(w)
 }
 
 #[cfg(test)]

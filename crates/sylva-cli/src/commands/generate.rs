@@ -1,0 +1,204 @@
+//! `sylva generate`: grammar -> skeleton -> meshes -> a .glb or .obj file,
+//! with the counts and the time of each stage.
+
+use crate::output::write_atomic;
+use crate::source::TreeArgs;
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use sylva::mesh::{self, Counts, MeshOptions, Model};
+
+/// The mesh model's options on the command line (shared by the commands that build meshes).
+#[derive(clap::Args, Clone, Debug)]
+pub struct MeshArgs {
+    /// Bark model: `hermite` (continuous, triangle leaves) or `rough` (cylinders, square leaves).
+    #[arg(long, default_value = "hermite", value_parser = parse_model)]
+    pub model: Model,
+    /// Hermite samples per branch (rings at t = 0, 1/L, ..., 1).
+    #[arg(long, default_value_t = 4, value_name = "L")]
+    pub length_divisions: u32,
+    /// Points per ring.
+    #[arg(long, default_value_t = 5, value_name = "R")]
+    pub radial_divisions: u32,
+    /// Branches thinner than alpha * CUTOFF at their start carry leaves.
+    #[arg(long, default_value_t = 0.1, value_name = "CUTOFF")]
+    pub leaves_cutoff: f32,
+    /// Leaves per leafy branch.
+    #[arg(long, default_value_t = 10, value_name = "N")]
+    pub leaves_density: u32,
+    /// Refuse meshes with more vertices than this (bark and leaves together).
+    #[arg(long, default_value_t = mesh::options::DEFAULT_MAX_VERTICES)]
+    pub max_vertices: u64,
+}
+
+fn parse_model(s: &str) -> Result<Model, String> {
+    s.parse::<Model>().map_err(|e| e.to_string())
+}
+
+impl MeshArgs {
+    /// The library's options, with the leaves' seed.
+    pub fn options(&self, seed: u64) -> MeshOptions {
+        MeshOptions {
+            model: self.model,
+            length_divisions: self.length_divisions,
+            radial_divisions: self.radial_divisions,
+            leaves_cutoff: self.leaves_cutoff,
+            leaves_density: self.leaves_density,
+            seed,
+            max_vertices: self.max_vertices,
+        }
+    }
+}
+
+/// Arguments of `sylva generate`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub tree: TreeArgs,
+    /// Merge straight runs before meshing; the optional value is the angle threshold in radians.
+    #[arg(long, num_args = 0..=1, default_missing_value = "1e-4", value_name = "THRESHOLD")]
+    pub simplify: Option<f32>,
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+    #[command(flatten)]
+    pub animate: super::simulate::AnimateArgs,
+    /// Output file: `.glb` (glTF 2.0 binary) or `.obj` (with a `.mtl` beside it).
+    #[arg(long, short = 'o')]
+    pub output: PathBuf,
+}
+
+/// The output formats, chosen by extension.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Format {
+    /// glTF 2.0 binary.
+    Glb,
+    /// Wavefront OBJ + MTL.
+    Obj,
+}
+
+/// The format of `path` from its extension (case-insensitive).
+pub fn format_of(path: &Path) -> Result<Format> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("glb") => Ok(Format::Glb),
+        Some("obj") => Ok(Format::Obj),
+        Some(e) => bail!(
+            "{}: unknown output extension `.{e}` (use .glb or .obj)",
+            path.display()
+        ),
+        None => bail!(
+            "{}: no extension to choose the format by (use .glb or .obj)",
+            path.display()
+        ),
+    }
+}
+
+fn ms(d: Duration) -> String {
+    format!("{:.1} ms", d.as_secs_f64() * 1e3)
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<()> {
+    let format = format_of(&a.output)?;
+    a.animate.options(format == Format::Glb)?;
+    if let Some(t) = a.simplify {
+        if !(t.is_finite() && t >= 0.0) {
+            bail!("--simplify {t}: the threshold must be a finite angle >= 0 (radians)");
+        }
+    }
+    let opts = a.mesh.options(a.tree.seed);
+    opts.validate()
+        .map_err(|e| anyhow::anyhow!("--{}", e.to_string().replace('_', "-")))?;
+
+    let grown = a.tree.grow()?;
+    let t = Instant::now();
+    let mut sk = grown.skeleton()?;
+    let turtle_time = t.elapsed();
+    let before = sk.len();
+    let simplify_time = a.simplify.map(|th| {
+        let t = Instant::now();
+        sk = sk.simplified(th);
+        t.elapsed()
+    });
+    a.animate.check_skeleton(sk.len())?;
+    let alpha = grown.grammar.alpha as f32;
+    let counts = Counts::of(&sk, alpha, &opts);
+    let t = Instant::now();
+    let tree = mesh::build(&sk, alpha, &opts)
+        .map_err(|e| anyhow::anyhow!(e.to_string().replace("max_vertices", "--max-vertices")))
+        .context("building the meshes")?;
+    let mesh_time = t.elapsed();
+    debug_assert_eq!(tree.bark.vertex_count() as u64, counts.bark_vertices);
+
+    let t = Instant::now();
+    let mut written = vec![a.output.clone()];
+    let mut animated = None;
+    match format {
+        Format::Glb if a.animate.animate.is_some() => {
+            animated = Some(a.animate.write(&a.output, &sk, &tree)?)
+        }
+        Format::Glb => write_atomic(&a.output, |w| Ok(sylva::export::write_glb(&tree, w)?))?,
+        Format::Obj => {
+            let mtl = a.output.with_extension("mtl");
+            let mtl_name = mtl
+                .file_name()
+                .context("no MTL file name")?
+                .to_string_lossy()
+                .into_owned();
+            write_atomic(&mtl, |w| Ok(sylva::export::write_mtl(w)?))?;
+            write_atomic(&a.output, |w| {
+                Ok(sylva::export::write_obj(&tree, &mtl_name, w)?)
+            })?;
+            written.push(mtl);
+        }
+    }
+    let write_time = t.elapsed();
+
+    println!(
+        "grammar:  {} ({} iterations, {} symbols)",
+        grown.grammar.name,
+        grown.iterations,
+        grown.symbols.len()
+    );
+    match a.simplify {
+        Some(_) => println!("nodes:    {} ({before} before simplification)", sk.len()),
+        None => println!("nodes:    {}", sk.len()),
+    }
+    let model = match opts.model {
+        Model::Hermite => format!(
+            "hermite, L {}, R {}",
+            opts.length_divisions, opts.radial_divisions
+        ),
+        Model::Rough => format!("rough, R {}", opts.radial_divisions),
+    };
+    println!(
+        "bark:     {} vertices, {} triangles ({model})",
+        tree.bark.vertex_count(),
+        tree.bark.triangle_count()
+    );
+    println!(
+        "leaves:   {} vertices, {} triangles ({} leafy branches x {})",
+        tree.leaves.vertex_count(),
+        tree.leaves.triangle_count(),
+        counts.leafy_branches,
+        opts.leaves_density
+    );
+    println!(
+        "time:     rewrite {}, turtle {}, simplify {}, mesh {}, write {}",
+        ms(grown.rewrite_time),
+        ms(turtle_time),
+        simplify_time.map_or("-".into(), ms),
+        ms(mesh_time),
+        ms(write_time)
+    );
+    if let Some(line) = animated {
+        println!("animated: {line}");
+    }
+    for p in written {
+        let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
+        println!("wrote     {} ({size} bytes)", p.display());
+    }
+    Ok(())
+}
