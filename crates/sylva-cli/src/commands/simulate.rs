@@ -7,9 +7,12 @@ use crate::progress::Progress;
 use crate::source::TreeArgs;
 use anyhow::{bail, Context, Result};
 use glam::DVec3;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
+use sylva::export::animated::{self, AnimationOptions};
+use sylva::mesh::TreeMesh;
 use sylva::sim::{Sim, SimParams};
+use sylva::Skeleton;
 
 /// The model's options, shared by the commands that animate a tree.
 #[derive(clap::Args, Clone, Debug)]
@@ -47,6 +50,86 @@ impl WindArgs {
         };
         p.validate().context("invalid wind/gravity option")?;
         Ok(p)
+    }
+}
+
+/// The animated export's options of `sylva generate`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct AnimateArgs {
+    /// Write a skinned .glb animated by this many seconds of simulated wind.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub animate: Option<f64>,
+    /// Frames per second of the animation (at most one per step).
+    #[arg(
+        long,
+        default_value_t = 30.0,
+        requires = "animate",
+        allow_negative_numbers = true
+    )]
+    pub fps: f64,
+    #[command(flatten)]
+    pub wind: WindArgs,
+}
+
+impl AnimateArgs {
+    /// The checked options, `None` when not animating; `glb` says whether
+    /// the output is a .glb (the only format that animates).
+    pub fn options(&self, glb: bool) -> Result<Option<(SimParams, AnimationOptions)>> {
+        let Some(seconds) = self.animate else {
+            return Ok(None);
+        };
+        if !glb {
+            bail!("--animate needs a .glb output (OBJ has no animation)");
+        }
+        let params = self.wind.params()?;
+        let opts = AnimationOptions {
+            seconds,
+            fps: self.fps,
+        };
+        if let Err(e) = opts.frames(params.dt) {
+            match e {
+                animated::AnimatedError::Option {
+                    name,
+                    value,
+                    expected,
+                } => {
+                    let flag = if name == "seconds" { "animate" } else { name };
+                    bail!("--{flag} {value}: must be {expected}")
+                }
+                e => return Err(e.into()),
+            }
+        }
+        Ok(Some((params, opts)))
+    }
+
+    /// Checks the joint and size limits for a skeleton of `nodes` nodes
+    /// before any mesh is built.
+    pub fn check_skeleton(&self, nodes: usize) -> Result<()> {
+        if let Some(seconds) = self.animate {
+            let frames = (seconds * self.fps).round() as usize + 1;
+            animated::check_limits(nodes, frames)?;
+        }
+        Ok(())
+    }
+
+    /// Simulates and writes the animated .glb of `skeleton` dressed in
+    /// `tree` to `path`; returns a line describing the clip.
+    pub fn write(&self, path: &Path, skeleton: &Skeleton, tree: &TreeMesh) -> Result<String> {
+        let (params, opts) = self.options(true)?.context("not animating")?;
+        let mut sim = Sim::new(skeleton, params).context("setting up the simulation")?;
+        let t = Instant::now();
+        let clip = animated::record(&mut sim, &opts)?;
+        let sim_time = t.elapsed();
+        let bytes = animated::glb(skeleton, tree, &clip)?;
+        write_atomic(path, |w| Ok(w.write_all(&bytes)?))?;
+        Ok(format!(
+            "{} joints, {} frames over {:.3} s of wind ({} steps, {:.1} ms simulated)",
+            skeleton.len(),
+            clip.times.len(),
+            clip.times.last().copied().unwrap_or(0.0),
+            sim.step_count(),
+            sim_time.as_secs_f64() * 1e3
+        ))
     }
 }
 
@@ -284,5 +367,62 @@ mod tests {
         }
         let e = run(args(&["tiny-tree", "--damping", "2"])).unwrap_err();
         assert!(format!("{e:#}").contains("damping"), "{e:#}");
+    }
+
+    #[derive(Parser)]
+    struct AnimateCli {
+        #[command(flatten)]
+        args: AnimateArgs,
+    }
+
+    fn animate(line: &[&str]) -> AnimateArgs {
+        AnimateCli::try_parse_from(std::iter::once("generate").chain(line.iter().copied()))
+            .unwrap()
+            .args
+    }
+
+    #[test]
+    fn animate_options_are_checked_by_flag() {
+        assert!(animate(&[]).options(true).unwrap().is_none());
+        let (p, o) = animate(&["--animate", "2", "--fps", "24"])
+            .options(true)
+            .unwrap()
+            .unwrap();
+        assert_eq!((p.dt, o.seconds, o.fps), (0.01, 2.0, 24.0));
+        for (line, flag) in [
+            (&["--animate", "-1"][..], "--animate"),
+            (&["--animate", "1", "--fps", "500"], "--fps"),
+            (&["--animate", "1", "--dt", "0"], "dt"),
+        ] {
+            let e = animate(line).options(true).unwrap_err();
+            assert!(format!("{e:#}").contains(flag), "{e:#}");
+        }
+        assert!(animate(&["--animate", "1"]).options(false).is_err());
+        assert!(AnimateCli::try_parse_from(["generate", "--fps", "20"]).is_err());
+        let e = animate(&["--animate", "1"])
+            .check_skeleton(70_000)
+            .unwrap_err();
+        assert!(format!("{e:#}").contains("65536"), "{e:#}");
+    }
+
+    #[test]
+    fn animate_writes_a_skinned_glb() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("a.glb");
+        let g = sylva::preset::get("small-tree").unwrap();
+        let d = sylva::lsystem::derive(
+            &g,
+            &sylva::lsystem::RewriteOptions::new(4, sylva::lsystem::Mode::Deterministic),
+        )
+        .unwrap();
+        let sk =
+            sylva::turtle::interpret(&d.symbols, &sylva::turtle::TurtleParams::of(&g)).unwrap();
+        let tree = sylva::mesh::build(&sk, 0.2, &sylva::mesh::MeshOptions::default()).unwrap();
+        let line = animate(&["--animate", "0.5", "--fps", "10"])
+            .write(&out, &sk, &tree)
+            .unwrap();
+        assert!(line.contains("6 frames"), "{line}");
+        let bytes = std::fs::read(&out).unwrap();
+        assert_eq!(&bytes[0..4], b"glTF");
     }
 }

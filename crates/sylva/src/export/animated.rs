@@ -148,7 +148,7 @@ impl AnimationOptions {
 pub fn record(sim: &mut Sim, opts: &AnimationOptions) -> Result<Clip, AnimatedError> {
     let dt = sim.params().dt;
     let frames = opts.frames(dt)?;
-    check_size(sim.len(), frames)?;
+    check_limits(sim.len(), frames)?;
     let start_steps = sim.step_count();
     let start_time = sim.time();
     let mut clip = Clip {
@@ -168,7 +168,8 @@ pub fn record(sim: &mut Sim, opts: &AnimationOptions) -> Result<Clip, AnimatedEr
     Ok(clip)
 }
 
-fn check_size(joints: usize, frames: usize) -> Result<(), AnimatedError> {
+/// Checks the joint and size limits for `joints` nodes and `frames` frames.
+pub fn check_limits(joints: usize, frames: usize) -> Result<(), AnimatedError> {
     if joints > MAX_JOINTS {
         return Err(AnimatedError::TooManyJoints {
             joints,
@@ -270,7 +271,7 @@ pub fn glb(skeleton: &Skeleton, tree: &TreeMesh, clip: &Clip) -> Result<Vec<u8>,
     if n == 0 || tree.bark.vertex_count() == 0 {
         return Err(AnimatedError::Empty);
     }
-    check_size(n, clip.times.len())?;
+    check_limits(n, clip.times.len())?;
     if clip.times.is_empty()
         || clip.rotations.len() != clip.times.len()
         || clip.rotations.iter().any(|r| r.len() != n)
