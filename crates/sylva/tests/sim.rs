@@ -162,3 +162,60 @@ fn the_pose_moves_rest_points_to_the_current_ones() {
         assert!((a.transform_point3(n.p1) - p1.as_vec3()).length() < 2e-6);
     }
 }
+
+/// Random bracketed grammars in the turtle's alphabet (as in the pipeline tests).
+fn grammar_text() -> impl proptest::strategy::Strategy<Value = String> {
+    use proptest::prelude::*;
+    let succ = prop::collection::vec(
+        prop::sample::select(vec![
+            "A", "B", "C", "+", "-", "/", "\\", "^", "_", "[A]", "[+B]", "[-C]", "[^A]",
+        ]),
+        0..8,
+    )
+    .prop_map(|v| v.concat());
+    (succ.clone(), succ.clone(), succ, 0.0f64..3.2).prop_map(|(a, b, c, theta)| {
+        format!("axiom: BA\ntheta: {theta}\nA -> {a}\nB (0.5) -> {b}\nB (0.5) -> B{c}\nC -> {c}\n")
+    })
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(
+        std::env::var("SYLVA_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(32)))]
+
+    /// Any grammar, any wind and gravity: no NaN, lengths and joints kept.
+    #[test]
+    fn any_tree_in_any_wind_keeps_lengths_and_joints(
+        text in grammar_text(),
+        seed in 0u64..1000,
+        it in 0u32..5,
+        wind_scale in -50.0f64..50.0,
+        wind_direction in -7.0f64..7.0,
+        gravity_scale in -10.0f64..10.0,
+        stiffness in 0.0f64..5000.0,
+        damping in 0.0f64..=1.0,
+        simplify in proptest::bool::ANY,
+    ) {
+        let g = sylva::lsystem::parse(&text, "random").unwrap();
+        let opts = RewriteOptions { iterations: it, mode: Mode::Stochastic { seed }, max_symbols: 20_000 };
+        let Ok(d) = derive(&g, &opts) else { return Ok(()) };
+        let mut sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
+        if simplify {
+            sk = sk.simplified(1e-4);
+        }
+        let params = SimParams { wind_scale, wind_direction, gravity_scale, stiffness, damping, ..SimParams::default() };
+        let mut sim = Sim::new(&sk, params).unwrap();
+        sim.steps(300);
+        let pos = sim.positions();
+        for (i, &(p0, p1)) in pos.iter().enumerate() {
+            proptest::prop_assert!(p0.is_finite() && p1.is_finite());
+            let rest = (sk.nodes[i].p1.as_dvec3() - sk.nodes[i].p0.as_dvec3()).length();
+            proptest::prop_assert!(((p1 - p0).length() - rest).abs() <= 1e-9 * rest.max(1.0));
+            if let Some(p) = sk.nodes[i].parent {
+                proptest::prop_assert!((p0 - pos[p.index()].1).length() < 1e-9);
+            }
+        }
+        let m = sim.measure();
+        proptest::prop_assert!(m.max_p0_gap < 1e-4, "{:?}", m);
+        proptest::prop_assert!(sim.pose().rotations.iter().all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-5));
+    }
+}
