@@ -92,6 +92,8 @@ pub struct ViewerApp {
     pub(super) adapter: String,
     pub(super) json_presets: Vec<String>,
     title: String,
+    /// Is the side panel shown (H toggles it)?
+    pub(super) show_panel: bool,
 }
 
 fn hash_text(s: &str) -> u64 {
@@ -167,6 +169,7 @@ impl ViewerApp {
             adapter,
             json_presets,
             title: String::new(),
+            show_panel: true,
         }
     }
 
@@ -547,6 +550,7 @@ impl ViewerApp {
                 i.key_pressed(egui::Key::Period) || i.key_pressed(egui::Key::S),
                 i.key_pressed(egui::Key::R),
                 i.key_pressed(egui::Key::C),
+                i.key_pressed(egui::Key::H),
             ]
         });
         if keys[0] {
@@ -566,6 +570,9 @@ impl ViewerApp {
         }
         if keys[5] {
             self.reset_camera();
+        }
+        if keys[6] {
+            self.show_panel = !self.show_panel;
         }
     }
 
@@ -927,11 +934,15 @@ impl eframe::App for ViewerApp {
         self.finish_shots(&ctx);
         self.keyboard(&ctx);
         self.poll_worker();
-        egui::Panel::left("sylva-panel")
-            .resizable(true)
-            .default_size(360.0)
-            .size_range(280.0..=440.0)
-            .show(ui, |ui| self.side_panel(ui));
+        if self.show_panel {
+            egui::Panel::left("sylva-panel")
+                .resizable(true)
+                .default_size(360.0)
+                .size_range(280.0..=440.0)
+                .show(ui, |ui| self.side_panel(ui));
+        } else {
+            self.browser = None;
+        }
         self.reparse();
         self.maybe_submit();
         self.animate(now);

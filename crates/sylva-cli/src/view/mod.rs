@@ -76,6 +76,9 @@ pub struct Args {
     /// Present without waiting for vertical sync.
     #[arg(long)]
     pub no_vsync: bool,
+    /// Start with the side panel hidden (H shows it).
+    #[arg(long)]
+    pub no_panel: bool,
 }
 
 /// The options the running app needs.
@@ -143,17 +146,17 @@ pub fn run(a: Args) -> Result<()> {
             );
         }
     }
-    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
-        bail!(
-            "no display: DISPLAY (X11) and WAYLAND_DISPLAY are unset. On a machine without one, \
-             run under a virtual X server, e.g. `Xvfb :99 -screen 0 1280x800x24 & DISPLAY=:99 sylva view`"
-        );
-    }
     // A file named on the command line must open, or the command fails.
     if let Some(src) = &a.source {
         if sylva::preset::get(src).is_none() {
             app::read_grammar_file(src)?;
         }
+    }
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        bail!(
+            "no display: DISPLAY (X11) and WAYLAND_DISPLAY are unset. On a machine without one, \
+             run under a virtual X server, e.g. `Xvfb :99 -screen 0 1280x800x24 & DISPLAY=:99 sylva view`"
+        );
     }
 
     let settings_path = if a.no_settings {
@@ -230,6 +233,7 @@ pub fn run(a: Args) -> Result<()> {
             .is_some_and(|s| sylva::preset::get(s).is_some()),
     );
     let source = a.source.clone();
+    let no_panel = a.no_panel;
     let result = eframe::run_native(
         "sylva",
         native,
@@ -276,6 +280,7 @@ pub fn run(a: Args) -> Result<()> {
             if restored {
                 app.mark_saved();
             }
+            app.show_panel = !no_panel;
             Ok(Box::new(app))
         }),
     );

@@ -74,7 +74,7 @@ impl ViewerApp {
                 ui.heading("Sylva");
                 ui.label(
                     egui::RichText::new(
-                        "drag: orbit · right/shift-drag: pan · wheel: zoom · F: frame · C: camera · space: new seed · P: play · S: step · R: rest",
+                        "drag: orbit · right/shift-drag: pan · wheel: zoom · F: frame · C: camera · space: new seed · P: play · S: step · R: rest · H: hide panel · Ctrl+E: editor",
                     )
                     .small()
                     .weak(),
@@ -157,7 +157,7 @@ impl ViewerApp {
                     let field = ui.add(
                         egui::TextEdit::singleline(&mut self.path_field)
                             .hint_text("grammar file (.lsys, .json, FILE.json:NAME)")
-                            .desired_width(ui.available_width() - 110.0),
+                            .desired_width(ui.available_width() - 130.0),
                     );
                     let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                     if ui.button("Open").clicked() || enter {
@@ -211,11 +211,19 @@ impl ViewerApp {
                         self.save_grammar();
                     }
                 });
-                let editor = egui::TextEdit::multiline(&mut self.params.text)
+                let error_line = self.parse_error.as_ref().map(|e| e.line).filter(|&l| l > 0);
+                let mut layouter = |ui: &egui::Ui, buf: &dyn egui::TextBuffer, wrap: f32| {
+                    let job = highlight(ui, buf.as_str(), error_line, wrap);
+                    ui.fonts_mut(|f| f.layout_job(job))
+                };
+                let mut editor = egui::TextEdit::multiline(&mut self.params.text)
                     .code_editor()
                     .desired_rows(12)
-                    .desired_width(ui.available_width())
+                    .desired_width(ui.available_width() - 8.0)
                     .id_salt("grammar-editor");
+                if error_line.is_some() {
+                    editor = editor.layouter(&mut layouter);
+                }
                 let out = editor.show(ui);
                 if self.focus_editor {
                     self.focus_editor = false;
@@ -558,6 +566,32 @@ impl ViewerApp {
             self.browser = None;
         }
     }
+}
+
+/// The editor's text in monospace with the erroneous line (1-based) on a red background.
+fn highlight(
+    ui: &egui::Ui,
+    text: &str,
+    error_line: Option<usize>,
+    wrap: f32,
+) -> egui::text::LayoutJob {
+    let font = egui::TextStyle::Monospace.resolve(ui.style());
+    let normal = egui::TextFormat::simple(font.clone(), ui.visuals().text_color());
+    let bad = egui::TextFormat {
+        background: egui::Color32::from_rgb(110, 30, 30),
+        ..egui::TextFormat::simple(font, egui::Color32::WHITE)
+    };
+    let mut job = egui::text::LayoutJob::default();
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        let f = if Some(i + 1) == error_line {
+            &bad
+        } else {
+            &normal
+        };
+        job.append(line, 0.0, f.clone());
+    }
+    job.wrap.max_width = wrap;
+    job
 }
 
 /// `path` with its extension set to `ext`.
