@@ -71,7 +71,21 @@ fn cpu_frame(c: &mut Criterion) {
             .unwrap();
         let mut anim = Animated::new(&trees[0], SimParams::default(), spec.id).unwrap();
         let mut t = 0.0;
-        g.bench_function(name, |b| {
+        g.bench_function(format!("{name}/simulate_and_pose"), |b| {
+            b.iter(|| {
+                t += 1.0 / 60.0;
+                anim.advance_to(t);
+                criterion::black_box(anim.pose());
+            })
+        });
+        let pose = anim.pose().clone();
+        g.bench_function(format!("{name}/upload_and_submit"), |b| {
+            b.iter(|| {
+                tree.set_pose(&gpu.queue, &pose).unwrap();
+                gpu.queue.submit([]);
+            })
+        });
+        g.bench_function(format!("{name}/total"), |b| {
             b.iter(|| {
                 t += 1.0 / 60.0;
                 anim.advance_to(t);

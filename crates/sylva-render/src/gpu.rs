@@ -46,9 +46,16 @@ impl Gpu {
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("sylva"),
                 required_features: wgpu::Features::empty(),
-                required_limits: wgpu::Limits::downlevel_defaults()
-                    .using_resolution(adapter.limits())
-                    .using_alignment(adapter.limits()),
+                required_limits: {
+                    let have = adapter.limits();
+                    let mut l = wgpu::Limits::downlevel_defaults()
+                        .using_resolution(have.clone())
+                        .using_alignment(have.clone());
+                    // Big trees: as large buffers as the adapter allows.
+                    l.max_buffer_size = have.max_buffer_size;
+                    l.max_storage_buffer_binding_size = have.max_storage_buffer_binding_size;
+                    l
+                },
                 ..Default::default()
             })
             .await

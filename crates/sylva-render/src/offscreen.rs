@@ -32,6 +32,22 @@ impl Offscreen {
         height: u32,
         format: wgpu::TextureFormat,
     ) -> Result<Offscreen, RenderError> {
+        Self::with_samples(gpu, width, height, format, OFFSCREEN_SAMPLES)
+    }
+
+    /// An offscreen target with `samples` per pixel (1 or 4).
+    pub fn with_samples(
+        gpu: &Gpu,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+        samples: u32,
+    ) -> Result<Offscreen, RenderError> {
+        if samples != 1 && samples != 4 {
+            return Err(RenderError::Gpu(format!(
+                "{samples} samples per pixel: expected 1 or 4"
+            )));
+        }
         if !matches!(
             format,
             wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Rgba8UnormSrgb
@@ -45,8 +61,8 @@ impl Offscreen {
             return Err(RenderError::Size { width, height, max });
         }
         let device = &gpu.device;
-        let renderer = Renderer::new(device, format, OFFSCREEN_SAMPLES);
-        let target = TextureTarget::new(device, format, OFFSCREEN_SAMPLES, width, height);
+        let renderer = Renderer::new(device, format, samples);
+        let target = TextureTarget::new(device, format, samples, width, height);
         let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let padded_row = (width * 4).div_ceil(align) * align;
         let readback = device.create_buffer(&wgpu::BufferDescriptor {

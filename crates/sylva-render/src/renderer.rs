@@ -783,16 +783,30 @@ impl Renderer {
         mesh: &TreeMesh,
         joint_count: usize,
     ) -> Result<GpuTree, RenderError> {
-        if joint_count == 0 || joint_count > MAX_JOINTS {
+        let by_adapter = (device.limits().max_storage_buffer_binding_size as usize)
+            / std::mem::size_of::<Joint>();
+        if joint_count == 0 || joint_count > MAX_JOINTS.min(by_adapter) {
             return Err(RenderError::JointCount {
                 joints: joint_count,
-                limit: MAX_JOINTS,
+                limit: MAX_JOINTS.min(by_adapter),
             });
         }
         let upload = |m: &Mesh, what: &'static str| -> Result<Option<MeshBuffers>, RenderError> {
             check_mesh(m, what, joint_count)?;
             if m.indices.is_empty() {
                 return Ok(None);
+            }
+            let limit = device.limits().max_buffer_size;
+            let bytes = (m.vertex_count() * std::mem::size_of::<MeshVertex>()) as u64;
+            if bytes > limit || m.indices.len() as u64 * 4 > limit {
+                return Err(RenderError::Mesh {
+                    mesh: what,
+                    problem: format!(
+                        "{} vertices ({bytes} bytes) and {} indices are over this adapter's buffer limit of {limit} bytes",
+                        m.vertex_count(),
+                        m.indices.len()
+                    ),
+                });
             }
             let verts: Vec<MeshVertex> = (0..m.vertex_count())
                 .map(|i| MeshVertex {

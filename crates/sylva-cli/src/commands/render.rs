@@ -20,32 +20,35 @@ pub struct Args {
     pub scene: Option<SceneId>,
     /// Or a preset name (see `sylva presets`) or a grammar file (.lsys, .json, FILE.json:NAME).
     pub source: Option<String>,
+    /// The same as the positional source: a preset name or a grammar file.
+    #[arg(long, conflicts_with_all = ["source", "scene"])]
+    pub preset: Option<String>,
     /// Rewriting iterations (default: the grammar's own; with --scene: the scene's).
-    #[arg(long, short = 'n', requires = "source")]
+    #[arg(long, short = 'n', conflicts_with = "scene")]
     pub iterations: Option<u32>,
     /// Use the stochastic rules (with a source; the scenes say their own mode).
-    #[arg(long, requires = "source")]
+    #[arg(long, conflicts_with = "scene")]
     pub stochastic: bool,
     /// Seed of the stochastic choices and of the leaves.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Merge straight runs; the optional value is the angle threshold in radians.
-    #[arg(long, num_args = 0..=1, default_missing_value = "1e-4", value_name = "THRESHOLD", requires = "source")]
+    #[arg(long, num_args = 0..=1, default_missing_value = "1e-4", value_name = "THRESHOLD", conflicts_with = "scene")]
     pub simplify: Option<f32>,
     /// How a source's tree is drawn: skeleton, rough or hermite.
-    #[arg(long, default_value = "hermite", requires = "source")]
+    #[arg(long, default_value = "hermite", conflicts_with = "scene")]
     pub model: String,
     /// Hermite samples per branch.
-    #[arg(long, default_value_t = 4, requires = "source")]
+    #[arg(long, default_value_t = 4, conflicts_with = "scene")]
     pub length_divisions: u32,
     /// Points per ring / cylinder sides.
-    #[arg(long, default_value_t = 5, requires = "source")]
+    #[arg(long, default_value_t = 5, conflicts_with = "scene")]
     pub radial_divisions: u32,
     /// Leaves grow on branches with a0 < alpha * cutoff.
-    #[arg(long, default_value_t = 0.1, requires = "source")]
+    #[arg(long, default_value_t = 0.1, conflicts_with = "scene")]
     pub leaves_cutoff: f32,
     /// Leaves per leafy branch.
-    #[arg(long, default_value_t = 10, requires = "source")]
+    #[arg(long, default_value_t = 10, conflicts_with = "scene")]
     pub leaves_density: u32,
     /// Growth limit: the most symbols one iteration may produce.
     #[arg(long, default_value_t = lsystem::DEFAULT_MAX_SYMBOLS)]
@@ -93,7 +96,10 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
 }
 
 /// The scene to draw and its grown trees.
-fn prepare(a: &Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
+fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
+    if a.source.is_none() {
+        a.source = a.preset.take();
+    }
     if let Some(id) = a.scene {
         let spec = id.spec();
         let trees = spec
@@ -163,7 +169,7 @@ fn prepare(a: &Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
 }
 
 /// Runs the command.
-pub fn run(a: Args) -> Result<()> {
+pub fn run(mut a: Args) -> Result<()> {
     let (w, h) = parse_size(&a.size)?;
     if let Some(t) = a.time {
         if !(t.is_finite() && (0.0..=1e6).contains(&t)) {
@@ -191,7 +197,7 @@ pub fn run(a: Args) -> Result<()> {
         }
     };
     let start = Instant::now();
-    let (spec, trees) = prepare(&a, w as f32 / h as f32)?;
+    let (spec, trees) = prepare(&mut a, w as f32 / h as f32)?;
     let animated = a.time.is_some() || a.frames.is_some();
     if animated && !(spec.animated || a.source.is_some()) {
         bail!(
