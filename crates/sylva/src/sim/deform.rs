@@ -90,7 +90,8 @@ fn check_lengths(mesh: &Mesh) -> Result<(), DeformError> {
 }
 
 /// Writes `mesh` deformed by `pose` into `positions` and `normals` (resized
-/// to the vertex count). Runs over vertices in parallel.
+/// to the vertex count). Runs over vertices in parallel. Weights are taken to
+/// sum to 1 (the mesh's contract): a vertex with one joint moves rigidly.
 pub fn deform_into(
     mesh: &Mesh,
     pose: &Pose,
@@ -121,6 +122,14 @@ pub fn deform_into(
                     bad.fetch_min(base + k, Ordering::Relaxed);
                     continue;
                 };
+                if w1 == 0.0 || j0 == j1 {
+                    // One rigid transform (weights sum to 1): a rotation
+                    // keeps the normal unit, no renormalisation.
+                    let a = if w0 == 0.0 { b } else { a };
+                    out_p[k] = (a.m * Vec3A::from(p) + a.t).into();
+                    out_n[k] = (a.m * Vec3A::from(nrm)).into();
+                    continue;
+                }
                 let m = a.m * w0 + b.m * w1;
                 let t = a.t * w0 + b.t * w1;
                 let p2 = m * Vec3A::from(p) + t;
