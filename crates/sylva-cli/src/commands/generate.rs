@@ -96,7 +96,7 @@ pub fn format_of(path: &Path) -> Result<Format> {
 }
 
 fn ms(d: Duration) -> String {
-    format!("{:.1} ms", d.as_secs_f64() * 1e3)
+    format!("{:.2} ms", d.as_secs_f64() * 1e3)
 }
 
 /// Runs the command.

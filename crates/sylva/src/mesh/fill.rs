@@ -70,11 +70,15 @@ impl<'a> Slices<'a> {
 
 impl Mesh {
     /// A mesh of `vertices` zeroed vertices and `triangles` zeroed triangles.
+    ///
+    /// Allocated zeroed (`calloc`): large arrays come as fresh zero pages, so
+    /// the filling pass is the first to touch them (no separate zeroing pass).
     pub fn zeroed(vertices: usize, triangles: usize) -> Mesh {
+        let v3 = || -> Vec<Vec3> { bytemuck::allocation::cast_vec(vec![[0f32; 3]; vertices]) };
         Mesh {
-            positions: vec![Vec3::ZERO; vertices],
-            normals: vec![Vec3::ZERO; vertices],
-            uvs: vec![Vec2::ZERO; vertices],
+            positions: v3(),
+            normals: v3(),
+            uvs: bytemuck::allocation::cast_vec(vec![[0f32; 2]; vertices]),
             joints: vec![[0; 2]; vertices],
             weights: vec![[0.0; 2]; vertices],
             indices: vec![0; 3 * triangles],

@@ -50,13 +50,30 @@ fn rng_of(seed: u64, node: u32) -> Pcg32 {
     Pcg32::seeded(z ^ (z >> 31))
 }
 
-/// A uniformly random rotation (Shoemake 1992).
+/// A uniform random point of the unit disc (rejection: no trigonometry).
+#[inline]
+fn disc(rng: &mut Pcg32) -> (f32, f32) {
+    loop {
+        let (x, y) = (2.0 * rng.next_f32() - 1.0, 2.0 * rng.next_f32() - 1.0);
+        if x * x + y * y <= 1.0 {
+            return (x, y);
+        }
+    }
+}
+
+/// A uniformly random rotation (Marsaglia 1972: two points of the unit
+/// disc make a uniform point of the unit 3-sphere; one square root).
+#[inline]
 fn random_rotation(rng: &mut Pcg32) -> Quat {
-    let (u1, u2, u3) = (rng.next_f32(), rng.next_f32(), rng.next_f32());
-    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-    let (s2, c2) = (std::f32::consts::TAU * u2).sin_cos();
-    let (s3, c3) = (std::f32::consts::TAU * u3).sin_cos();
-    Quat::from_xyzw(a * s2, a * c2, b * s3, b * c3).normalize()
+    loop {
+        let (x1, y1) = disc(rng);
+        let (x2, y2) = disc(rng);
+        let (s1, s2) = (x1 * x1 + y1 * y1, x2 * x2 + y2 * y2);
+        if s2 > 1e-12 {
+            let k = ((1.0 - s1) / s2).sqrt();
+            return Quat::from_xyzw(x1, y1, x2 * k, y2 * k).normalize();
+        }
+    }
 }
 
 /// The leaves mesh: `density` leaves of size `alpha` on every branch with
@@ -136,11 +153,10 @@ pub fn leaves(
             let mut ti = 3 * (toff[k] - tblock) as usize;
             for _ in 0..density {
                 let along = rng.next_f32() * reach;
-                let (s, c) = (std::f32::consts::TAU * rng.next_f32()).sin_cos();
-                let off = h * rng.next_f32().sqrt();
-                let centre = node.p0 + dir * along + (e1 * c + e2 * s) * off;
-                let q = random_rotation(&mut rng);
-                let normal = q * Vec3::Z;
+                let (x, y) = disc(&mut rng);
+                let centre = node.p0 + dir * along + (e1 * x + e2 * y) * h;
+                let q = glam::Mat3::from_quat(random_rotation(&mut rng));
+                let normal = q.z_axis;
                 let first = vblock + v as u32;
                 for (corner, uv) in corners.iter().zip(&uvs) {
                     out.vertex(v, centre + q * *corner, normal, *uv, [id, id], [1.0, 0.0]);

@@ -1,0 +1,128 @@
+//! Mesh building throughput on the issue's workload: SmallTree, deterministic,
+//! 14 iterations (163,840 nodes), L = 4, R = 8, leaves on (cutoff 0.1,
+//! density 10), on one core and on all cores; plus the peak memory the
+//! build uses beyond the meshes it returns, measured by a counting allocator.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+use sylva::lsystem::{derive, Mode, RewriteOptions};
+use sylva::mesh::{self, hermite, leaves, rough, LeafShape, MeshOptions, Model};
+use sylva::turtle::{interpret, TurtleParams};
+use sylva::Skeleton;
+
+/// Counts live heap bytes and their peak.
+struct Counting;
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let p = System.alloc(l);
+        if !p.is_null() {
+            let now = LIVE.fetch_add(l.size(), Relaxed) + l.size();
+            PEAK.fetch_max(now, Relaxed);
+        }
+        p
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        System.dealloc(p, l);
+        LIVE.fetch_sub(l.size(), Relaxed);
+    }
+}
+
+#[global_allocator]
+static ALLOC: Counting = Counting;
+
+fn workload() -> (Skeleton, f32, MeshOptions) {
+    let g = sylva::preset::get("small-tree").unwrap();
+    let d = derive(&g, &RewriteOptions::new(14, Mode::Deterministic)).unwrap();
+    let sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
+    assert_eq!(sk.len(), 163_840);
+    let opts = MeshOptions {
+        model: Model::Hermite,
+        length_divisions: 4,
+        radial_divisions: 8,
+        ..MeshOptions::default()
+    };
+    (sk, g.alpha as f32, opts)
+}
+
+fn bytes_of(m: &mesh::Mesh) -> usize {
+    m.positions.capacity() * 12
+        + m.normals.capacity() * 12
+        + m.uvs.capacity() * 8
+        + m.joints.capacity() * 8
+        + m.weights.capacity() * 8
+        + m.indices.capacity() * 4
+}
+
+/// Prints the build's peak heap use beyond the skeleton and the result.
+fn report_memory(sk: &Skeleton, alpha: f32, opts: &MeshOptions) {
+    let before = LIVE.load(Relaxed);
+    PEAK.store(before, Relaxed);
+    let t = mesh::build(sk, alpha, opts).unwrap();
+    let peak = PEAK.load(Relaxed) - before;
+    let out = bytes_of(&t.bark) + bytes_of(&t.leaves);
+    let vertices = t.bark.vertex_count() + t.leaves.vertex_count();
+    eprintln!(
+        "memory: meshes {:.1} MB ({} vertices, {} bark + {} leaf triangles); peak {:.1} MB; \
+         beyond the meshes {:.1} MB = {:.2} bytes per output vertex",
+        out as f64 / 1e6,
+        vertices,
+        t.bark.triangle_count(),
+        t.leaves.triangle_count(),
+        peak as f64 / 1e6,
+        (peak - out) as f64 / 1e6,
+        (peak - out) as f64 / vertices as f64
+    );
+}
+
+fn meshes(c: &mut Criterion) {
+    let (sk, alpha, opts) = workload();
+    report_memory(&sk, alpha, &opts);
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let counts = mesh::Counts::of(&sk, alpha, &opts);
+    let mut group = c.benchmark_group("mesh/small-tree-14");
+    group.sample_size(10);
+
+    group.throughput(Throughput::Elements(counts.bark_triangles));
+    let all = rayon::ThreadPoolBuilder::new().build().unwrap();
+    for (name, pool) in [("1-thread", &one), ("all-threads", &all)] {
+        group.bench_function(BenchmarkId::new("hermite-bark", name), |b| {
+            b.iter(|| pool.install(|| hermite::bark(&sk, 4, 8)))
+        });
+        group.bench_function(BenchmarkId::new("build-with-leaves", name), |b| {
+            b.iter(|| pool.install(|| mesh::build(&sk, alpha, &opts).unwrap()))
+        });
+    }
+    group.throughput(Throughput::Elements(4 * 8 * sk.len() as u64));
+    group.bench_function(BenchmarkId::new("rough-bark", "all-threads"), |b| {
+        b.iter(|| rough::bark(&sk, 8))
+    });
+    group.throughput(Throughput::Elements(counts.leaf_triangles));
+    for (name, pool) in [("1-thread", &one), ("all-threads", &all)] {
+        group.bench_function(BenchmarkId::new("leaves", name), |b| {
+            b.iter(|| pool.install(|| leaves::leaves(&sk, alpha, 0.1, 10, LeafShape::Triangle, 0)))
+        });
+    }
+    group.finish();
+}
+
+fn checks(c: &mut Criterion) {
+    let g = sylva::preset::get("small-tree").unwrap();
+    let d = derive(&g, &RewriteOptions::new(10, Mode::Deterministic)).unwrap();
+    let sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
+    let m = hermite::bark(&sk, 4, 8);
+    let mut group = c.benchmark_group("check/small-tree-10");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(m.triangle_count() as u64));
+    group.bench_function("hermite-bark", |b| b.iter(|| mesh::check::check(&m)));
+    group.finish();
+}
+
+criterion_group!(benches, meshes, checks);
+criterion_main!(benches);
