@@ -274,6 +274,11 @@ impl ViewerApp {
         }
     }
 
+    /// Frames the next tree once it is built.
+    pub(super) fn frame_when_ready(&mut self) {
+        self.frame_next = true;
+    }
+
     /// Frames the tree on screen.
     pub(super) fn frame_tree(&mut self) {
         if let Some(b) = &self.built {
@@ -310,17 +315,32 @@ impl ViewerApp {
     pub(super) fn reset_wind(&mut self) {
         if let Some(m) = &mut self.motion {
             m.reset();
+            self.say("wind: back to rest");
         }
         self.push_motion();
     }
 
-    /// One step of the wind.
+    /// One step of the wind (pauses it).
     pub(super) fn step_wind(&mut self) {
         self.params.wind.playing = false;
         if let Some(m) = &mut self.motion {
             m.step_once();
+            let t = m.time();
+            self.say(format!("wind: paused, one step to t = {t:.2} s"));
         }
         self.push_motion();
+    }
+
+    /// Plays or pauses the wind.
+    pub(super) fn toggle_play(&mut self) {
+        self.params.wind.playing = !self.params.wind.playing;
+        let t = self.motion.as_ref().map_or(0.0, |m| m.time());
+        let what = if self.params.wind.playing {
+            "playing"
+        } else {
+            "paused"
+        };
+        self.say(format!("wind: {what} at t = {t:.2} s"));
     }
 
     // ---- parsing and building ------------------------------------------
@@ -510,10 +530,14 @@ impl ViewerApp {
             return;
         }
         let scale = self.params.wind.time_scale;
+        let c0 = super::stats::thread_cpu_seconds();
         if let Some(m) = &mut self.motion {
-            if m.advance(wall, scale) > 0 {
+            let steps = m.advance(wall, scale);
+            if steps > 0 {
                 self.push_motion();
             }
+            let cpu = super::stats::thread_cpu_seconds() - c0;
+            self.stats.add_wind(cpu, steps);
         }
     }
 
@@ -560,7 +584,7 @@ impl ViewerApp {
             self.frame_tree();
         }
         if keys[2] {
-            self.params.wind.playing = !self.params.wind.playing;
+            self.toggle_play();
         }
         if keys[3] {
             self.step_wind();
@@ -635,9 +659,11 @@ impl ViewerApp {
         }
         if self.redraw {
             if let Some(b) = &self.built {
+                let c0 = super::stats::thread_cpu_seconds();
                 let mut spec = b.spec.clone();
                 fit_sun(&mut spec, b.bounds);
                 self.viewport.draw(&self.rs, &spec, self.orbit.camera());
+                self.stats.add_draw(super::stats::thread_cpu_seconds() - c0);
             }
             self.redraw = false;
         }
@@ -802,6 +828,11 @@ impl ViewerApp {
         println!(
             "view {w}x{h} px on {}: {} frames, {:.2} ms per frame ({:.1} fps), UI thread CPU {:.3} ms per frame (app code {:.3} ms)",
             self.adapter, t.frames, t.frame_ms, t.fps, t.thread_cpu_ms, t.ui_cpu_ms
+        );
+        let (wind, draw, steps) = self.stats.parts_per_frame();
+        println!(
+            "  of which: wind {wind:.3} ms ({steps:.1} steps of the simulation per frame), 3D draw calls {draw:.3} ms, the rest (UI layout, input, egui) {:.3} ms",
+            (t.ui_cpu_ms - wind - draw).max(0.0)
         );
         if let Some(b) = &self.built {
             println!(

@@ -24,6 +24,19 @@ pub const ANIMATION_SECONDS: f64 = 10.0;
 /// Frames per second of an animated export.
 pub const ANIMATION_FPS: f64 = 30.0;
 
+/// `tree.glb` -> `tree-animated.glb` (kept when already so named), so the
+/// static and animated exports of one tree sit side by side.
+pub fn animated_name(p: &Path) -> std::path::PathBuf {
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    if stem.ends_with("-animated") {
+        return p.to_path_buf();
+    }
+    p.with_file_name(format!("{stem}-animated.glb"))
+}
+
 /// The mesh of the tree on screen: the one shown, or (for the line views)
 /// a Hermite mesh of the first tree with the current divisions and leaves.
 pub fn mesh_of(b: &Built, seed: u64, cutoff: f32, density: u32) -> Result<TreeMesh> {
@@ -155,6 +168,18 @@ mod tests {
         )
         .is_err());
         assert!(export(&obj, &b, &m, true, SimParams::default()).is_err());
+    }
+
+    #[test]
+    fn animated_exports_sit_beside_static_ones() {
+        assert_eq!(
+            animated_name(Path::new("a/tree.glb")),
+            Path::new("a/tree-animated.glb")
+        );
+        assert_eq!(
+            animated_name(Path::new("tree-animated.glb")),
+            Path::new("tree-animated.glb")
+        );
     }
 
     #[test]

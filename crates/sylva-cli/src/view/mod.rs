@@ -270,12 +270,14 @@ pub fn run(a: Args) -> Result<()> {
             if let Some(m) = model {
                 app.params.model = m;
                 app.orbit.above_ground = m.has_mesh();
+                app.frame_when_ready();
             }
             if let Some(s) = seed {
                 app.params.seed = s;
             }
             if let Some(n) = iterations {
                 app.params.iterations = n;
+                app.frame_when_ready();
             }
             if restored {
                 app.mark_saved();

@@ -11,7 +11,7 @@ use sylva::sim::{Pose, Sim, SimParams};
 /// stall never makes the window catch up for seconds.
 pub const MAX_STEPS_PER_FRAME: u64 = 50;
 /// Longest wall-clock gap between two frames that still moves the tree, seconds.
-const MAX_FRAME_GAP: f64 = 0.1;
+const MAX_FRAME_GAP: f64 = 0.25;
 
 /// Animated trees and their clock.
 pub struct Motion {
@@ -133,12 +133,12 @@ mod tests {
         let mut m = Motion::new(&trees, false, SimParams::default()).unwrap();
         assert_eq!(m.advance(0.05, 1.0), 5);
         assert_eq!(m.advance(0.05, 2.0), 10);
-        assert_eq!(m.advance(5.0, 1.0), 10, "a long gap counts as 0.1 s");
+        assert_eq!(m.advance(5.0, 1.0), 25, "a long gap counts as 0.25 s");
         assert_eq!(m.advance(0.1, 0.0), 0, "time scale 0 stops time");
         let moved = m.lines();
         assert_ne!(moved, sylva::scene::skeleton_lines(&trees, Color::WHITE));
         m.step_once();
-        assert_eq!(m.steps(), 26);
+        assert_eq!(m.steps(), 41);
         m.reset();
         assert_eq!(m.steps(), 0);
         assert_eq!(

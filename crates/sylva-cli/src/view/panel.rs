@@ -383,7 +383,7 @@ impl ViewerApp {
                         "Play (P)"
                     };
                     if ui.add_enabled(can, egui::Button::new(label)).clicked() {
-                        self.params.wind.playing = !self.params.wind.playing;
+                        self.toggle_play();
                     }
                     if ui.add_enabled(can, egui::Button::new("Step (S)")).clicked() {
                         self.step_wind();
@@ -498,7 +498,10 @@ impl ViewerApp {
                 ui.horizontal_wrapped(|ui| {
                     for (label, ext, animated) in super::export::MESH_FORMATS {
                         if ui.button(*label).clicked() {
-                            let p = with_extension(&self.export_path, ext);
+                            let mut p = with_extension(&self.export_path, ext);
+                            if *animated {
+                                p = super::export::animated_name(&p);
+                            }
                             self.export_path = p.to_string_lossy().to_string();
                             self.export_mesh(&p, *animated);
                         }
@@ -535,13 +538,13 @@ impl ViewerApp {
                 }
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     if let Some(parent) = b.dir.parent() {
-                        if ui.selectable_label(false, "⬆ ..").clicked() {
+                        if ui.selectable_label(false, "../").clicked() {
                             go = Some(parent.to_path_buf());
                         }
                     }
                     for (name, is_dir) in &b.entries {
                         let label = if *is_dir {
-                            format!("🗀 {name}/")
+                            format!("{name}/")
                         } else {
                             name.clone()
                         };

@@ -30,6 +30,8 @@ pub struct FrameStats {
     totals: (f64, f64, f64),
     ui_start_cpu: f64,
     pending_ui: f64,
+    /// CPU seconds since the last reset in the wind (simulation steps, pose upload), the 3D draw (encoding, submit), and steps taken.
+    parts: (f64, f64, u64),
 }
 
 /// A summary of frame timings.
@@ -58,6 +60,7 @@ impl FrameStats {
             totals: (0.0, 0.0, 0.0),
             ui_start_cpu: 0.0,
             pending_ui: 0.0,
+            parts: (0.0, 0.0, 0),
         }
     }
 
@@ -96,6 +99,28 @@ impl FrameStats {
     pub fn reset_totals(&mut self) {
         self.frames = 0;
         self.totals = (0.0, 0.0, 0.0);
+        self.parts = (0.0, 0.0, 0);
+    }
+
+    /// Counts `cpu` seconds and `steps` simulation steps of wind.
+    pub fn add_wind(&mut self, cpu: f64, steps: u64) {
+        self.parts.0 += cpu;
+        self.parts.2 += steps;
+    }
+
+    /// Counts `cpu` seconds of drawing the 3D view.
+    pub fn add_draw(&mut self, cpu: f64) {
+        self.parts.1 += cpu;
+    }
+
+    /// Per frame since the last reset: wind CPU ms, draw CPU ms, simulation steps.
+    pub fn parts_per_frame(&self) -> (f64, f64, f64) {
+        let n = self.frames.max(1) as f64;
+        (
+            self.parts.0 * 1e3 / n,
+            self.parts.1 * 1e3 / n,
+            self.parts.2 as f64 / n,
+        )
     }
 
     /// The recent frames.
