@@ -5,6 +5,9 @@ use std::time::Instant;
 use sylva::scene::SceneId;
 use sylva_render::{Gpu, Offscreen, SceneGpu};
 
+/// A change to the scene.
+type Variant = Box<dyn Fn(&mut sylva::scene::SceneSpec)>;
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<u32> = std::env::args()
         .skip(1)
@@ -26,8 +29,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, n)?;
     let empty = sylva::scene::SceneContent::default();
     let nothing = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &empty, 1)?;
-    let variants: Vec<(&str, Box<dyn Fn(&mut sylva::scene::SceneSpec)>)> = vec![
+    let mut bark_only = content.clone();
+    if let Some(m) = &mut bark_only.mesh {
+        m.leaves = Default::default();
+    }
+    let mut leaves_only = content.clone();
+    if let Some(m) = &mut leaves_only.mesh {
+        m.bark = Default::default();
+    }
+    let bark = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &bark_only, n)?;
+    let leaves = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &leaves_only, n)?;
+    if let Some(m) = &content.mesh {
+        println!(
+            "bark {} triangles, leaves {} triangles",
+            m.bark.triangle_count(),
+            m.leaves.triangle_count()
+        );
+    }
+    let variants: Vec<(&str, Variant)> = vec![
         ("full", Box::new(|_| {})),
+        ("no pre-pass", Box::new(|_| {})),
         (
             "no shadow map",
             Box::new(|s| s.world.sun.as_mut().unwrap().shadow = None),
@@ -38,17 +59,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, f) in &variants {
         let mut spec = base.clone();
         f(&mut spec);
-        for (what, d) in [("tree", &drawn), ("no tree", &nothing)] {
+        off.renderer.set_depth_prepass(*name != "no pre-pass");
+        for (what, d) in [
+            ("tree", &drawn),
+            ("bark", &bark),
+            ("leaves", &leaves),
+            ("no tree", &nothing),
+        ] {
             d.with_frame(&spec, |fr| off.draw(&gpu, fr))?;
-            let t = Instant::now();
-            let k = 3;
-            for _ in 0..k {
+            let mut best = f64::MAX;
+            for _ in 0..5 {
+                let t = Instant::now();
                 d.with_frame(&spec, |fr| off.draw(&gpu, fr))?;
+                best = best.min(t.elapsed().as_secs_f64() * 1e3);
             }
-            println!(
-                "{name:>14} {what:>8}: {:.1} ms",
-                t.elapsed().as_secs_f64() * 1e3 / k as f64
-            );
+            println!("{name:>14} {what:>8}: {best:.1} ms (best of 5)");
         }
     }
     Ok(())

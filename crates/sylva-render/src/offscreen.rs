@@ -91,6 +91,7 @@ impl Offscreen {
 
     /// Draws `frame` and waits for the GPU, without reading the image back (for timing).
     pub fn draw(&mut self, gpu: &Gpu, frame: &Frame<'_>) -> Result<(), RenderError> {
+        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut enc = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -105,6 +106,9 @@ impl Offscreen {
             frame,
         );
         gpu.queue.submit([enc.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(e.to_string()));
+        }
         gpu.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
@@ -117,6 +121,7 @@ impl Offscreen {
         gpu: &Gpu,
         frame: &Frame<'_>,
     ) -> Result<image::RgbaImage, RenderError> {
+        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let (w, h) = self.size();
         let mut enc = gpu
             .device
@@ -153,6 +158,9 @@ impl Offscreen {
             },
         );
         gpu.queue.submit([enc.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(e.to_string()));
+        }
         let slice = self.readback.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {

@@ -384,6 +384,10 @@ pub struct Renderer {
     leaves_pipeline: wgpu::RenderPipeline,
     ground_pipeline: wgpu::RenderPipeline,
     shadow_pipeline: wgpu::RenderPipeline,
+    prepass_pipeline: wgpu::RenderPipeline,
+    bark_direct: wgpu::RenderPipeline,
+    leaves_direct: wgpu::RenderPipeline,
+    depth_prepass: bool,
     line_pipeline: wgpu::RenderPipeline,
     point_pipeline: wgpu::RenderPipeline,
 }
@@ -549,10 +553,10 @@ impl Renderer {
             attributes: &POINT_ATTRS,
         })];
 
-        let depth = |compare| {
+        let depth = |(compare, write): (wgpu::CompareFunction, bool)| {
             Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
+                depth_write_enabled: Some(write),
                 depth_compare: Some(compare),
                 stencil: Default::default(),
                 bias: Default::default(),
@@ -613,7 +617,7 @@ impl Renderer {
             &mesh_buffers,
             TriangleList,
             Some(wgpu::Face::Back),
-            Less,
+            (LessEqual, false),
         );
         let leaves_pipeline = pipeline(
             "sylva leaves",
@@ -623,7 +627,27 @@ impl Renderer {
             &mesh_buffers,
             TriangleList,
             None,
-            Less,
+            (LessEqual, false),
+        );
+        let bark_direct = pipeline(
+            "sylva bark (no pre-pass)",
+            &main_pl,
+            "mesh_vs",
+            "mesh_fs",
+            &mesh_buffers,
+            TriangleList,
+            Some(wgpu::Face::Back),
+            (Less, true),
+        );
+        let leaves_direct = pipeline(
+            "sylva leaves (no pre-pass)",
+            &main_pl,
+            "mesh_vs",
+            "mesh_fs",
+            &mesh_buffers,
+            TriangleList,
+            None,
+            (Less, true),
         );
         let ground_pipeline = pipeline(
             "sylva ground",
@@ -633,7 +657,7 @@ impl Renderer {
             &[],
             TriangleList,
             None,
-            Less,
+            (Less, true),
         );
         let line_pipeline = pipeline(
             "sylva lines",
@@ -643,7 +667,7 @@ impl Renderer {
             &line_buffers,
             LineList,
             None,
-            LessEqual,
+            (LessEqual, true),
         );
         let point_pipeline = pipeline(
             "sylva points",
@@ -653,8 +677,37 @@ impl Renderer {
             &point_buffers,
             TriangleList,
             None,
-            LessEqual,
+            (LessEqual, true),
         );
+        let prepass_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("sylva depth pre-pass"),
+            layout: Some(&main_pl),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("prepass_vs"),
+                compilation_options: Default::default(),
+                buffers: &mesh_buffers,
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: TriangleList,
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: depth((Less, true)),
+            multisample,
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("depth_fs"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::empty(),
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
         let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("sylva shadow"),
             layout: Some(&shadow_pl),
@@ -701,6 +754,10 @@ impl Renderer {
             leaves_pipeline,
             ground_pipeline,
             shadow_pipeline,
+            prepass_pipeline,
+            bark_direct,
+            leaves_direct,
+            depth_prepass: false,
             line_pipeline,
             point_pipeline,
         }
@@ -764,6 +821,12 @@ impl Renderer {
                 },
             ],
         })
+    }
+
+    /// Draws the trees' depth first so each pixel is shaded once (default off:
+    /// on llvmpipe the cost is fill rate, not shading, and the extra pass does not pay).
+    pub fn set_depth_prepass(&mut self, on: bool) {
+        self.depth_prepass = on;
     }
 
     /// The colour format it draws into.
@@ -1063,12 +1126,29 @@ impl Renderer {
             ..Default::default()
         });
         pass.set_bind_group(0, &self.main_bind, &[]);
+        // Optionally the trees' depth first: the shaded pass then shades each
+        // pixel once however many leaves overlap.
+        pass.set_pipeline(&self.prepass_pipeline);
+        pass.set_bind_group(1, &self.material_binds[BARK], &[]);
+        for t in frame.trees.iter().filter(|_| self.depth_prepass) {
+            pass.set_bind_group(2, &t.skin, &[]);
+            for mb in [&t.bark, &t.leaves].into_iter().flatten() {
+                pass.set_vertex_buffer(0, mb.vertices.slice(..));
+                pass.set_index_buffer(mb.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mb.index_count, 0, 0..1);
+            }
+        }
         if world.ground.is_some() {
             pass.set_pipeline(&self.ground_pipeline);
             pass.set_bind_group(1, &self.material_binds[GROUND], &[]);
             pass.draw(0..6, 0..1);
         }
-        for (which, pipeline) in [(BARK, &self.bark_pipeline), (LEAVES, &self.leaves_pipeline)] {
+        let shaded = if self.depth_prepass {
+            [(BARK, &self.bark_pipeline), (LEAVES, &self.leaves_pipeline)]
+        } else {
+            [(BARK, &self.bark_direct), (LEAVES, &self.leaves_direct)]
+        };
+        for (which, pipeline) in shaded {
             pass.set_pipeline(pipeline);
             pass.set_bind_group(1, &self.material_binds[which], &[]);
             for t in frame.trees {

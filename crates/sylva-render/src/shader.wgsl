@@ -68,7 +68,7 @@ fn skin(v: MeshIn) -> Skinned {
 }
 
 struct MeshOut {
-    @builtin(position) clip: vec4<f32>,
+    @builtin(position) @invariant clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
 };
@@ -81,6 +81,20 @@ fn mesh_vs(v: MeshIn) -> MeshOut {
     out.world = s.position;
     out.normal = s.normal;
     return out;
+}
+
+// Depth pre-pass: the same position as mesh_vs (invariant), so the shaded
+// pass can test LessEqual without writing and shade each pixel once.
+@vertex
+fn prepass_vs(v: MeshIn) -> @builtin(position) @invariant vec4<f32> {
+    let s = skin(v);
+    return g.view_proj * vec4<f32>(s.position, 1.0);
+}
+
+// The pre-pass writes no colour (its target's write mask is empty).
+@fragment
+fn depth_fs() -> @location(0) vec4<f32> {
+    return vec4<f32>(0.0);
 }
 
 @vertex

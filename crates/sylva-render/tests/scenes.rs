@@ -256,3 +256,24 @@ fn preview_frames_any_tree() {
     });
     assert!(centre > 300, "only {centre} tree pixels in the middle");
 }
+
+#[test]
+fn the_depth_prepass_gives_the_same_picture() {
+    let gpu = Gpu::new().expect("a wgpu adapter");
+    let spec = SceneId::C2.spec();
+    let trees = spec.grow(4).unwrap();
+    let content = spec.content(&trees, 4).unwrap();
+    let n = trees[0].skeleton.len();
+    let mut off = Offscreen::new(&gpu, W, H).unwrap();
+    let drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, n).unwrap();
+    let direct = drawn.with_frame(&spec, |f| off.render(&gpu, f)).unwrap();
+    off.renderer.set_depth_prepass(true);
+    let prepass = drawn.with_frame(&spec, |f| off.render(&gpu, f)).unwrap();
+    let differ = direct
+        .pixels()
+        .zip(prepass.pixels())
+        .filter(|(p, q)| (0..3).any(|c| (p[c] as i32 - q[c] as i32).abs() > 24))
+        .count();
+    // Only where leaves tie in depth may the winner change.
+    assert!(differ < (W * H / 200) as usize, "{differ} pixels differ");
+}
