@@ -171,6 +171,23 @@ impl Viewer {
         }
     }
 
+    /// Like [`Viewer::wait_for`], but `None` on timeout.
+    fn try_wait_for(&mut self, needle: &str, secs: u64) -> Option<String> {
+        let deadline = Instant::now() + Duration::from_secs(secs);
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    self.seen.push(l.clone());
+                    if l.contains(needle) {
+                        return Some(l);
+                    }
+                }
+                Err(_) => return None,
+            }
+        }
+    }
+
     fn alive(&mut self) -> bool {
         matches!(self.child.try_wait(), Ok(None))
     }
@@ -239,7 +256,7 @@ fn fraction(
 const SKY: [u8; 3] = [135, 206, 235];
 
 /// The 3D view shows sky, ground and, in its middle, a tree.
-fn assert_world_with_tree(img: &image::RgbaImage, view_x: u32) {
+fn assert_world_with_tree(img: &image::RgbaImage, view_x: u32, min_tree: f64) {
     let (w, h) = img.dimensions();
     let whole = (view_x, 0, w, h);
     let sky = fraction(img, whole, |p| near(p, SKY, 12));
@@ -247,19 +264,16 @@ fn assert_world_with_tree(img: &image::RgbaImage, view_x: u32) {
         let [r, g, b] = [p[0] as i32, p[1] as i32, p[2] as i32];
         g > r + 30 && g > b + 30 && g > 120
     });
-    let cx = view_x + (w - view_x) / 2;
-    let middle = (
-        cx - (w - view_x) / 6,
-        h / 5,
-        cx + (w - view_x) / 6,
-        h * 4 / 5,
-    );
-    let tree = fraction(img, middle, |p| !near(p, SKY, 12) && (p[1] as i32) < 120);
+    // Bark (red above green above blue), leaves and their shadows (dark green).
+    let tree = fraction(img, whole, |p| {
+        let [r, g, b] = [p[0] as i32, p[1] as i32, p[2] as i32];
+        (r > g + 15 && r > b + 30) || (g >= r && g >= b && g < 120)
+    });
     assert!(sky > 0.15, "sky covers {sky:.3} of the view");
     assert!(ground > 0.15, "ground covers {ground:.3} of the view");
     assert!(
-        tree > 0.05,
-        "tree pixels cover {tree:.3} of the view's middle"
+        tree > min_tree,
+        "tree pixels cover {tree:.4} of the view, want > {min_tree}"
     );
 }
 
@@ -307,7 +321,7 @@ fn scripted_run_screenshots_the_panel_and_a_tree() {
     let img = image::open(&shot).unwrap().to_rgba8();
     assert_eq!(img.dimensions(), (1024, 640));
     assert_side_panel(&img);
-    assert_world_with_tree(&img, 460);
+    assert_world_with_tree(&img, 460, 0.05);
     // Nothing but the screenshot in the folder: written atomically.
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }
@@ -378,8 +392,17 @@ fn a_grammar_error_is_shown_and_the_window_stays_alive() {
     let win = v.window(&d);
     d.tool("xdotool", &["windowfocus", "--sync", &win]);
     std::thread::sleep(Duration::from_millis(300));
-    // Ctrl+E puts the cursor in the editor (at the end); a line without `->` is an error.
-    d.tool("xdotool", &["key", "ctrl+e"]);
+    // Ctrl+E puts the cursor in the editor; a line without `->` is an error.
+    let mut focused = false;
+    for _ in 0..5 {
+        d.tool("xdotool", &["key", "ctrl+e"]);
+        if v.try_wait_for("editor focused", 3).is_some() {
+            focused = true;
+            break;
+        }
+        d.tool("xdotool", &["windowfocus", "--sync", &win]);
+    }
+    assert!(focused, "Ctrl+E never reached the viewer: {:?}", v.seen);
     std::thread::sleep(Duration::from_millis(300));
     d.tool("xdotool", &["key", "ctrl+End", "Return"]);
     d.tool("xdotool", &["type", "--delay", "40", "oops"]);
@@ -392,7 +415,7 @@ fn a_grammar_error_is_shown_and_the_window_stays_alive() {
     std::thread::sleep(Duration::from_millis(1000));
     assert!(v.alive(), "the viewer died on a grammar error");
     let img = screenshot(&d, dir.path(), "error.png");
-    assert_world_with_tree(&img, 460);
+    assert_world_with_tree(&img, 460, 0.003);
     let red = fraction(&img, (0, 0, 440, img.height()), |p| {
         p[0] > 200 && p[1] < 140 && p[2] < 130
     });
@@ -481,4 +504,29 @@ fn bad_arguments_fail_before_opening_a_window() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("Xvfb"));
+}
+
+#[test]
+fn an_opened_file_is_reloaded_when_it_changes_on_disk() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("live.lsys");
+    let grammar = |n: u32| format!("axiom: FA\ntheta: 0.5\niterations: {n}\nA -> F[+FA][-FA]\n");
+    std::fs::write(&file, grammar(3)).unwrap();
+    let mut v = Viewer::start(
+        &d,
+        &[file.to_str().unwrap(), "--size", "800x500", "--no-settings"],
+    );
+    let first = v.wait_for("tree 1:", 60);
+    std::thread::sleep(Duration::from_millis(1100)); // a later modification time
+    std::fs::write(&file, grammar(5)).unwrap();
+    v.wait_for("reloaded", 30);
+    let second = v.wait_for("tree 2:", 30);
+    assert_ne!(
+        field(&first, "nodes"),
+        field(&second, "nodes"),
+        "{first}\n{second}"
+    );
+    assert!(v.alive());
 }

@@ -94,6 +94,21 @@ pub struct ViewerApp {
     title: String,
     /// Is the side panel shown (H toggles it)?
     pub(super) show_panel: bool,
+    /// The opened file, reloaded when it changes on disk while the editor holds its text unchanged.
+    watch: Option<Watch>,
+}
+
+/// A grammar file watched for changes on disk.
+struct Watch {
+    path: PathBuf,
+    modified: Option<std::time::SystemTime>,
+    /// The text as read: edits in the window stop the reloads.
+    text: String,
+    checked: Instant,
+}
+
+fn modified(p: &Path) -> Option<std::time::SystemTime> {
+    std::fs::metadata(p).and_then(|m| m.modified()).ok()
 }
 
 fn hash_text(s: &str) -> u64 {
@@ -170,6 +185,7 @@ impl ViewerApp {
             json_presets,
             title: String::new(),
             show_panel: true,
+            watch: None,
         }
     }
 
@@ -243,9 +259,42 @@ impl ViewerApp {
                 }
                 self.path_field = spec.to_string();
                 self.frame_next = true;
+                self.watch = self.params.source.path().map(|p| Watch {
+                    path: PathBuf::from(p),
+                    modified: modified(Path::new(p)),
+                    text: self.params.text.clone(),
+                    checked: Instant::now(),
+                });
                 self.say(format!("opened {spec}"));
             }
             Err(e) => self.say(format!("cannot open {spec}: {e:#}")),
+        }
+    }
+
+    /// Reloads the opened file when another editor changed it (twice a second).
+    fn check_file(&mut self) {
+        let Some(w) = &mut self.watch else { return };
+        if w.checked.elapsed() < Duration::from_millis(500) {
+            return;
+        }
+        w.checked = Instant::now();
+        if self.params.text != w.text || self.params.source.path() != w.path.to_str() {
+            self.watch = None; // edited here, or another source: stop watching
+            return;
+        }
+        let now = modified(&w.path);
+        if now == w.modified {
+            return;
+        }
+        w.modified = now;
+        match std::fs::read_to_string(&w.path) {
+            Ok(text) if text.len() as u64 <= MAX_GRAMMAR_FILE => {
+                w.text = text.clone();
+                self.params.text = text;
+                let msg = format!("reloaded {}", w.path.display());
+                self.say(msg);
+            }
+            _ => {}
         }
     }
 
@@ -980,6 +1029,7 @@ impl eframe::App for ViewerApp {
         egui::CentralPanel::no_frame().show(ui, |ui| self.central(ui));
         self.scripted(&ctx);
         self.save_settings(false);
+        self.check_file();
         let title = match self.params.scene_id() {
             Some(id) => format!("Sylva: scene {} ({})", id.name(), id.spec().title),
             None => format!("Sylva: {}", self.params.source.label()),
@@ -1000,6 +1050,8 @@ impl eframe::App for ViewerApp {
             ctx.request_repaint();
         } else if self.pending.is_some() || self.status.is_some() {
             ctx.request_repaint_after(Duration::from_millis(100));
+        } else if self.watch.is_some() {
+            ctx.request_repaint_after(Duration::from_millis(500));
         }
         self.stats.end();
     }

@@ -228,6 +228,7 @@ impl ViewerApp {
                 if self.focus_editor {
                     self.focus_editor = false;
                     out.response.request_focus();
+                    self.log("editor focused (Ctrl+E)");
                 }
                 match &self.parse_error {
                     Some(e) => {
