@@ -1,9 +1,21 @@
-//! A1 and B1 against the assignment's reference renders: same camera, so the
-//! skeleton must overlay the reference line for line.
+//! A1 and B1 against the assignment's reference renders (copied from
+//! ../shared/reference into tests/data): same camera, so the skeleton must
+//! overlay the reference line for line.
 
 use image::RgbaImage;
 use sylva::scene::{self, Color, LineBatch, SceneId};
 use sylva_render::{Frame, Gpu, Offscreen};
+
+fn render_scene(id: SceneId, w: u32, h: u32) -> RgbaImage {
+    let gpu = Gpu::new().expect("a wgpu adapter");
+    let spec = id.spec();
+    let trees = spec.grow(0).unwrap();
+    let content = spec.content(&trees, 0).unwrap();
+    let mut off = Offscreen::new(&gpu, w, h).unwrap();
+    let drawn =
+        sylva_render::SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, 1).unwrap();
+    drawn.with_frame(&spec, |f| off.render(&gpu, f)).unwrap()
+}
 
 fn render_lines(id: SceneId, w: u32, h: u32, shift: f32) -> RgbaImage {
     let gpu = Gpu::new().expect("a wgpu adapter (install mesa-vulkan-drivers for llvmpipe)");
@@ -86,4 +98,30 @@ fn a1_overlays_the_reference() {
     let control = covered(&a, &moved, w as usize, h as usize, 1);
     eprintln!("A1 with the camera 5 cm off: {control:.4} within 1 px");
     assert!(control < 0.8, "{control}");
+}
+
+#[test]
+fn b1_overlays_the_reference() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/B1.png");
+    let reference = image::open(path).expect("tests/data/B1.png").to_rgba8();
+    let (w, h) = reference.dimensions();
+    let ours = render_scene(SceneId::B1, w, h);
+    if let Ok(dir) = std::env::var("SYLVA_TEST_OUT") {
+        ours.save(format!("{dir}/b1.png")).unwrap();
+    }
+    // Points: green (after simplification) and red (before) pixels, each colour on its own.
+    for (name, pick) in [
+        (
+            "green",
+            (|p: &image::Rgba<u8>| p[1] > 150 && p[0] < 100) as fn(&image::Rgba<u8>) -> bool,
+        ),
+        ("red", |p: &image::Rgba<u8>| p[0] > 150 && p[1] < 100),
+    ] {
+        let a: Vec<bool> = reference.pixels().map(pick).collect();
+        let b: Vec<bool> = ours.pixels().map(pick).collect();
+        let there = covered(&a, &b, w as usize, h as usize, 2);
+        let back = covered(&b, &a, w as usize, h as usize, 2);
+        eprintln!("B1 {name}: {there:.4} of the reference's pixels within 2 px of ours, {back:.4} conversely");
+        assert!(there > 0.95 && back > 0.95, "{name}: {there} {back}");
+    }
 }
