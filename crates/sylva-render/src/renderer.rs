@@ -237,6 +237,7 @@ pub struct GpuTree {
     joint_count: usize,
     skin: wgpu::BindGroup,
     scratch: Vec<Joint>,
+    generation: u64,
 }
 
 impl GpuTree {
@@ -263,6 +264,7 @@ impl GpuTree {
                 }),
         );
         queue.write_buffer(&self.joints, 0, bytemuck::cast_slice(&self.scratch));
+        self.generation += 1;
         Ok(())
     }
     /// Triangles drawn per frame (bark + leaves).
@@ -362,6 +364,12 @@ fn write_or_grow(
     }
 }
 
+#[derive(PartialEq)]
+struct ShadowKey {
+    light: [f32; 16],
+    trees: Vec<(wgpu::Buffer, u64)>,
+}
+
 struct Shadow {
     size: u32,
     view: wgpu::TextureView,
@@ -388,6 +396,8 @@ pub struct Renderer {
     bark_direct: wgpu::RenderPipeline,
     leaves_direct: wgpu::RenderPipeline,
     depth_prepass: bool,
+    /// What the shadow map holds: the light's matrix and each tree's joints buffer and pose generation.
+    shadow_key: Option<ShadowKey>,
     line_pipeline: wgpu::RenderPipeline,
     point_pipeline: wgpu::RenderPipeline,
 }
@@ -758,6 +768,7 @@ impl Renderer {
             bark_direct,
             leaves_direct,
             depth_prepass: false,
+            shadow_key: None,
             line_pipeline,
             point_pipeline,
         }
@@ -922,6 +933,7 @@ impl Renderer {
             joint_count,
             skin,
             scratch: Vec::with_capacity(joint_count),
+            generation: 0,
         })
     }
 
@@ -973,6 +985,7 @@ impl Renderer {
         let want = shadow_cfg.map_or(1, |s| s.size.clamp(1, 8192));
         if want != self.shadow.size {
             self.shadow = Self::make_shadow(device, want);
+            self.shadow_key = None;
             self.main_bind = Self::make_main_bind(
                 device,
                 &self.main_layout,
@@ -1059,7 +1072,18 @@ impl Renderer {
             queue.write_buffer(b, 0, bytemuck::bytes_of(u));
         }
 
-        if shadowed {
+        // The shadow map is redrawn only when the light, the trees or a pose changed.
+        let key = shadowed.then(|| ShadowKey {
+            light: light_view_proj.to_cols_array(),
+            trees: frame
+                .trees
+                .iter()
+                .map(|t| (t.joints.clone(), t.generation))
+                .collect(),
+        });
+        let redraw_shadow = shadowed && key != self.shadow_key;
+        self.shadow_key = key;
+        if redraw_shadow {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("sylva shadow pass"),
                 color_attachments: &[],

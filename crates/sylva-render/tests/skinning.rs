@@ -91,3 +91,58 @@ fn a_pose_of_the_wrong_size_is_refused() {
     assert!(off.renderer.upload_tree(&gpu.device, &mesh, 3).is_err());
     assert!(off.renderer.upload_tree(&gpu.device, &mesh, 0).is_err());
 }
+
+#[test]
+fn the_shadow_follows_the_pose() {
+    // The shadow map is cached between frames: a new pose must redraw it.
+    let gpu = Gpu::new().expect("a wgpu adapter");
+    let spec = SceneId::D2.spec();
+    let trees = spec.grow(6).unwrap();
+    let mesh = spec.content(&trees, 6).unwrap().mesh.unwrap();
+    let joints = trees[0].skeleton.len();
+    let mut anim = Animated::new(&trees[0], SimParams::default(), spec.id).unwrap();
+    anim.advance_to(3.0);
+    let pose = anim.pose().clone();
+    let mut off = Offscreen::new(&gpu, 320, 180).unwrap();
+    let mut tree = off
+        .renderer
+        .upload_tree(&gpu.device, &mesh, joints)
+        .unwrap();
+    let mut frame_of = |tree: &sylva_render::GpuTree| {
+        let frame = Frame {
+            camera: spec.camera,
+            world: &spec.world,
+            materials: &spec.materials,
+            trees: &[tree],
+            lines: &[],
+            points: &[],
+        };
+        off.render(&gpu, &frame).unwrap()
+    };
+    let rest_image = frame_of(&tree);
+    let again = frame_of(&tree);
+    assert_eq!(rest_image, again, "a cached shadow gives the same frame");
+    tree.set_pose(&gpu.queue, &pose).unwrap();
+    let posed = frame_of(&tree);
+    // Fresh renderer: the reference picture of the posed tree.
+    let mut fresh = Offscreen::new(&gpu, 320, 180).unwrap();
+    let mut t2 = fresh
+        .renderer
+        .upload_tree(&gpu.device, &mesh, joints)
+        .unwrap();
+    t2.set_pose(&gpu.queue, &pose).unwrap();
+    let frame = Frame {
+        camera: spec.camera,
+        world: &spec.world,
+        materials: &spec.materials,
+        trees: &[&t2],
+        lines: &[],
+        points: &[],
+    };
+    let expected = fresh.render(&gpu, &frame).unwrap();
+    assert_eq!(
+        posed, expected,
+        "the shadow map was not redrawn after set_pose"
+    );
+    assert_ne!(posed, rest_image);
+}
