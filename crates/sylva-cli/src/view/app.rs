@@ -469,8 +469,16 @@ impl ViewerApp {
             spec: self.params.spec(),
             seed: self.params.seed,
             threshold: self.params.threshold,
+            max_vertices: self.max_vertices(),
         });
         self.pending = Some((id, Instant::now()));
+    }
+
+    /// The most mesh vertices this device's largest buffer holds (40 bytes
+    /// each in the renderer's vertex layout), so a tree too big to upload is
+    /// refused before it is built.
+    fn max_vertices(&self) -> u64 {
+        self.rs.device.limits().max_buffer_size / 40
     }
 
     /// Takes the worker's answers: uploads the newest tree, drops stale ones.
@@ -738,13 +746,15 @@ impl ViewerApp {
         let font = egui::FontId::monospace(12.0);
         let s = self.stats.recent();
         let mut y = rect.top() + 6.0;
+        let wrap = (rect.width() - 16.0).max(50.0);
         let mut line = |text: String, color: egui::Color32| {
-            let galley = painter.layout_no_wrap(text, font.clone(), color);
+            let galley = painter.layout(text, font.clone(), color, wrap);
+            let height = galley.size().y;
             let r = egui::Rect::from_min_size(egui::pos2(rect.left() + 6.0, y), galley.size())
                 .expand(3.0);
             painter.rect_filled(r, 3.0, egui::Color32::from_black_alpha(150));
             painter.galley(egui::pos2(rect.left() + 6.0, y), galley, color);
-            y += 18.0;
+            y += height + 6.0;
         };
         if let Some(b) = &self.built {
             line(

@@ -137,6 +137,7 @@ mod tests {
             spec: p.spec(),
             seed: 3,
             threshold: p.threshold,
+            max_vertices: crate::view::worker::VIEW_MAX_VERTICES,
         };
         build(&job, &|| true, &mut |_, _| {}).unwrap()
     }

@@ -35,6 +35,8 @@ pub struct Job {
     pub seed: u64,
     /// Simplification threshold, radians (when `spec.simplify`).
     pub threshold: f32,
+    /// Most mesh vertices (bark and leaves): what the GPU's buffers can hold.
+    pub max_vertices: u64,
 }
 
 /// Time spent in each stage.
@@ -213,7 +215,7 @@ fn build_inner(
     }
     progress(format!("{}: building", model_name(spec.model)), Some(0.75));
     let t = Instant::now();
-    let content = content(spec, &trees, job.seed, job.threshold)?;
+    let content = content(spec, &trees, job.seed, job.threshold, job.max_vertices)?;
     times.mesh = t.elapsed();
     let (vertices, triangles) = match &content.mesh {
         Some(m) => (
@@ -269,6 +271,7 @@ fn content(
     trees: &[GrownTree],
     seed: u64,
     threshold: f32,
+    max_vertices: u64,
 ) -> Result<SceneContent, Stop> {
     let mut c = SceneContent::default();
     match spec.model {
@@ -309,7 +312,7 @@ fn content(
         Model::Rough | Model::Hermite => {
             if let Some(t) = trees.first() {
                 let opts = MeshOptions {
-                    max_vertices: VIEW_MAX_VERTICES,
+                    max_vertices: max_vertices.min(VIEW_MAX_VERTICES),
                     ..spec.mesh_options(seed)
                 };
                 let mesh = sylva::mesh::build(&t.skeleton, t.alpha, &opts)
@@ -467,6 +470,7 @@ mod tests {
             spec: p.spec(),
             seed: p.seed,
             threshold: p.threshold,
+            max_vertices: VIEW_MAX_VERTICES,
         }
     }
 
