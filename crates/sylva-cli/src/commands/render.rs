@@ -294,3 +294,18 @@ pub fn run(mut a: Args) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::parse_size;
+
+    #[test]
+    fn sizes_parse_and_bad_ones_say_why() {
+        assert_eq!(parse_size("1920x1080").unwrap(), (1920, 1080));
+        assert_eq!(parse_size("320X180").unwrap(), (320, 180));
+        for bad in ["1920", "0x10", "10x0", "axb", "20000x10", "-1x5"] {
+            let e = parse_size(bad).unwrap_err().to_string();
+            assert!(e.contains(bad), "{bad}: {e}");
+        }
+    }
+}
