@@ -32,7 +32,7 @@ fn step(c: &mut Criterion) {
         group.throughput(Throughput::Elements(sk.len() as u64));
         let id = format!("small-tree-{iterations}it-{}nodes", sk.len());
         group.bench_function(BenchmarkId::new("1-thread", &id), |b| {
-            b.iter(|| one.install(|| sim.step()))
+            one.install(|| b.iter(|| sim.step()))
         });
         group.bench_function(BenchmarkId::new("all-threads", &id), |b| {
             b.iter(|| sim.step())
@@ -61,7 +61,7 @@ fn deform(c: &mut Criterion) {
         group.throughput(Throughput::Elements(m.vertex_count() as u64));
         let id = format!("small-tree-14it-{name}-{}vertices", m.vertex_count());
         group.bench_function(BenchmarkId::new("1-thread", &id), |b| {
-            b.iter(|| one.install(|| deform_into(m, &pose, &mut p, &mut n).unwrap()))
+            one.install(|| b.iter(|| deform_into(m, &pose, &mut p, &mut n).unwrap()))
         });
         group.bench_function(BenchmarkId::new("all-threads", &id), |b| {
             b.iter(|| deform_into(m, &pose, &mut p, &mut n).unwrap())
