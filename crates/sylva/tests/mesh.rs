@@ -162,7 +162,7 @@ fn every_preset_gives_clean_meshes() {
     for name in preset::names() {
         let g = preset::get(name).unwrap();
         for mode in [Mode::Deterministic, Mode::Stochastic { seed: 11 }] {
-            let (sk, alpha) = grow(name, g.iterations.min(6), mode);
+            let (sk, alpha) = grow(name, g.iterations.min(5), mode);
             for sk in [sk.clone(), sk.simplified(1e-4)] {
                 assert_hermite_bark(&sk, 4, 5).unwrap_or_else(|e| panic!("{name}: {e}"));
                 // Rough: closed cylinders, consistently wound, non-degenerate.

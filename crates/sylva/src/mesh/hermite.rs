@@ -197,7 +197,7 @@ pub fn bark(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> Mesh
     let table = ring_table(rd);
     let (ru, lu) = (rd as usize, l as usize);
     let inv_l = 1.0 / l as f32;
-    let inv_r = 1.0 / rd as f32;
+    let us: Vec<f32> = (0..rd).map(|j| j as f32 / rd as f32).collect();
     // First vertex of node p's t = 1 ring.
     let last_ring = |p: usize| voff[p] + rd * (l - 1 + sk.nodes[p].parent.is_none() as u32);
     fill(&mut mesh, &voff, &toff, |items, mut out, vblock, tblock| {
@@ -234,16 +234,20 @@ pub fn bark(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> Mesh
                     ([p, id], [1.0 - t, t])
                 };
                 let vcoord = v_start + len * t;
-                for (j, &(c, s)) in table.iter().enumerate() {
+                let ring = v..v + ru;
+                out.joints[ring.clone()].fill(j2);
+                out.weights[ring.clone()].fill(w2);
+                for ((((&(c, s), &u), p), n), uv) in table
+                    .iter()
+                    .zip(&us)
+                    .zip(&mut out.positions[ring.clone()])
+                    .zip(&mut out.normals[ring.clone()])
+                    .zip(&mut out.uvs[ring])
+                {
                     let dir = r * c + b * s;
-                    out.vertex(
-                        v + j,
-                        x + dir * radius,
-                        (dir - along) * inv_norm,
-                        Vec2::new(j as f32 * inv_r, vcoord),
-                        j2,
-                        w2,
-                    );
+                    *p = x + dir * radius;
+                    *n = (dir - along) * inv_norm;
+                    *uv = Vec2::new(u, vcoord);
                 }
                 if k > 0 {
                     let cur = vblock + v as u32;
