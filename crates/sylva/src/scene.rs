@@ -377,6 +377,8 @@ pub struct SceneSpec {
     pub materials: Materials,
     /// Moved by the wind.
     pub animated: bool,
+    /// Limit on the mesh's vertices, checked before it is built.
+    pub max_vertices: u64,
 }
 
 impl SceneSpec {
@@ -399,6 +401,7 @@ impl SceneSpec {
             world: World::void(),
             materials: Materials::default(),
             animated: false,
+            max_vertices: crate::mesh::options::DEFAULT_MAX_VERTICES,
         };
         let leaves = |density| {
             Some(Leaves {
@@ -552,36 +555,36 @@ pub enum SceneError {
         preset: &'static str,
     },
     /// Rewriting failed (growth limit).
-    #[error("scene {scene}: {source}")]
+    #[error("scene {scene}: {error}")]
     Rewrite {
         /// The scene.
         scene: &'static str,
         /// Why.
-        source: crate::lsystem::RewriteError,
+        error: crate::lsystem::RewriteError,
     },
     /// The turtle failed.
-    #[error("scene {scene}: {source}")]
+    #[error("scene {scene}: {error}")]
     Turtle {
         /// The scene.
         scene: &'static str,
         /// Why.
-        source: crate::turtle::TurtleError,
+        error: crate::turtle::TurtleError,
     },
     /// The mesh could not be built.
-    #[error("scene {scene}: {source}")]
+    #[error("scene {scene}: {error}")]
     Mesh {
         /// The scene.
         scene: &'static str,
         /// Why.
-        source: crate::mesh::MeshError,
+        error: crate::mesh::MeshError,
     },
     /// The simulation could not be set up.
-    #[error("scene {scene}: {source}")]
+    #[error("scene {scene}: {error}")]
     Sim {
         /// The scene.
         scene: &'static str,
         /// Why.
-        source: crate::sim::SimError,
+        error: crate::sim::SimError,
     },
 }
 
@@ -639,9 +642,9 @@ impl SceneSpec {
                 &g,
                 &crate::lsystem::RewriteOptions::new(self.iterations, mode),
             )
-            .map_err(|source| SceneError::Rewrite { scene, source })?;
+            .map_err(|error| SceneError::Rewrite { scene, error })?;
             let raw = crate::turtle::interpret(&d.symbols, &params)
-                .map_err(|source| SceneError::Turtle { scene, source })?;
+                .map_err(|error| SceneError::Turtle { scene, error })?;
             let skeleton = if self.simplify {
                 raw.simplified(SIMPLIFY_THRESHOLD)
             } else {
@@ -674,7 +677,7 @@ impl SceneSpec {
             leaves_cutoff: leaves.cutoff,
             leaves_density: leaves.density,
             seed,
-            ..Default::default()
+            max_vertices: self.max_vertices,
         }
     }
 
@@ -703,9 +706,9 @@ impl SceneSpec {
             Model::Rough | Model::Hermite => {
                 if let Some(t) = trees.first() {
                     let mesh = crate::mesh::build(&t.skeleton, t.alpha, &self.mesh_options(seed))
-                        .map_err(|source| SceneError::Mesh {
+                        .map_err(|error| SceneError::Mesh {
                         scene: self.id.name(),
-                        source,
+                        error,
                     })?;
                     c.mesh = Some(mesh);
                 }
@@ -780,9 +783,9 @@ impl Animated {
         scene: SceneId,
     ) -> Result<Animated, SceneError> {
         let sim =
-            crate::sim::Sim::new(&tree.skeleton, params).map_err(|source| SceneError::Sim {
+            crate::sim::Sim::new(&tree.skeleton, params).map_err(|error| SceneError::Sim {
                 scene: scene.name(),
-                source,
+                error,
             })?;
         let pose = crate::sim::Pose::rest(tree.skeleton.len());
         Ok(Animated {

@@ -8,7 +8,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 use sylva::lsystem;
 use sylva::scene::{self, Animated, Camera, GrownTree, Model, SceneId, SceneSpec};
-use sylva::sim::SimParams;
 use sylva_render::animation::{self, AnimationEncoder, AnimationFormat};
 use sylva_render::{Gpu, Offscreen, SceneGpu};
 
@@ -23,7 +22,7 @@ pub struct Args {
     /// The same as the positional source: a preset name or a grammar file.
     #[arg(long, conflicts_with_all = ["source", "scene"])]
     pub preset: Option<String>,
-    /// Rewriting iterations (default: the grammar's own; with --scene: the scene's).
+    /// Rewriting iterations of a source (default: the grammar's own).
     #[arg(long, short = 'n', conflicts_with = "scene")]
     pub iterations: Option<u32>,
     /// Use the stochastic rules (with a source; the scenes say their own mode).
@@ -50,6 +49,12 @@ pub struct Args {
     /// Leaves per leafy branch.
     #[arg(long, default_value_t = 10, conflicts_with = "scene")]
     pub leaves_density: u32,
+    /// Limit on the mesh's vertices (bark and leaves), checked before it is built.
+    #[arg(long, default_value_t = sylva::mesh::options::DEFAULT_MAX_VERTICES)]
+    pub max_vertices: u64,
+    /// Wind and gravity of the animation (defaults: the assignment's).
+    #[command(flatten)]
+    pub wind: super::simulate::WindArgs,
     /// Growth limit: the most symbols one iteration may produce.
     #[arg(long, default_value_t = lsystem::DEFAULT_MAX_SYMBOLS)]
     pub max_symbols: u64,
@@ -142,6 +147,7 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
     spec.stochastic = a.stochastic;
     spec.simplify = a.simplify.is_some();
     spec.length_divisions = a.length_divisions;
+    spec.max_vertices = a.max_vertices;
     spec.radial_divisions = a.radial_divisions;
     if spec.has_mesh() {
         spec.leaves = Some(scene::Leaves {
@@ -208,7 +214,13 @@ pub fn run(mut a: Args) -> Result<()> {
     if animated && matches!(spec.model, Model::Simplification | Model::Segments) {
         bail!("the {} view is not animated", spec.title);
     }
-    let content = spec.content(&trees, a.seed)?;
+    let content = spec
+        .content(&trees, a.seed)
+        .map_err(|e| match (&a.source, e) {
+            // A source's tree is not one of the scenes: name the tree, not the template.
+            (Some(src), scene::SceneError::Mesh { error, .. }) => anyhow::anyhow!("{src}: {error}"),
+            (_, e) => e.into(),
+        })?;
     let grown_time = start.elapsed();
 
     let gpu = Gpu::new()?;
@@ -217,7 +229,7 @@ pub fn run(mut a: Args) -> Result<()> {
     let joints = trees.first().map_or(1, |t| t.skeleton.len().max(1));
     let mut drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, joints)?;
     let mut anim = match (animated || spec.animated, trees.first()) {
-        (true, Some(t)) => Some(Animated::new(t, SimParams::default(), spec.id)?),
+        (true, Some(t)) => Some(Animated::new(t, a.wind.params()?, spec.id)?),
         _ => None,
     };
     let t0 = a.time.unwrap_or(0.0);
