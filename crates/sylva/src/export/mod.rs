@@ -1,9 +1,9 @@
-//! Export: the last stage of the data flow. A [`TreeMesh`] is written as
+//! Export: the last stage of the data flow. A [`crate::mesh::TreeMesh`] is written as
 //! glTF 2.0 binary ([`glb`]: meshes `bark` and `leaves` with materials and
 //! normals) or Wavefront OBJ + MTL ([`obj`]); both formats can be read back
 //! ([`read_glb`], [`read_obj`]) for `sylva check` and the tests.
 //!
-//! [`glb::Glb`] is a small GLB builder (buffer views, accessors with bounds,
+//! `glb::Glb` (crate-private) is a small GLB builder (buffer views, accessors with bounds,
 //! meshes, materials, nodes) that other exporters in this module reuse.
 
 pub mod animated;
