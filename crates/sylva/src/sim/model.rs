@@ -691,13 +691,18 @@ impl Sim {
         let n = self.len();
         pose.rotations.resize(n, Quat::IDENTITY);
         pose.translations.resize(n, Vec3::ZERO);
-        for i in 0..n {
-            let r = self.state[i].world;
-            let t = self.p0_at(i) - r * self.rest_p0[i];
-            let id = self.node_at(i);
-            pose.rotations[id] = r.as_quat().normalize();
-            pose.translations[id] = t.as_vec3();
-        }
+        // By node id (a gather from the model's order), in parallel when large.
+        pose.rotations
+            .par_iter_mut()
+            .zip(pose.translations.par_iter_mut())
+            .enumerate()
+            .with_min_len(PARALLEL_MIN_NODES)
+            .for_each(|(id, (rot, tr))| {
+                let i = self.index_of(NodeId(id as u32));
+                let r = self.state[i].world;
+                *rot = r.as_quat().normalize();
+                *tr = (self.p0_at(i) - r * self.rest_p0[i]).as_vec3();
+            });
     }
 
     /// Every node's rotation from rest relative to its parent's, by id, as
