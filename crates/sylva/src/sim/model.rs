@@ -2,8 +2,9 @@
 //! fixed step of simulated time. Reads a [`Skeleton`]; writes a [`Pose`] that
 //! [`super::deform`] and the exporters apply to meshes.
 //!
-//! State per node (arrays indexed in the model's own depth-first order, mapped
-//! to [`NodeId`] at the edges): the node's rotation from rest relative to its
+//! State per node (arrays in the model's own order, breadth-first within
+//! subtree chunks so consecutive nodes rarely depend on each other and large
+//! trees step on all cores; mapped to [`NodeId`] at the edges): the node's rotation from rest relative to its
 //! parent (`local`), its rotation from rest (`world`), its current tip `p1` and
 //! the tip's velocity `vel`. The current `p0` is always the parent's current
 //! `p1` (carried), so joints hold by construction. One step, parents first:
@@ -20,7 +21,9 @@
 //! 5. **Damping**: `vel *= damping`.
 //!
 //! State is kept in f64 (a million steps keep lengths to about 1e-15); the
-//! [`Pose`] handed to meshes is f32.
+//! [`Pose`] handed to meshes is f32. [`FixedStep`] spends wall time in whole
+//! steps, so the motion does not depend on the frame rate; the wind's `t` is
+//! simulated time.
 
 use super::Pose;
 use crate::skeleton::{NodeId, Skeleton};
