@@ -1,6 +1,6 @@
 //! The wind-and-gravity model: the skeleton's state, its parameters and one
 //! fixed step of simulated time. Reads a [`Skeleton`]; writes a [`Pose`] that
-//! [`super::deform`] and the exporters apply to meshes.
+//! [`super::deform()`] and the exporters apply to meshes.
 //!
 //! State per node (arrays in the model's own order, breadth-first within
 //! subtree chunks so consecutive nodes rarely depend on each other and large
