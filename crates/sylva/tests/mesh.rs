@@ -60,8 +60,54 @@ fn duplicates_explained(sk: &Skeleton, m: &mesh::Mesh) -> Result<(), String> {
 }
 
 /// The continuous bark's invariants; returns an error message on failure.
+/// Walks the documented vertex layout (per node: a root's first ring, rings
+/// 1..=L, a root's start cap, a terminal's end cap) against the debug
+/// sections: every ring vertex is its section's ring point, with a unit
+/// normal pointing away from the ring's centre; caps sit on the centre line
+/// with the tangent (or its opposite) as normal.
+fn layout_matches_sections(sk: &Skeleton, m: &mesh::Mesh, l: u32, r: u32) -> Result<(), String> {
+    let secs = hermite::sections(sk, l, r);
+    let mut v = 0usize;
+    let ring = |v: &mut usize, s: &hermite::Section| -> Result<(), String> {
+        for j in 0..r as usize {
+            let (p, n) = (m.positions[*v], m.normals[*v]);
+            if p != s.ring[j] || !((n.length() - 1.0).abs() < 1e-4) || n.dot(p - s.centre) <= 0.0 {
+                return Err(format!("vertex {}: {p} {n} vs section {s:?}", *v));
+            }
+            *v += 1;
+        }
+        Ok(())
+    };
+    for (i, node) in sk.nodes.iter().enumerate() {
+        let b = &secs[i].sections;
+        if node.parent.is_none() {
+            ring(&mut v, &b[0])?;
+        }
+        for s in &b[1..] {
+            ring(&mut v, s)?;
+        }
+        let mut cap = |s: &hermite::Section, sign: f32| -> Result<(), String> {
+            let ok =
+                m.positions[v] == s.centre && (m.normals[v] - s.tangent * sign).length() < 1e-6;
+            v += 1;
+            ok.then_some(()).ok_or(format!("cap {} of node {i}", v - 1))
+        };
+        if node.parent.is_none() {
+            cap(&b[0], -1.0)?;
+        }
+        if node.children.is_empty() {
+            cap(&b[l as usize], 1.0)?;
+        }
+    }
+    (v == m.vertex_count()).then_some(()).ok_or(format!(
+        "layout covers {v} of {} vertices",
+        m.vertex_count()
+    ))
+}
+
 fn assert_hermite_bark(sk: &Skeleton, l: u32, r: u32) -> Result<(), String> {
     let m = hermite::bark(sk, l, r);
+    layout_matches_sections(sk, &m, l, r)?;
     let rep = check(&m);
     let branching = sk.nodes.iter().filter(|n| n.children.len() >= 2).count();
     let ok = rep.boundary_edges == 0
