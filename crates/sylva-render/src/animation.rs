@@ -19,6 +19,7 @@ pub fn write_png<W: Write>(w: W, img: &RgbaImage) -> Result<(), RenderError> {
     let mut e = png::Encoder::new(w, img.width(), img.height());
     e.set_color(png::ColorType::Rgb);
     e.set_depth(png::BitDepth::Eight);
+    e.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
     let mut writer = e.write_header().map_err(enc)?;
     writer.write_image_data(&rgb(img)).map_err(enc)?;
     writer.finish().map_err(enc)
@@ -86,6 +87,7 @@ impl<W: Write> AnimationEncoder<W> {
                 let mut e = png::Encoder::new(w, width, height);
                 e.set_color(png::ColorType::Rgb);
                 e.set_depth(png::BitDepth::Eight);
+                e.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
                 e.set_animated(frames, 0).map_err(enc)?;
                 e.set_frame_delay(1, fps.min(u16::MAX as u32) as u16)
                     .map_err(enc)?;
@@ -161,6 +163,10 @@ mod tests {
         write_png(&mut out, &frame(40)).unwrap();
         let back = image::load_from_memory(&out).unwrap().to_rgba8();
         assert_eq!(back, frame(40));
+        let r = png::Decoder::new(std::io::Cursor::new(&out))
+            .read_info()
+            .unwrap();
+        assert!(r.info().srgb.is_some(), "marked as sRGB");
     }
 
     #[test]
