@@ -356,6 +356,10 @@ pub(crate) fn choice_bits(key: u64, position: u64) -> u64 {
     wyrand(weyl(key, position))
 }
 
+const FIXED: u8 = 0;
+const CHOICE: u8 = 1;
+const SLOW: u8 = 2;
+
 /// Alternatives of one symbol kept inline; more go through the slow path.
 const FAST_ALTS: usize = 4;
 /// Successor bytes kept inline for a one-store copy.
@@ -372,6 +376,8 @@ struct Entry {
     count: u8,
     /// Some alternative is longer than PAD, or there are more than FAST_ALTS.
     slow: bool,
+    /// `FIXED` (one short successor), `CHOICE` (short alternatives) or `SLOW`.
+    kind: u8,
     lens: [u8; FAST_ALTS],
     pads: [[u8; PAD]; FAST_ALTS],
 }
@@ -392,6 +398,7 @@ impl Table {
             thresholds: [u64::MAX; FAST_ALTS - 1],
             count: 1,
             slow: false,
+            kind: FIXED,
             lens: [0; FAST_ALTS],
             pads: [[0; PAD]; FAST_ALTS],
         };
@@ -432,6 +439,11 @@ impl Table {
             let e = &mut t.entries[b as usize];
             e.count = count.min(FAST_ALTS) as u8;
             e.slow = count > FAST_ALTS || list.iter().any(|&(_, _, len)| len > PAD);
+            e.kind = match (e.slow, count) {
+                (true, _) => SLOW,
+                (false, 1) => FIXED,
+                _ => CHOICE,
+            };
             if !e.slow {
                 for (k, &(threshold, off, len)) in list.iter().enumerate() {
                     if k + 1 < count {
@@ -499,9 +511,9 @@ impl Table {
         for &b in input {
             let e = &self.entries[b as usize];
             // The common case first: a short deterministic successor.
-            let k = if e.count == 1 && !e.slow {
+            let k = if e.kind == FIXED {
                 0
-            } else if !e.slow {
+            } else if e.kind == CHOICE {
                 Self::fast_pick(e, wyrand(state))
             } else {
                 let (off, len) = self.slow_pick(b, wyrand(state));
