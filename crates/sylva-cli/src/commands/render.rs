@@ -288,20 +288,36 @@ pub fn run(mut a: Args) -> Result<()> {
         println!("triangles: {}", tree.triangle_count());
     }
     if let Some(n) = a.measure {
+        // Animated scenes move on by 1/60 s per measured frame (simulate,
+        // upload the pose, redraw the shadow map), as in a live window.
         let n = n.clamp(1, 10_000);
+        let mut t_sim = anim.as_ref().map_or(0.0, |an| an.time());
+        let mut frame = |read: bool| -> Result<()> {
+            if anim.is_some() {
+                t_sim += 1.0 / 60.0;
+                pose_at(&mut anim, &mut drawn, t_sim)?;
+            }
+            if read {
+                drawn.with_frame(&spec, |f| off.render(&gpu, f))?;
+            } else {
+                drawn.with_frame(&spec, |f| off.draw(&gpu, f))?;
+            }
+            Ok(())
+        };
         let t = Instant::now();
         for _ in 0..n {
-            drawn.with_frame(&spec, |f| off.draw(&gpu, f))?;
+            frame(false)?;
         }
         let draw_ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
         let t = Instant::now();
         for _ in 0..n {
-            drawn.with_frame(&spec, |f| off.render(&gpu, f))?;
+            frame(true)?;
         }
         let read_ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
         println!(
-            "{w}x{h} on {}: {draw_ms:.1} ms per frame drawn, {read_ms:.1} ms with readback (mean of {n})",
-            gpu.adapter_description()
+            "{w}x{h} on {}: {draw_ms:.1} ms per frame drawn{}, {read_ms:.1} ms with readback (mean of {n})",
+            gpu.adapter_description(),
+            if anim.is_some() { " (animated)" } else { "" }
         );
     }
     Ok(())
