@@ -3,15 +3,40 @@
 //! (camera, world, materials, line and point batches) and the meshes of
 //! `sylva::mesh`, skinned on the GPU by a `sylva::sim::Pose`.
 //!
-//! - [`Gpu`]: instance, adapter, device, queue on any adapter (llvmpipe included).
+//! - [`Gpu`]: instance, adapter, device, queue on any adapter (llvmpipe included),
+//!   with a clear error and install hint when there is none.
 //! - [`Renderer`]: pipelines (Lambert bark, double-sided Phong leaves, ground,
 //!   2048^2 PCF shadow map, ambient + hemisphere + directional light, lines,
-//!   points); draws a [`Frame`] into any colour view of its format, so a window
-//!   can use it with its own device and queue.
+//!   points) with three.js's legacy shading, so renders match the assignment's
+//!   references; draws a [`Frame`] into any colour view of its format, with any
+//!   device and queue (a window's, e.g. eframe's `egui_wgpu` render state).
 //! - [`GpuTree`]: a tree mesh uploaded once; per frame only its per-node
-//!   transforms are written ([`GpuTree::set_pose`]).
-//! - [`Offscreen`]: a 4x MSAA sRGB target read back into an RGBA image.
+//!   transforms are written ([`GpuTree::set_pose`]); the shadow map is redrawn
+//!   only when a pose, the trees or the light change.
+//! - [`SceneGpu`]: a `sylva::scene::SceneContent` on the GPU; [`preview`] frames any tree.
+//! - [`TextureTarget`] (a colour texture to show in a window) and [`Offscreen`]
+//!   (4x MSAA sRGB target read back into an RGBA image).
 //! - [`animation`]: PNG, GIF and APNG files.
+//!
+//! Drawing a scene with a window's device and queue:
+//!
+//! ```no_run
+//! # fn demo(device: &wgpu::Device, queue: &wgpu::Queue) -> Result<(), Box<dyn std::error::Error>> {
+//! use sylva::scene::SceneId;
+//! use sylva_render::{Renderer, SceneGpu, TextureTarget};
+//! let spec = SceneId::C2.spec();
+//! let trees = spec.grow(0)?;
+//! let content = spec.content(&trees, 0)?;
+//! let format = wgpu::TextureFormat::Rgba8UnormSrgb;
+//! let mut renderer = Renderer::new(device, format, 4);
+//! let target = TextureTarget::new(device, format, 4, 1280, 720);
+//! let scene = SceneGpu::new(&renderer, device, queue, &content, trees[0].skeleton.len())?;
+//! let mut encoder = device.create_command_encoder(&Default::default());
+//! scene.with_frame(&spec, |frame| renderer.render_to(device, queue, &mut encoder, &target, frame));
+//! queue.submit([encoder.finish()]);
+//! // target.texture now holds the frame (register it with the window's renderer to show it).
+//! # Ok(()) }
+//! ```
 
 pub mod animation;
 mod gpu;
