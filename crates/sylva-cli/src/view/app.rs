@@ -3,7 +3,7 @@
 //! The side panel's widgets are in [`super::panel`].
 
 use super::camera::Orbit;
-use super::motion::Motion;
+use super::motion::{Update, WindThread};
 use super::params::{Params, Source, ViewModel, Wind};
 use super::settings::{self, Settings};
 use super::stats::FrameStats;
@@ -64,10 +64,9 @@ pub struct ViewerApp {
     /// The tree on screen.
     pub(super) built: Option<Built>,
     pub(super) upload_time: Duration,
-    pub(super) motion: Option<Motion>,
+    pub(super) motion: Option<WindThread>,
+    egui_ctx: egui::Context,
     pub(super) wind_error: Option<String>,
-    applied_wind: Option<Wind>,
-    last_frame: Option<Instant>,
     redraw: bool,
     /// Frame the next tree (a preset or file was opened).
     frame_next: bool,
@@ -160,9 +159,8 @@ impl ViewerApp {
             built: None,
             upload_time: Duration::ZERO,
             motion: None,
+            egui_ctx: ctx.clone(),
             wind_error: None,
-            applied_wind: None,
-            last_frame: None,
             redraw: true,
             frame_next: false,
             export_path: "tree.glb".into(),
@@ -366,24 +364,24 @@ impl ViewerApp {
             m.reset();
             self.say("wind: back to rest");
         }
-        self.push_motion();
     }
 
     /// One step of the wind (pauses it).
     pub(super) fn step_wind(&mut self) {
         self.params.wind.playing = false;
+        let w = self.params.wind;
         if let Some(m) = &mut self.motion {
+            m.set(w.sim_params(), false, w.time_scale);
             m.step_once();
-            let t = m.time();
+            let t = m.time_and_steps().0 + w.sim_params().dt;
             self.say(format!("wind: paused, one step to t = {t:.2} s"));
         }
-        self.push_motion();
     }
 
     /// Plays or pauses the wind.
     pub(super) fn toggle_play(&mut self) {
         self.params.wind.playing = !self.params.wind.playing;
-        let t = self.motion.as_ref().map_or(0.0, |m| m.time());
+        let t = self.motion.as_ref().map_or(0.0, |m| m.time_and_steps().0);
         let what = if self.params.wind.playing {
             "playing"
         } else {
@@ -514,18 +512,22 @@ impl ViewerApp {
         self.upload_time = t.elapsed();
         self.build_error = None;
         let model = ViewModel::of_scene(b.spec.model);
-        // Keep the wind going across rebuilds (same simulated time).
-        let old_time = self.motion.as_ref().map(|m| m.time());
+        // A new tree starts at rest.
         self.motion = None;
         self.wind_error = None;
         if model.animatable() {
-            match Motion::new(&b.trees, model.has_mesh(), self.params.wind.sim_params()) {
-                Ok(m) => self.motion = Some(m),
+            let wake = self.egui_ctx.clone();
+            let w = self.params.wind;
+            match WindThread::start(&b.trees, model.has_mesh(), w.sim_params(), move || {
+                wake.request_repaint()
+            }) {
+                Ok(mut m) => {
+                    m.set(w.sim_params(), w.playing, w.time_scale);
+                    self.motion = Some(m);
+                }
                 Err(e) => self.wind_error = Some(e),
             }
         }
-        self.applied_wind = Some(self.params.wind);
-        let _ = old_time;
         self.log(&format!(
             "tree {}: seed {} nodes {} (raw {}) vertices {} triangles {} fingerprint {:016x} in {:.1} ms",
             b.id,
@@ -542,66 +544,46 @@ impl ViewerApp {
             self.frame_next = false;
             self.frame_tree();
         }
-        self.push_motion();
         self.redraw = true;
     }
 
-    /// Sends the current pose (or moving skeleton) to the GPU.
-    fn push_motion(&mut self) {
+    /// Sends the wind's newest pose (or moving skeleton) to the GPU.
+    fn pull_motion(&mut self) {
         let Some(m) = &mut self.motion else { return };
-        let mesh = self
-            .built
-            .as_ref()
-            .is_some_and(|b| b.content.mesh.is_some());
-        if mesh {
-            let pose = m.pose();
-            if pose.len() == self.viewport.joints {
-                if let Err(e) = self.viewport.set_pose(&self.rs, pose) {
-                    self.wind_error = Some(e.to_string());
+        let c0 = super::stats::thread_cpu_seconds();
+        let (viewport, rs) = (&mut self.viewport, &self.rs);
+        let mut error = None;
+        let taken = m.take(|u, pose| match u {
+            Update::Pose => {
+                if pose.len() == viewport.joints {
+                    if let Err(e) = viewport.set_pose(rs, pose) {
+                        error = Some(e.to_string());
+                    }
                 }
             }
-        } else {
-            let lines = m.lines();
-            self.viewport.set_lines(&self.rs, &lines);
+            Update::Lines(lines) => viewport.set_lines(rs, &lines),
+        });
+        if let Some((thread_cpu, steps)) = taken {
+            self.redraw = true;
+            let ui_cpu = super::stats::thread_cpu_seconds() - c0;
+            self.stats.add_wind(ui_cpu, steps, thread_cpu);
         }
-        self.redraw = true;
+        self.wind_error = error.or_else(|| m.error());
     }
 
-    /// Applies wind slider changes and moves time on.
-    fn animate(&mut self, now: Instant) {
-        let wall = self
-            .last_frame
-            .map_or(0.0, |t| now.duration_since(t).as_secs_f64());
-        self.last_frame = Some(now);
-        if self.applied_wind.is_some_and(|w| w != self.params.wind) {
-            if let Some(m) = &mut self.motion {
-                if let Err(e) = m.set_params(self.params.wind.sim_params()) {
-                    self.wind_error = Some(e);
-                } else {
-                    self.wind_error = None;
-                }
-            }
-            self.applied_wind = Some(self.params.wind);
-        }
-        if !self.params.wind.playing {
-            return;
-        }
-        let scale = self.params.wind.time_scale;
-        let c0 = super::stats::thread_cpu_seconds();
+    /// Hands the wind controls to the wind thread and takes its newest state.
+    fn animate(&mut self) {
+        let w = self.params.wind;
         if let Some(m) = &mut self.motion {
-            let steps = m.advance(wall, scale);
-            if steps > 0 {
-                self.push_motion();
-            }
-            let cpu = super::stats::thread_cpu_seconds() - c0;
-            self.stats.add_wind(cpu, steps);
+            m.set(w.sim_params(), w.playing, w.time_scale);
         }
+        self.pull_motion();
     }
 
     // ---- input -----------------------------------------------------------
 
     fn keyboard(&mut self, ctx: &egui::Context) {
-        let (focus_editor, dropped, hovered) = ctx.input_mut(|i| {
+        let (focus_editor, dropped) = ctx.input_mut(|i| {
             (
                 i.consume_key(egui::Modifiers::CTRL, egui::Key::E),
                 i.raw
@@ -609,7 +591,6 @@ impl ViewerApp {
                     .iter()
                     .map(|f| f.path().to_path_buf())
                     .collect::<Vec<_>>(),
-                !i.raw.hovered_files.is_empty(),
             )
         });
         if focus_editor {
@@ -619,7 +600,6 @@ impl ViewerApp {
             let p = p.to_string_lossy().to_string();
             self.open_file(&p);
         }
-        let _ = hovered;
         if ctx.egui_wants_keyboard_input() {
             return;
         }
@@ -888,9 +868,9 @@ impl ViewerApp {
             "view {w}x{h} px on {}: {} frames, {:.2} ms per frame ({:.1} fps), UI thread CPU {:.3} ms per frame (app code {:.3} ms)",
             self.adapter, t.frames, t.frame_ms, t.fps, t.thread_cpu_ms, t.ui_cpu_ms
         );
-        let (wind, draw, steps) = self.stats.parts_per_frame();
+        let (wind, draw, steps, wind_thread) = self.stats.parts_per_frame();
         println!(
-            "  of which: wind {wind:.3} ms ({steps:.1} steps of the simulation per frame), 3D draw calls {draw:.3} ms, the rest (UI layout, input, egui) {:.3} ms",
+            "  of which: wind upload {wind:.3} ms, 3D draw calls {draw:.3} ms, the rest (UI layout, input) {:.3} ms; the wind thread took {steps:.1} steps per frame ({wind_thread:.3} ms of its own CPU)",
             (t.ui_cpu_ms - wind - draw).max(0.0)
         );
         if let Some(b) = &self.built {
@@ -1020,7 +1000,6 @@ impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.stats.begin();
         let ctx = ui.ctx().clone();
-        let now = Instant::now();
         self.finish_shots(&ctx);
         self.keyboard(&ctx);
         self.poll_worker();
@@ -1035,7 +1014,7 @@ impl eframe::App for ViewerApp {
         }
         self.reparse();
         self.maybe_submit();
-        self.animate(now);
+        self.animate();
         egui::CentralPanel::no_frame().show(ui, |ui| self.central(ui));
         self.scripted(&ctx);
         self.save_settings(false);

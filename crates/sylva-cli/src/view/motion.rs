@@ -161,3 +161,322 @@ mod tests {
         assert_eq!(m.pose().len(), trees[0].skeleton.len());
     }
 }
+
+/// What the wind thread hands the UI: the newest pose or skeleton lines.
+pub enum Update {
+    /// The first tree's pose (a skinned mesh is shown).
+    Pose,
+    /// Every tree's current skeleton.
+    Lines(Vec<LineBatch>),
+}
+
+#[derive(Clone, Copy, PartialEq)]
+struct Control {
+    params: SimParams,
+    playing: bool,
+    time_scale: f64,
+    resets: u64,
+    steps: u64,
+    stop: bool,
+}
+
+struct Published {
+    /// Bumped at each new state.
+    version: u64,
+    time: f64,
+    steps: u64,
+    pose: Pose,
+    lines: Option<Vec<LineBatch>>,
+    error: Option<String>,
+    /// CPU seconds the thread spent, and steps it took, since the UI last looked.
+    cpu: f64,
+    stepped: u64,
+}
+
+struct Shared {
+    control: std::sync::Mutex<Control>,
+    wake: std::sync::Condvar,
+    out: std::sync::Mutex<Published>,
+}
+
+/// The wind on its own thread: it steps [`Motion`] in real time (times the
+/// time scale) and publishes each new state, so the UI thread only uploads
+/// the newest pose (or lines) and its frame cost does not grow with the
+/// number of simulation steps a slow frame would otherwise pay for.
+pub struct WindThread {
+    shared: std::sync::Arc<Shared>,
+    handle: Option<std::thread::JoinHandle<()>>,
+    seen: u64,
+    mesh: bool,
+    control: Control,
+}
+
+impl WindThread {
+    /// Starts the wind of `trees` (paused); `wake()` is called after each new state.
+    pub fn start(
+        trees: &[GrownTree],
+        mesh: bool,
+        params: SimParams,
+        wake: impl Fn() + Send + 'static,
+    ) -> Result<WindThread, String> {
+        let motion = Motion::new(trees, mesh, params)?;
+        let control = Control {
+            params,
+            playing: false,
+            time_scale: 1.0,
+            resets: 0,
+            steps: 0,
+            stop: false,
+        };
+        let shared = std::sync::Arc::new(Shared {
+            control: std::sync::Mutex::new(control),
+            wake: std::sync::Condvar::new(),
+            out: std::sync::Mutex::new(Published {
+                version: 0,
+                time: 0.0,
+                steps: 0,
+                pose: Pose::rest(motion.pose.len()),
+                lines: None,
+                error: None,
+                cpu: 0.0,
+                stepped: 0,
+            }),
+        });
+        let s = shared.clone();
+        let handle = std::thread::Builder::new()
+            .name("sylva-view-wind".into())
+            .spawn(move || wind_loop(motion, mesh, s, wake))
+            .map_err(|e| format!("wind: cannot start its thread: {e}"))?;
+        Ok(WindThread {
+            shared,
+            handle: Some(handle),
+            seen: 0,
+            mesh,
+            control,
+        })
+    }
+
+    fn send(&mut self, f: impl FnOnce(&mut Control)) {
+        f(&mut self.control);
+        if let Ok(mut c) = self.shared.control.lock() {
+            *c = self.control;
+        }
+        self.shared.wake.notify_all();
+    }
+
+    /// New wind, gravity, stiffness or damping; plays or pauses; the time scale.
+    pub fn set(&mut self, params: SimParams, playing: bool, time_scale: f64) {
+        let c = self.control;
+        if c.params != params || c.playing != playing || c.time_scale != time_scale {
+            self.send(|c| {
+                c.params = params;
+                c.playing = playing;
+                c.time_scale = time_scale;
+            });
+        }
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.send(|c| c.resets += 1);
+    }
+
+    /// One step (the caller pauses).
+    pub fn step_once(&mut self) {
+        self.send(|c| c.steps += 1);
+    }
+
+    /// Simulated time and steps of the newest state.
+    pub fn time_and_steps(&self) -> (f64, u64) {
+        self.shared
+            .out
+            .lock()
+            .map_or((0.0, 0), |o| (o.time, o.steps))
+    }
+
+    /// The thread's error (bad parameters), if any.
+    pub fn error(&self) -> Option<String> {
+        self.shared.out.lock().ok().and_then(|o| o.error.clone())
+    }
+
+    /// Calls `f` with the newest state when there is one the UI has not seen:
+    /// the pose (for a mesh) or the lines. Returns the thread's CPU seconds
+    /// and steps since the last call.
+    pub fn take(&mut self, f: impl FnOnce(Update, &Pose)) -> Option<(f64, u64)> {
+        let mut o = self.shared.out.lock().ok()?;
+        if o.version == self.seen {
+            return None;
+        }
+        self.seen = o.version;
+        let spent = (o.cpu, o.stepped);
+        o.cpu = 0.0;
+        o.stepped = 0;
+        if self.mesh {
+            f(Update::Pose, &o.pose);
+        } else if let Some(lines) = o.lines.take() {
+            f(Update::Lines(lines), &o.pose);
+        }
+        Some(spent)
+    }
+}
+
+impl Drop for WindThread {
+    fn drop(&mut self) {
+        self.send(|c| c.stop = true);
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+fn wind_loop(mut m: Motion, mesh: bool, s: std::sync::Arc<Shared>, wake: impl Fn()) {
+    let mut applied: Option<Control> = None;
+    let mut last = std::time::Instant::now();
+    loop {
+        let c = match s.control.lock() {
+            Ok(c) => *c,
+            Err(_) => return,
+        };
+        if c.stop {
+            return;
+        }
+        let cpu0 = super::stats::thread_cpu_seconds();
+        let mut changed = false;
+        let mut error = None;
+        let prev = applied.unwrap_or(Control {
+            resets: 0,
+            steps: 0,
+            ..c
+        });
+        if applied.is_none_or(|a| a.params != c.params) {
+            if let Err(e) = m.set_params(c.params) {
+                error = Some(e);
+            }
+        }
+        if c.resets != prev.resets {
+            m.reset();
+            changed = true;
+        }
+        let mut stepped = 0;
+        for _ in prev.steps..c.steps {
+            m.step_once();
+            stepped += 1;
+            changed = true;
+        }
+        let now = std::time::Instant::now();
+        if c.playing && error.is_none() {
+            let n = m.advance(now.duration_since(last).as_secs_f64(), c.time_scale);
+            stepped += n;
+            changed |= n > 0;
+        }
+        last = now;
+        applied = Some(c);
+        let first = s.out.lock().is_ok_and(|o| o.version == 0);
+        if changed || first || error.is_some() {
+            let lines = (!mesh).then(|| m.lines());
+            if mesh {
+                m.pose();
+            }
+            let cpu = super::stats::thread_cpu_seconds() - cpu0;
+            if let Ok(mut o) = s.out.lock() {
+                o.version += 1;
+                o.time = m.time();
+                o.steps = m.steps();
+                if mesh {
+                    std::mem::swap(&mut o.pose, &mut m.pose);
+                }
+                if lines.is_some() {
+                    o.lines = lines;
+                }
+                o.error = error;
+                o.cpu += cpu;
+                o.stepped += stepped;
+            }
+            wake();
+        }
+        // Sleep until the next step is due, or until the UI sends something.
+        let dt = c.params.dt.clamp(1e-3, 0.05);
+        let wait = if c.playing && c.time_scale > 0.0 {
+            std::time::Duration::from_secs_f64(dt / c.time_scale.max(0.1))
+        } else {
+            std::time::Duration::from_millis(250)
+        };
+        if let Ok(g) = s.control.lock() {
+            if *g == c {
+                let _ = s.wake.wait_timeout(g, wait);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod thread_tests {
+    use super::*;
+    use std::time::{Duration, Instant};
+    use sylva::scene::SceneId;
+
+    fn until(mut f: impl FnMut() -> bool) -> bool {
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while Instant::now() < deadline {
+            if f() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
+    }
+
+    #[test]
+    fn the_wind_thread_plays_steps_resets_and_stops() {
+        let trees = SceneId::D1.spec().grow(0).unwrap();
+        let mut w = WindThread::start(&trees, false, SimParams::default(), || {}).unwrap();
+        // The rest state is published first.
+        assert!(until(|| w.take(|_, _| {}).is_some()));
+        assert_eq!(w.time_and_steps().1, 0);
+        w.step_once();
+        w.step_once();
+        assert!(until(|| w.time_and_steps().1 == 2));
+        let mut lines = None;
+        assert!(until(|| {
+            w.take(|u, _| {
+                if let Update::Lines(l) = u {
+                    lines = Some(l)
+                }
+            });
+            lines.is_some()
+        }));
+        assert_ne!(
+            lines.unwrap(),
+            sylva::scene::skeleton_lines(&trees, Color::WHITE)
+        );
+        w.set(SimParams::default(), true, 1.0);
+        assert!(until(|| w.time_and_steps().1 > 10), "it plays in real time");
+        w.set(SimParams::default(), false, 1.0);
+        w.reset();
+        assert!(until(|| w.time_and_steps().1 == 0));
+        let bad = SimParams {
+            damping: 9.0,
+            ..SimParams::default()
+        };
+        w.set(bad, true, 1.0);
+        assert!(until(|| w.error().is_some_and(|e| e.contains("damping"))));
+        drop(w); // joins the thread
+    }
+
+    #[test]
+    fn a_mesh_gets_poses() {
+        let trees = SceneId::D2.spec().grow(0).unwrap();
+        let mut w = WindThread::start(&trees, true, SimParams::default(), || {}).unwrap();
+        w.set(SimParams::default(), true, 2.0);
+        let n = trees[0].skeleton.len();
+        let mut moved = false;
+        assert!(until(|| {
+            w.take(|u, pose| {
+                assert!(matches!(u, Update::Pose));
+                assert_eq!(pose.len(), n);
+                moved |= pose.rotations.iter().any(|q| q.w < 0.999_999);
+            });
+            moved
+        }));
+    }
+}

@@ -395,9 +395,12 @@ impl ViewerApp {
                 });
                 match &self.motion {
                     Some(m) => ui.label(
-                        egui::RichText::new(format!("t = {:.2} s, {} steps", m.time(), m.steps()))
-                            .small()
-                            .weak(),
+                        egui::RichText::new({
+                            let (t, n) = m.time_and_steps();
+                            format!("t = {t:.2} s, {n} steps")
+                        })
+                        .small()
+                        .weak(),
                     ),
                     None => ui.label(
                         egui::RichText::new(

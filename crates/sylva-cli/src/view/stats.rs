@@ -30,8 +30,10 @@ pub struct FrameStats {
     totals: (f64, f64, f64),
     ui_start_cpu: f64,
     pending_ui: f64,
-    /// CPU seconds since the last reset in the wind (simulation steps, pose upload), the 3D draw (encoding, submit), and steps taken.
-    parts: (f64, f64, u64),
+    /// Since the last reset: UI-thread CPU seconds taking the wind's state
+    /// (pose or lines upload), drawing the 3D view (encoding, submit),
+    /// simulation steps taken and the wind thread's CPU seconds.
+    parts: (f64, f64, u64, f64),
 }
 
 /// A summary of frame timings.
@@ -60,7 +62,7 @@ impl FrameStats {
             totals: (0.0, 0.0, 0.0),
             ui_start_cpu: 0.0,
             pending_ui: 0.0,
-            parts: (0.0, 0.0, 0),
+            parts: (0.0, 0.0, 0, 0.0),
         }
     }
 
@@ -99,13 +101,15 @@ impl FrameStats {
     pub fn reset_totals(&mut self) {
         self.frames = 0;
         self.totals = (0.0, 0.0, 0.0);
-        self.parts = (0.0, 0.0, 0);
+        self.parts = (0.0, 0.0, 0, 0.0);
     }
 
-    /// Counts `cpu` seconds and `steps` simulation steps of wind.
-    pub fn add_wind(&mut self, cpu: f64, steps: u64) {
-        self.parts.0 += cpu;
+    /// Counts `ui_cpu` seconds of uploading the wind's state on the UI
+    /// thread, and `steps` steps that took `thread_cpu` on the wind thread.
+    pub fn add_wind(&mut self, ui_cpu: f64, steps: u64, thread_cpu: f64) {
+        self.parts.0 += ui_cpu;
         self.parts.2 += steps;
+        self.parts.3 += thread_cpu;
     }
 
     /// Counts `cpu` seconds of drawing the 3D view.
@@ -113,13 +117,15 @@ impl FrameStats {
         self.parts.1 += cpu;
     }
 
-    /// Per frame since the last reset: wind CPU ms, draw CPU ms, simulation steps.
-    pub fn parts_per_frame(&self) -> (f64, f64, f64) {
+    /// Per frame since the last reset: wind upload CPU ms (UI thread), draw
+    /// CPU ms, simulation steps, wind thread CPU ms.
+    pub fn parts_per_frame(&self) -> (f64, f64, f64, f64) {
         let n = self.frames.max(1) as f64;
         (
             self.parts.0 * 1e3 / n,
             self.parts.1 * 1e3 / n,
             self.parts.2 as f64 / n,
+            self.parts.3 * 1e3 / n,
         )
     }
 
