@@ -45,7 +45,7 @@ mod renderer;
 mod scene;
 
 pub use gpu::{describe, Gpu, NO_ADAPTER_HINT};
-pub use offscreen::{Offscreen, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
+pub use offscreen::{Offscreen, MAX_PIXELS, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
 pub use renderer::{
     srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTree, Joint, Renderer, Targets, TextureTarget,
     DEPTH_FORMAT, MAX_JOINTS, SHADOW_FORMAT,
@@ -73,6 +73,16 @@ pub enum RenderError {
         height: u32,
         /// The adapter's largest 2D texture side.
         max: u32,
+    },
+    /// The image has more pixels than offscreen rendering allows.
+    #[error("image size {width}x{height} is over the limit of {limit} pixels")]
+    TooManyPixels {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+        /// The limit ([`MAX_PIXELS`]).
+        limit: u64,
     },
     /// A mesh is inconsistent.
     #[error("{mesh} mesh: {problem}")]

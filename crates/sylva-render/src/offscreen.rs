@@ -6,6 +6,8 @@ use crate::{Gpu, RenderError};
 
 /// The colour format of offscreen images (sRGB: stored bytes are display colour).
 pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// The most pixels of one offscreen image (8K UHD: about 1.3 GB of targets at 4x MSAA).
+pub const MAX_PIXELS: u64 = 7680 * 4320;
 /// Samples per pixel of offscreen renders (4x MSAA).
 pub const OFFSCREEN_SAMPLES: u32 = 4;
 
@@ -59,6 +61,13 @@ impl Offscreen {
         let max = gpu.device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
             return Err(RenderError::Size { width, height, max });
+        }
+        if width as u64 * height as u64 > MAX_PIXELS {
+            return Err(RenderError::TooManyPixels {
+                width,
+                height,
+                limit: MAX_PIXELS,
+            });
         }
         let device = &gpu.device;
         let renderer = Renderer::new(device, format, samples);
