@@ -182,8 +182,15 @@ pub fn run(mut a: Args) -> Result<()> {
             bail!("--time {t}: expected simulated seconds in 0..=1000000");
         }
     }
-    if a.frames == Some(0) {
-        bail!("--frames 0: an animation needs at least one frame");
+    if let Some(n) = a.frames {
+        if !(1..=100_000).contains(&n) {
+            bail!("--frames {n}: expected 1..=100000 frames");
+        }
+    }
+    if let Some(n) = a.measure {
+        if !(1..=10_000).contains(&n) {
+            bail!("--measure {n}: expected 1..=10000 frames");
+        }
     }
     if !(1..=1000).contains(&a.fps) {
         bail!("--fps {}: expected 1..=1000", a.fps);
@@ -290,7 +297,6 @@ pub fn run(mut a: Args) -> Result<()> {
     if let Some(n) = a.measure {
         // Animated scenes move on by 1/60 s per measured frame (simulate,
         // upload the pose, redraw the shadow map), as in a live window.
-        let n = n.clamp(1, 10_000);
         let mut t_sim = anim.as_ref().map_or(0.0, |an| an.time());
         let mut frame = |read: bool| -> Result<()> {
             if anim.is_some() {
