@@ -44,37 +44,49 @@ fn difference(a: &RgbaImage, b: &RgbaImage) -> (f64, f64) {
 #[test]
 fn gpu_skinning_matches_cpu_deformation() {
     let gpu = Gpu::new().expect("a wgpu adapter (install mesa-vulkan-drivers for llvmpipe)");
-    let spec = SceneId::D2.spec();
-    let trees = spec.grow(5).unwrap();
-    let mesh = spec.content(&trees, 5).unwrap().mesh.unwrap();
-    let joints = trees[0].skeleton.len();
-    let mut anim = Animated::new(&trees[0], SimParams::default(), spec.id).unwrap();
-    anim.advance_to(2.5);
-    let pose = anim.pose().clone();
-    let rest = Pose::rest(joints);
+    // The Hermite model (D2) and the rough model (B2's), both in the wind.
+    for id in [SceneId::D2, SceneId::B2] {
+        let mut spec = id.spec();
+        if id == SceneId::B2 {
+            spec.iterations = 6;
+        }
+        let trees = spec.grow(5).unwrap();
+        let mesh = spec.content(&trees, 5).unwrap().mesh.unwrap();
+        let joints = trees[0].skeleton.len();
+        let mut anim = Animated::new(&trees[0], SimParams::default(), spec.id).unwrap();
+        anim.advance_to(2.5);
+        let pose = anim.pose().clone();
+        let rest = Pose::rest(joints);
 
-    let mut off = Offscreen::new(&gpu, 480, 270).unwrap();
-    let gpu_skinned = draw(&gpu, &mut off, &spec, &mesh, joints, &pose);
-    let cpu_deformed = deform_tree(&mesh, &pose).unwrap();
-    let cpu = draw(&gpu, &mut off, &spec, &cpu_deformed, joints, &rest);
-    let at_rest = draw(&gpu, &mut off, &spec, &mesh, joints, &rest);
-    if let Ok(dir) = std::env::var("SYLVA_TEST_OUT") {
-        gpu_skinned.save(format!("{dir}/skin_gpu.png")).unwrap();
-        cpu.save(format!("{dir}/skin_cpu.png")).unwrap();
-        at_rest.save(format!("{dir}/skin_rest.png")).unwrap();
+        let mut off = Offscreen::new(&gpu, 480, 270).unwrap();
+        let gpu_skinned = draw(&gpu, &mut off, &spec, &mesh, joints, &pose);
+        let cpu_deformed = deform_tree(&mesh, &pose).unwrap();
+        let cpu = draw(&gpu, &mut off, &spec, &cpu_deformed, joints, &rest);
+        let at_rest = draw(&gpu, &mut off, &spec, &mesh, joints, &rest);
+        if let Ok(dir) = std::env::var("SYLVA_TEST_OUT") {
+            let n = id.name();
+            gpu_skinned.save(format!("{dir}/skin_{n}_gpu.png")).unwrap();
+            cpu.save(format!("{dir}/skin_{n}_cpu.png")).unwrap();
+            at_rest.save(format!("{dir}/skin_{n}_rest.png")).unwrap();
+        }
+        let (mean, big) = difference(&gpu_skinned, &cpu);
+        let (rest_mean, rest_big) = difference(&gpu_skinned, &at_rest);
+        eprintln!(
+            "{}: GPU vs CPU: mean {mean:.3}, {big:.5} of pixels differ; posed vs rest: mean {rest_mean:.3}, {rest_big:.5}",
+            id.name()
+        );
+        // Equal here to the last bit on llvmpipe; a GPU that ignored the second
+        // joint's weight would differ in about 0.1 % of the pixels (mean 0.14).
+        assert!(
+            big < 0.0003 && mean < 0.03,
+            "GPU skinning differs from CPU deform: {mean} {big}"
+        );
+        // The comparison can fail: the pose visibly moves the tree.
+        assert!(
+            rest_big > 5.0 * big.max(1e-4) && rest_big > 0.005,
+            "the pose did not move the tree: {rest_big}"
+        );
     }
-    let (mean, big) = difference(&gpu_skinned, &cpu);
-    let (rest_mean, rest_big) = difference(&gpu_skinned, &at_rest);
-    eprintln!("GPU vs CPU: mean {mean:.3}, {big:.5} of pixels differ; posed vs rest: mean {rest_mean:.3}, {rest_big:.5}");
-    assert!(
-        big < 0.002 && mean < 0.5,
-        "GPU skinning differs from CPU deform: {mean} {big}"
-    );
-    // The comparison can fail: the pose visibly moves the tree.
-    assert!(
-        rest_big > 5.0 * big.max(1e-4) && rest_big > 0.005,
-        "the pose did not move the tree: {rest_big}"
-    );
 }
 
 #[test]
