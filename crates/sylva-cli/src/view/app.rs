@@ -117,17 +117,23 @@ fn hash_text(s: &str) -> u64 {
 }
 
 impl ViewerApp {
-    /// The app on eframe's wgpu state, with the starting parameters and camera.
+    /// The app on eframe's wgpu state, starting from `start` (parameters,
+    /// camera, file field); settings are saved to `settings_path`.
     pub fn new(
         rs: RenderState,
         ctx: &egui::Context,
-        params: Params,
-        orbit: Orbit,
-        path_field: String,
+        start: Settings,
         opts: Options,
         settings_path: Option<PathBuf>,
         exit_error: Arc<Mutex<Option<String>>>,
     ) -> ViewerApp {
+        let Settings {
+            params,
+            camera,
+            path_field,
+            ..
+        } = start;
+        let orbit = camera.unwrap_or_default();
         let wake = ctx.clone();
         let worker = Worker::start(move || wake.request_repaint());
         let adapter = sylva_render::describe(&rs.adapter.get_info());

@@ -242,12 +242,16 @@ pub fn run(a: Args) -> Result<()> {
                 .wgpu_render_state
                 .clone()
                 .ok_or("eframe started without its wgpu renderer")?;
+            let start = settings::Settings {
+                version: 1,
+                params,
+                camera: Some(orbit),
+                path_field,
+            };
             let mut app = app::ViewerApp::new(
                 rs,
                 &cc.egui_ctx,
-                params,
-                orbit,
-                path_field,
+                start,
                 opts,
                 settings_path_ok,
                 exit_for_app,

@@ -145,8 +145,10 @@ mod tests {
             m.lines(),
             sylva::scene::skeleton_lines(&trees, Color::WHITE)
         );
-        let mut calm = SimParams::default();
-        calm.wind_scale = 0.0;
+        let mut calm = SimParams {
+            wind_scale: 0.0,
+            ..SimParams::default()
+        };
         m.set_params(calm).unwrap();
         calm.damping = 7.0;
         assert!(m.set_params(calm).unwrap_err().contains("damping"));
