@@ -98,6 +98,12 @@ fn meshes(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("build-with-leaves", name), |b| {
             b.iter(|| pool.install(|| mesh::build(&sk, alpha, &opts).unwrap()))
         });
+        // A rebuild into the meshes of the last one (a viewer regrowing a
+        // tree): the same work without faulting in fresh pages.
+        let mut reused = hermite::bark(&sk, 4, 8);
+        group.bench_function(BenchmarkId::new("hermite-bark-reused", name), |b| {
+            b.iter(|| pool.install(|| hermite::bark_into(&sk, 4, 8, &mut reused)))
+        });
     }
     group.throughput(Throughput::Elements(4 * 8 * sk.len() as u64));
     group.bench_function(BenchmarkId::new("rough-bark", "all-threads"), |b| {

@@ -327,6 +327,34 @@ fn leaves_are_seeded_sized_and_placed() {
 }
 
 #[test]
+fn rebuilding_into_a_used_tree_gives_the_same_meshes() {
+    let (big, alpha) = grow("small-tree", 7, Mode::Deterministic);
+    let (small, _) = grow("bush", 3, Mode::Stochastic { seed: 9 });
+    let mut t = mesh::TreeMesh::default();
+    for (sk, model) in [
+        (&big, Model::Hermite),
+        (&small, Model::Rough),
+        (&big, Model::Rough),
+        (&small, Model::Hermite),
+    ] {
+        let o = MeshOptions {
+            model,
+            ..MeshOptions::default()
+        };
+        mesh::build_into(sk, alpha, &o, &mut t).unwrap();
+        assert_eq!(t, mesh::build(sk, alpha, &o).unwrap());
+    }
+    // An error leaves the tree as it was.
+    let before = t.clone();
+    let bad = MeshOptions {
+        radial_divisions: 1,
+        ..MeshOptions::default()
+    };
+    assert!(mesh::build_into(&big, alpha, &bad, &mut t).is_err());
+    assert_eq!(t, before);
+}
+
+#[test]
 fn skinning_weights_sum_to_one_and_name_real_nodes() {
     let (sk, alpha) = grow("small-tree", 5, Mode::Stochastic { seed: 2 });
     for model in [Model::Rough, Model::Hermite] {

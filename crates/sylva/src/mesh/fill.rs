@@ -69,6 +69,36 @@ impl<'a> Slices<'a> {
 }
 
 impl Mesh {
+    /// Makes this mesh `vertices` vertices and `triangles` triangles for a
+    /// model to overwrite, reusing the allocations when all are large enough
+    /// (no new pages to fault in; kept elements keep their old values), else
+    /// allocating afresh like [`Mesh::zeroed`].
+    pub fn reset(&mut self, vertices: usize, triangles: usize) {
+        let fits = self.positions.capacity() >= vertices
+            && self.normals.capacity() >= vertices
+            && self.uvs.capacity() >= vertices
+            && self.joints.capacity() >= vertices
+            && self.weights.capacity() >= vertices
+            && self.indices.capacity() >= 3 * triangles;
+        if !fits {
+            *self = Mesh::default();
+            *self = Mesh::zeroed(vertices, triangles);
+            return;
+        }
+        // Every element is overwritten by the models, so kept elements need
+        // no zeroing: only a grown tail is written here.
+        fn again<T: Clone>(v: &mut Vec<T>, n: usize, zero: T) {
+            v.truncate(n);
+            v.resize(n, zero);
+        }
+        again(&mut self.positions, vertices, Vec3::ZERO);
+        again(&mut self.normals, vertices, Vec3::ZERO);
+        again(&mut self.uvs, vertices, Vec2::ZERO);
+        again(&mut self.joints, vertices, [0; 2]);
+        again(&mut self.weights, vertices, [0.0; 2]);
+        again(&mut self.indices, 3 * triangles, 0);
+    }
+
     /// A mesh of `vertices` zeroed vertices and `triangles` zeroed triangles.
     ///
     /// Allocated zeroed (`calloc`): large arrays come as fresh zero pages, so

@@ -190,17 +190,24 @@ fn node_counts(sk: &Skeleton, i: usize, l: u32, r: u32) -> (u32, u32) {
 /// and >= 3; see [`super::MeshOptions::validate`]). Sizes come from
 /// [`super::Counts::formula`]; the work runs on all cores of rayon's pool.
 pub fn bark(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> Mesh {
+    let mut mesh = Mesh::default();
+    bark_into(sk, length_divisions, radial_divisions, &mut mesh);
+    mesh
+}
+
+/// [`bark`] into `mesh`, reusing its allocations when they are large enough.
+pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, mesh: &mut Mesh) {
     let (l, rd) = (length_divisions.max(1), radial_divisions.max(3));
     let fr = frames(sk, l);
     let (voff, toff) = prefix(sk.len(), |i| node_counts(sk, i, l, rd));
-    let mut mesh = Mesh::zeroed(voff[sk.len()] as usize, toff[sk.len()] as usize);
+    mesh.reset(voff[sk.len()] as usize, toff[sk.len()] as usize);
     let table = ring_table(rd);
     let (ru, lu) = (rd as usize, l as usize);
     let inv_l = 1.0 / l as f32;
     let us: Vec<f32> = (0..rd).map(|j| j as f32 / rd as f32).collect();
     // First vertex of node p's t = 1 ring.
     let last_ring = |p: usize| voff[p] + rd * (l - 1 + sk.nodes[p].parent.is_none() as u32);
-    fill(&mut mesh, &voff, &toff, |items, mut out, vblock, tblock| {
+    fill(mesh, &voff, &toff, |items, mut out, vblock, tblock| {
         for i in items {
             let node = &sk.nodes[i];
             let id = i as u32;
@@ -311,7 +318,6 @@ pub fn bark(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> Mesh
             }
         }
     });
-    mesh
 }
 
 #[cfg(test)]

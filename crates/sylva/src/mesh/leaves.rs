@@ -86,6 +86,21 @@ pub fn leaves(
     shape: LeafShape,
     seed: u64,
 ) -> Mesh {
+    let mut mesh = Mesh::default();
+    leaves_into(sk, alpha, cutoff, density, shape, seed, &mut mesh);
+    mesh
+}
+
+/// [`leaves`] into `mesh`, reusing its allocations when they are large enough.
+pub fn leaves_into(
+    sk: &Skeleton,
+    alpha: f32,
+    cutoff: f32,
+    density: u32,
+    shape: LeafShape,
+    seed: u64,
+    mesh: &mut Mesh,
+) {
     let limit = alpha * cutoff;
     let leafy: Vec<u32> = sk
         .nodes
@@ -96,9 +111,9 @@ pub fn leaves(
         .collect();
     let (pv, pt) = (shape.vertices() * density, shape.triangles() * density);
     let (voff, toff) = prefix(leafy.len(), |_| (pv, pt));
-    let mut mesh = Mesh::zeroed(voff[leafy.len()] as usize, toff[leafy.len()] as usize);
+    mesh.reset(voff[leafy.len()] as usize, toff[leafy.len()] as usize);
     if density == 0 {
-        return mesh;
+        return;
     }
     let h = alpha / 2.0;
     // Corners in the leaf's plane (z = 0), counter-clockwise seen from +z.
@@ -138,7 +153,7 @@ pub fn leaves(
         }
     };
     let tn = tris.len();
-    fill(&mut mesh, &voff, &toff, |items, mut out, vblock, tblock| {
+    fill(mesh, &voff, &toff, |items, mut out, vblock, tblock| {
         for k in items {
             let id = leafy[k];
             let node = &sk.nodes[id as usize];
@@ -170,5 +185,4 @@ pub fn leaves(
             debug_assert_eq!(v, (voff[k + 1] - vblock) as usize);
         }
     });
-    mesh
 }

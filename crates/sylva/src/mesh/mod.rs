@@ -39,6 +39,20 @@ use glam::{Vec2, Vec3};
 /// sizes the leaves and scales `leaves_cutoff`. Options and the skeleton are
 /// checked, and the output sized by [`Counts::formula`], before any work.
 pub fn build(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Result<TreeMesh, MeshError> {
+    let mut tree = TreeMesh::default();
+    build_into(sk, alpha, opts, &mut tree)?;
+    Ok(tree)
+}
+
+/// [`build`] into `tree`, reusing its meshes' allocations when they are
+/// large enough (for a viewer that rebuilds trees: no fresh pages to fault
+/// in). On error `tree` is left as it was.
+pub fn build_into(
+    sk: &Skeleton,
+    alpha: f32,
+    opts: &MeshOptions,
+    tree: &mut TreeMesh,
+) -> Result<(), MeshError> {
     opts.validate()?;
     if !(alpha.is_finite() && alpha > 0.0) {
         return Err(MeshError::InvalidOption {
@@ -56,22 +70,31 @@ pub fn build(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Result<TreeMesh, 
             limit: opts.max_vertices,
         });
     }
-    let (bark, shape) = match opts.model {
-        Model::Rough => (rough::bark(sk, opts.radial_divisions), LeafShape::Square),
-        Model::Hermite => (
-            hermite::bark(sk, opts.length_divisions, opts.radial_divisions),
-            LeafShape::Triangle,
-        ),
+    let shape = match opts.model {
+        Model::Rough => {
+            rough::bark_into(sk, opts.radial_divisions, &mut tree.bark);
+            LeafShape::Square
+        }
+        Model::Hermite => {
+            hermite::bark_into(
+                sk,
+                opts.length_divisions,
+                opts.radial_divisions,
+                &mut tree.bark,
+            );
+            LeafShape::Triangle
+        }
     };
-    let leaves = leaves::leaves(
+    leaves::leaves_into(
         sk,
         alpha,
         opts.leaves_cutoff,
         opts.leaves_density,
         shape,
         opts.seed,
+        &mut tree.leaves,
     );
-    Ok(TreeMesh { bark, leaves })
+    Ok(())
 }
 
 /// Refuses non-finite points and non-finite or negative radii.

@@ -17,13 +17,20 @@ use glam::{Vec2, Vec3};
 
 /// The rough bark mesh with `R = radial_divisions` (>= 3).
 pub fn bark(sk: &Skeleton, radial_divisions: u32) -> Mesh {
+    let mut mesh = Mesh::default();
+    bark_into(sk, radial_divisions, &mut mesh);
+    mesh
+}
+
+/// [`bark`] into `mesh`, reusing its allocations when they are large enough.
+pub fn bark_into(sk: &Skeleton, radial_divisions: u32, mesh: &mut Mesh) {
     let rd = radial_divisions.max(3);
     let (per_v, per_t) = (2 * rd + 2, 4 * rd);
     let (voff, toff) = prefix(sk.len(), |_| (per_v, per_t));
-    let mut mesh = Mesh::zeroed(voff[sk.len()] as usize, toff[sk.len()] as usize);
+    mesh.reset(voff[sk.len()] as usize, toff[sk.len()] as usize);
     let table = ring_table(rd);
     let inv_r = 1.0 / rd as f32;
-    fill(&mut mesh, &voff, &toff, |items, mut out, vblock, tblock| {
+    fill(mesh, &voff, &toff, |items, mut out, vblock, tblock| {
         for i in items {
             let node = &sk.nodes[i];
             let id = i as u32;
@@ -95,5 +102,4 @@ pub fn bark(sk: &Skeleton, radial_divisions: u32) -> Mesh {
             }
         }
     });
-    mesh
 }
