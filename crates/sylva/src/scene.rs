@@ -902,6 +902,31 @@ mod tests {
     }
 
     #[test]
+    fn framing_fits_the_box_and_covering_widens_the_shadow() {
+        let (lo, hi) = (Vec3::new(-3.0, 0.0, -1.0), Vec3::new(3.0, 8.0, 1.0));
+        let c = Camera::framing(lo, hi, 16.0 / 9.0);
+        let m = c.view_projection(16.0 / 9.0);
+        for x in [lo.x, hi.x] {
+            for y in [lo.y, hi.y] {
+                for z in [lo.z, hi.z] {
+                    let p = m.project_point3(Vec3::new(x, y, z));
+                    assert!(
+                        p.x.abs() <= 1.0 && p.y.abs() <= 1.0 && p.z > 0.0 && p.z < 1.0,
+                        "{p}"
+                    );
+                }
+            }
+        }
+        let w = World::assignment().covering(Vec3::new(-9.0, 0.0, -2.0), Vec3::new(4.0, 12.0, 2.0));
+        let sun = w.sun.unwrap();
+        assert!(sun.position.y >= 17.0);
+        assert!(sun.shadow.unwrap().half_extent >= 9.9);
+        // The assignment's own trees keep the assignment's light.
+        let small = World::assignment().covering(Vec3::splat(-2.0), Vec3::splat(3.0));
+        assert_eq!(small, World::assignment());
+    }
+
+    #[test]
     fn end_points_include_the_root_start() {
         let mut s = Skeleton::default();
         let a = s.push(None, Vec3::ZERO, Vec3::Y, 1.0, 0.5);
