@@ -420,9 +420,14 @@ fn a_grammar_error_is_shown_and_the_window_stays_alive() {
         p[0] > 200 && p[1] < 140 && p[2] < 130
     });
     assert!(red > 0.0005, "no red error text in the panel ({red:.5})");
-    // No new tree was built from the broken text.
+    // No tree was built from the broken text.
+    let at = v
+        .seen
+        .iter()
+        .position(|l| l.contains("grammar error at"))
+        .unwrap();
     assert!(
-        !v.seen.iter().any(|l| l.contains("tree 2:")),
+        !v.seen[at..].iter().any(|l| l.contains("tree ")),
         "{:?}",
         v.seen
     );
@@ -529,4 +534,132 @@ fn an_opened_file_is_reloaded_when_it_changes_on_disk() {
         "{first}\n{second}"
     );
     assert!(v.alive());
+}
+
+/// Drops `path` on window `target` as a file manager would, through the
+/// XDND protocol (enter, position, the selection's `text/uri-list`, drop).
+fn drop_file(display: &str, target: u32, path: &Path) {
+    use x11rb::connection::Connection;
+    use x11rb::protocol::xproto::{
+        ClientMessageEvent, ConnectionExt, CreateWindowAux, EventMask, PropMode,
+        SelectionNotifyEvent, WindowClass, SELECTION_NOTIFY_EVENT,
+    };
+    use x11rb::protocol::Event;
+    use x11rb::wrapper::ConnectionExt as _;
+    let (conn, screen) = x11rb::connect(Some(display)).expect("connect to the X display");
+    let root = conn.setup().roots[screen].root;
+    let me = conn.generate_id().unwrap();
+    conn.create_window(
+        x11rb::COPY_DEPTH_FROM_PARENT,
+        me,
+        root,
+        0,
+        0,
+        1,
+        1,
+        0,
+        WindowClass::INPUT_OUTPUT,
+        0,
+        &CreateWindowAux::new(),
+    )
+    .unwrap();
+    let atom = |n: &str| {
+        conn.intern_atom(false, n.as_bytes())
+            .unwrap()
+            .reply()
+            .unwrap()
+            .atom
+    };
+    let [selection, enter, position, status, drop, finished, uri_list, copy] = [
+        "XdndSelection",
+        "XdndEnter",
+        "XdndPosition",
+        "XdndStatus",
+        "XdndDrop",
+        "XdndFinished",
+        "text/uri-list",
+        "XdndActionCopy",
+    ]
+    .map(atom);
+    conn.set_selection_owner(me, selection, x11rb::CURRENT_TIME)
+        .unwrap();
+    let send = |kind: u32, data: [u32; 5]| {
+        let ev = ClientMessageEvent::new(32, target, kind, data);
+        conn.send_event(false, target, EventMask::NO_EVENT, ev)
+            .unwrap();
+        conn.flush().unwrap();
+    };
+    let uri = format!("file://{}\r\n", path.display());
+    send(enter, [me, 5 << 24, uri_list, 0, 0]);
+    send(position, [me, 0, (700 << 16) | 400, 0, copy]);
+    let (mut served, mut accepted, mut done) = (false, false, false);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut dropped_at = None;
+    while !done {
+        assert!(
+            Instant::now() < deadline,
+            "the window did not finish the drop (selection served: {served}, accepted: {accepted})"
+        );
+        match conn.poll_for_event().unwrap() {
+            Some(Event::SelectionRequest(r)) => {
+                conn.change_property8(
+                    PropMode::REPLACE,
+                    r.requestor,
+                    r.property,
+                    r.target,
+                    uri.as_bytes(),
+                )
+                .unwrap();
+                let notify = SelectionNotifyEvent {
+                    response_type: SELECTION_NOTIFY_EVENT,
+                    sequence: 0,
+                    time: r.time,
+                    requestor: r.requestor,
+                    selection: r.selection,
+                    target: r.target,
+                    property: r.property,
+                };
+                conn.send_event(false, r.requestor, EventMask::NO_EVENT, notify)
+                    .unwrap();
+                conn.flush().unwrap();
+                served = true;
+            }
+            Some(Event::ClientMessage(m)) if m.type_ == status => {
+                accepted = m.data.as_data32()[1] & 1 == 1;
+            }
+            Some(Event::ClientMessage(m)) if m.type_ == finished => done = true,
+            Some(_) => {}
+            None => std::thread::sleep(Duration::from_millis(10)),
+        }
+        if served && accepted && dropped_at.is_none() {
+            // Let the window read the selection before the drop.
+            std::thread::sleep(Duration::from_millis(500));
+            send(drop, [me, 0, 0, 0, 0]);
+            dropped_at = Some(Instant::now());
+        }
+    }
+}
+
+#[test]
+fn a_grammar_file_dropped_on_the_window_opens() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("dropped.lsys");
+    std::fs::write(
+        &file,
+        "axiom: FFA\ntheta: 0.6\niterations: 4\nA -> F[+A][-A]FA\n",
+    )
+    .unwrap();
+    let mut v = Viewer::start(&d, &["--scene", "c2", "--size", "800x500", "--no-settings"]);
+    v.wait_for("tree 1:", 60);
+    let win: u32 = v.window(&d).parse().unwrap();
+    drop_file(&d.name, win, &file);
+    v.wait_for("opened", 30);
+    v.wait_for("tree 2:", 30);
+    assert!(
+        v.seen.iter().any(|l| l.contains("dropped.lsys")),
+        "{:?}",
+        v.seen
+    );
 }

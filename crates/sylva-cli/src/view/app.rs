@@ -426,8 +426,10 @@ impl ViewerApp {
                 if self.parse_error.take().is_some() {
                     self.log("grammar ok");
                 }
+                // Key the build on the grammar, not the text: comments and
+                // blank lines do not regrow the tree.
+                self.parsed_hash = hash_text(&format!("{g:?}"));
                 self.parsed = Some(g);
-                self.parsed_hash = h;
             }
             Err(e) => {
                 if self.parse_error.as_ref() != Some(&e) {
