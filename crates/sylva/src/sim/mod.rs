@@ -2,6 +2,24 @@
 //!
 //! [`model`] holds the simulation ([`Sim`], [`SimParams`], [`FixedStep`] for
 //! real time); [`deform`](mod@deform) applies a pose to a mesh by linear blend skinning.
+//!
+//! ```
+//! use sylva::{lsystem, mesh, preset, sim, turtle};
+//! let g = preset::get("small-tree").unwrap();
+//! let d = lsystem::derive(&g, &lsystem::RewriteOptions::new(5, lsystem::Mode::Deterministic)).unwrap();
+//! let sk = turtle::interpret(&d.symbols, &turtle::TurtleParams::of(&g)).unwrap().simplified(1e-4);
+//! let tree = mesh::build(&sk, g.alpha as f32, &mesh::MeshOptions::default()).unwrap();
+//!
+//! let mut wind = sim::Sim::new(&sk, sim::SimParams::default()).unwrap();
+//! let mut clock = sim::FixedStep::new();
+//! for _frame in 0..60 {
+//!     clock.advance(&mut wind, 1.0 / 60.0); // whole steps of dt = 0.01 s
+//! }
+//! assert_eq!(wind.step_count(), 100);
+//! let moved = sim::deform_tree(&tree, &wind.pose()).unwrap();
+//! assert_eq!(moved.bark.indices, tree.bark.indices); // same topology, new positions
+//! assert!(wind.measure().max_length_error < 1e-12); // branches keep their lengths
+//! ```
 
 pub mod deform;
 pub mod model;
