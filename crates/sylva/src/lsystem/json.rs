@@ -30,16 +30,12 @@ pub fn parse_json(
     if obj.contains_key("str") {
         return preset(&obj, source_name, name.unwrap_or(source_name));
     }
-    let names: Vec<&String> = obj.keys().collect();
+    let names: Vec<&str> = obj.keys().map(String::as_str).collect();
+    let list = names.join(", ");
     let chosen = match name {
         Some(n) => n,
-        None if names.len() == 1 => names[0].as_str(),
+        None if names.len() == 1 => names[0],
         None => {
-            let list = names
-                .iter()
-                .map(|s| s.as_str())
-                .collect::<Vec<_>>()
-                .join(", ");
             return Err(fail(
                 0,
                 0,
@@ -50,18 +46,11 @@ pub fn parse_json(
     match obj.get(chosen) {
         Some(Value::Object(p)) => preset(p, source_name, chosen),
         Some(_) => Err(fail(0, 0, format!("preset `{chosen}` is not an object"))),
-        None => {
-            let list = names
-                .iter()
-                .map(|s| s.as_str())
-                .collect::<Vec<_>>()
-                .join(", ");
-            Err(fail(
-                0,
-                0,
-                format!("no preset `{chosen}`; the file has: {list}"),
-            ))
-        }
+        None => Err(fail(
+            0,
+            0,
+            format!("no preset `{chosen}`; the file has: {list}"),
+        )),
     }
 }
 
