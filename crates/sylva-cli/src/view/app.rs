@@ -93,6 +93,8 @@ pub struct ViewerApp {
     title: String,
     /// Is the side panel shown (H toggles it)?
     pub(super) show_panel: bool,
+    /// Step the scene's camera back to the reference width once the view's size is known.
+    pub(super) fit_width: bool,
     /// The opened file, reloaded when it changes on disk while the editor holds its text unchanged.
     watch: Option<Watch>,
 }
@@ -189,6 +191,7 @@ impl ViewerApp {
             json_presets,
             title: String::new(),
             show_panel: true,
+            fit_width: false,
             watch: None,
         }
     }
@@ -214,6 +217,7 @@ impl ViewerApp {
         self.params = Params::of_scene(id);
         let spec = id.spec();
         self.orbit = Orbit::of_camera(&spec.camera, spec.world.ground.is_some());
+        self.fit_width = spec.tree_offsets.len() > 1;
         self.motion = None;
         self.frame_next = false;
         self.json_presets.clear();
@@ -352,6 +356,7 @@ impl ViewerApp {
             Some(id) => {
                 let spec = id.spec();
                 self.orbit = Orbit::of_camera(&spec.camera, self.params.model.has_mesh());
+                self.fit_width = spec.tree_offsets.len() > 1;
             }
             None => {
                 self.orbit = Orbit {
@@ -693,6 +698,11 @@ impl ViewerApp {
         let (rect, response) =
             ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
         self.view_rect = rect;
+        if self.fit_width && rect.width() > 1.0 {
+            self.fit_width = false;
+            self.orbit.fit_reference_width(rect.aspect_ratio());
+            self.redraw = true;
+        }
         self.camera_input(ui, &response);
         let ppp = ui.ctx().pixels_per_point();
         let (w, h) = (

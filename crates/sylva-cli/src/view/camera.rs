@@ -145,6 +145,19 @@ impl Orbit {
         self.clamp();
     }
 
+    /// Moves back so a view of `aspect` (width / height) narrower than the
+    /// reference pictures' 16:9 still shows their full width (A2's row of
+    /// trees); wider views keep the distance.
+    pub fn fit_reference_width(&mut self, aspect: f32) {
+        const REFERENCE: f32 = 16.0 / 9.0;
+        if !(aspect.is_finite() && aspect > 0.0 && aspect < REFERENCE) {
+            return;
+        }
+        // At a fixed vertical fov the visible width is proportional to distance x aspect.
+        self.distance *= REFERENCE / aspect;
+        self.clamp();
+    }
+
     /// Looks at the box `lo..hi` from the current direction, close enough
     /// that its bounding sphere just fits a view of `aspect` = width / height.
     pub fn frame(&mut self, lo: Vec3, hi: Vec3, aspect: f32) {
@@ -239,6 +252,19 @@ mod tests {
         let r = 6f32.sqrt();
         assert!(o.distance * (FOV_Y_DEGREES * 0.5).to_radians().sin() >= r);
         assert!(o.distance < 2.0 * r / (FOV_Y_DEGREES * 0.5).to_radians().sin());
+    }
+
+    #[test]
+    fn narrow_views_step_back_to_the_reference_width() {
+        let mut o = Orbit::looking(Vec3::new(0.0, 3.0, 20.0), Vec3::new(0.0, 3.0, 0.0), false);
+        let half_width =
+            |o: &Orbit, aspect: f32| o.distance * (FOV_Y_DEGREES * 0.5).to_radians().tan() * aspect;
+        let want = half_width(&o, 16.0 / 9.0);
+        o.fit_reference_width(1.25);
+        assert!((half_width(&o, 1.25) - want).abs() < 1e-3);
+        let d = o.distance;
+        o.fit_reference_width(2.5);
+        assert_eq!(o.distance, d, "wide views keep the distance");
     }
 
     #[test]

@@ -234,6 +234,7 @@ pub fn run(a: Args) -> Result<()> {
     );
     let source = a.source.clone();
     let no_panel = a.no_panel;
+    let a_row = a.scene.is_some_and(|id| id.spec().tree_offsets.len() > 1);
     let result = eframe::run_native(
         "sylva",
         native,
@@ -286,6 +287,7 @@ pub fn run(a: Args) -> Result<()> {
             if restored {
                 app.mark_saved();
             }
+            app.fit_width = a_row;
             app.show_panel = !no_panel;
             Ok(Box::new(app))
         }),
