@@ -78,6 +78,9 @@ pub struct Args {
     pub measure: Option<u32>,
 }
 
+/// The most simulated seconds `--time` may ask for (360,000 steps at the default dt).
+const MAX_TIME: f64 = 3600.0;
+
 fn parse_scene(s: &str) -> Result<SceneId, String> {
     SceneId::parse(s).map_err(|e| e.to_string())
 }
@@ -178,8 +181,8 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
 pub fn run(mut a: Args) -> Result<()> {
     let (w, h) = parse_size(&a.size)?;
     if let Some(t) = a.time {
-        if !(t.is_finite() && (0.0..=1e6).contains(&t)) {
-            bail!("--time {t}: expected simulated seconds in 0..=1000000");
+        if !(t.is_finite() && (0.0..=MAX_TIME).contains(&t)) {
+            bail!("--time {t}: expected simulated seconds in 0..={MAX_TIME}");
         }
     }
     if let Some(n) = a.frames {
