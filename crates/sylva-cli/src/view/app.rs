@@ -1070,3 +1070,32 @@ impl eframe::App for ViewerApp {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grammar_files_open_with_their_presets() {
+        let dir = tempfile::tempdir().unwrap();
+        let json = dir.path().join("two.json");
+        let one = r#"{"theta": 0.3, "alpha": 0.2, "decay": 0.9, "iters": 2, "str": "A", "dict": {"A": {"default": "F[+A]A"}}}"#;
+        std::fs::write(&json, format!(r#"{{"First": {one}, "Second": {one}}}"#)).unwrap();
+        let p = json.to_str().unwrap();
+        let (source, text, names) = read_grammar_file(p).unwrap();
+        assert_eq!(source, Source::File(p.to_string()));
+        assert_eq!(names, vec!["First".to_string(), "Second".to_string()]);
+        let params = Params {
+            source: Source::File(format!("{p}:Second")),
+            text,
+            ..Params::default()
+        };
+        assert_eq!(params.parse().unwrap().iterations, 2);
+        let (source, _, _) = read_grammar_file(&format!("{p}:Second")).unwrap();
+        assert_eq!(source, Source::File(format!("{p}:Second")));
+        let e = read_grammar_file(dir.path().to_str().unwrap()).unwrap_err();
+        assert!(e.to_string().contains("folder"), "{e}");
+        let e = read_grammar_file("/no/such/file.lsys").unwrap_err();
+        assert!(e.to_string().contains("/no/such/file.lsys"), "{e}");
+    }
+}
