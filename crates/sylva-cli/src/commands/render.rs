@@ -180,6 +180,9 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
 /// Runs the command.
 pub fn run(mut a: Args) -> Result<()> {
     let (w, h) = parse_size(&a.size)?;
+    if !(1..=1000).contains(&a.fps) {
+        bail!("--fps {}: expected 1..=1000", a.fps);
+    }
     if let Some(t) = a.time {
         if !(t.is_finite() && (0.0..=MAX_TIME).contains(&t)) {
             bail!("--time {t}: expected simulated seconds in 0..={MAX_TIME}");
@@ -190,13 +193,20 @@ pub fn run(mut a: Args) -> Result<()> {
             bail!("--frames {n}: expected 1..=100000 frames");
         }
     }
+    if let Some(n) = a.frames {
+        let end = a.time.unwrap_or(0.0) + n as f64 / a.fps as f64;
+        if end > MAX_TIME {
+            bail!(
+                "--frames {n} at {} fps from --time {} ends at {end} simulated seconds, over the limit of {MAX_TIME}",
+                a.fps,
+                a.time.unwrap_or(0.0)
+            );
+        }
+    }
     if let Some(n) = a.measure {
         if !(1..=10_000).contains(&n) {
             bail!("--measure {n}: expected 1..=10000 frames");
         }
-    }
-    if !(1..=1000).contains(&a.fps) {
-        bail!("--fps {}: expected 1..=1000", a.fps);
     }
     let format = match a.frames {
         Some(_) => Some(AnimationFormat::from_path(&a.output).with_context(|| {
