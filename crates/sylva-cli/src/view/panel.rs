@@ -224,7 +224,11 @@ impl ViewerApp {
                 if error_line.is_some() {
                     editor = editor.layouter(&mut layouter);
                 }
-                let out = editor.show(ui);
+                let out = egui::ScrollArea::vertical()
+                    .id_salt("grammar-editor-scroll")
+                    .max_height(320.0)
+                    .show(ui, |ui| editor.show(ui))
+                    .inner;
                 if self.focus_editor {
                     self.focus_editor = false;
                     out.response.request_focus();
