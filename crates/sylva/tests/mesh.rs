@@ -71,7 +71,11 @@ fn layout_matches_sections(sk: &Skeleton, m: &mesh::Mesh, l: u32, r: u32) -> Res
     let ring = |v: &mut usize, s: &hermite::Section| -> Result<(), String> {
         for j in 0..r as usize {
             let (p, n) = (m.positions[*v], m.normals[*v]);
-            if p != s.ring[j] || !((n.length() - 1.0).abs() < 1e-4) || n.dot(p - s.centre) <= 0.0 {
+            if p != s.ring[j]
+                || !n.is_finite()
+                || (n.length() - 1.0).abs() >= 1e-4
+                || n.dot(p - s.centre) <= 0.0
+            {
                 return Err(format!("vertex {}: {p} {n} vs section {s:?}", *v));
             }
             *v += 1;

@@ -66,13 +66,15 @@ pub fn write_mtl(w: &mut dyn Write) -> Result<(), ExportError> {
     Ok(())
 }
 
+/// A triangle's corners: (position index, normal index).
+type Face = [(u32, Option<u32>); 3];
+
 /// The objects of an OBJ file as meshes (vertices renumbered per object, in
 /// file order); a file without `o`/`g` gives one mesh named `obj`.
 pub fn read_obj(text: &str) -> Result<Vec<NamedMesh>, ReadError> {
     let mut positions: Vec<Vec3> = Vec::new();
     let mut normals: Vec<Vec3> = Vec::new();
-    // (name, faces as (position, normal) corner triples)
-    let mut objects: Vec<(String, Vec<[(u32, Option<u32>); 3]>)> = Vec::new();
+    let mut objects: Vec<(String, Vec<Face>)> = Vec::new();
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
         let bad = |message: String| ReadError::Obj { line, message };

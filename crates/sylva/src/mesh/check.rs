@@ -110,7 +110,9 @@ pub fn check_triangles(positions: &[Vec3], indices: &[u32]) -> CheckReport {
                 .max(e1.length_squared())
                 .max(e2.length_squared());
             let cross = e0.cross(pc - pa).length();
-            !(cross > f32::EPSILON * longest)
+            let limit = f32::EPSILON * longest;
+            // NaN (non-finite positions) counts as degenerate.
+            cross.is_nan() || limit.is_nan() || cross <= limit
         })
         .count();
 
@@ -176,7 +178,7 @@ pub fn duplicate_vertex_list(positions: &[Vec3], eps: f32) -> Vec<u32> {
     let cell = |p: Vec3| -> Option<[i64; 3]> {
         let q = (p / eps).floor();
         (q.is_finite() && q.abs().max_element() < 1e18)
-            .then(|| [q.x as i64, q.y as i64, q.z as i64])
+            .then_some([q.x as i64, q.y as i64, q.z as i64])
     };
     let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(positions.len());
     for (i, &p) in positions.iter().enumerate() {
