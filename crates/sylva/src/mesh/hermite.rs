@@ -21,6 +21,7 @@ use super::Mesh;
 use crate::curve::{any_perpendicular, bezier, hermite_to_bezier, rmf_step};
 use crate::skeleton::{NodeId, Skeleton};
 use glam::{Vec2, Vec3};
+use rayon::prelude::*;
 
 /// One sample of a branch: where a ring sits and how it is oriented.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,7 +54,7 @@ pub struct BranchSections {
 pub(crate) struct Frames {
     l: usize,
     /// Sample point, unit tangent, frame normal.
-    pub samples: Vec<(Vec3, Vec3, Vec3)>,
+    pub samples: Vec<Sample>,
     /// Curve length (chord) of each node and its distance from the root along the tree.
     pub len_and_v0: Vec<(f32, f32)>,
 }
@@ -74,43 +75,187 @@ fn curve_of(sk: &Skeleton, i: usize) -> [Vec3; 4] {
     hermite_to_bezier(n.p0, n.p1, v0, v1)
 }
 
-/// Samples every branch and carries the frames down the tree (parents first).
-pub(crate) fn frames(sk: &Skeleton, l: u32) -> Frames {
-    let l = l as usize;
-    let n = sk.len();
-    let mut samples = Vec::with_capacity(n * (l + 1));
-    let mut len_and_v0 = Vec::with_capacity(n);
+/// One sample: point, unit tangent, frame normal.
+type Sample = (Vec3, Vec3, Vec3);
+
+/// Where a branch's frames start: its first sample and its distance from the
+/// root along the tree.
+#[derive(Clone, Copy)]
+struct Start {
+    sample: Sample,
+    v0: f32,
+}
+
+/// The start of node `i`: a root's own first sample and a frame normal from
+/// its tangent, else its parent's last sample (`parent_end`).
+#[inline]
+fn start_of(sk: &Skeleton, i: usize, parent_end: Option<(Sample, (f32, f32))>) -> Start {
+    match parent_end {
+        None => {
+            let t0 = bezier(&curve_of(sk, i), 0.0).1;
+            Start {
+                sample: (sk.nodes[i].p0, t0, any_perpendicular(t0)),
+                v0: 0.0,
+            }
+        }
+        Some((sample, (plen, pv0))) => Start {
+            sample,
+            v0: pv0 + plen,
+        },
+    }
+}
+
+/// Samples node `i` from `start` into `out` (`L + 1` samples).
+#[inline]
+fn node_frames(sk: &Skeleton, i: usize, start: Start, out: &mut [Sample]) -> (f32, f32) {
+    let node = &sk.nodes[i];
+    let b = curve_of(sk, i);
+    let l = out.len() - 1;
     let inv_l = 1.0 / l as f32;
-    for i in 0..n {
-        let node = &sk.nodes[i];
-        let b = curve_of(sk, i);
-        let (x0, t0, r0, v0) = match node.parent {
-            None => {
-                let t0 = bezier(&b, 0.0).1;
-                (node.p0, t0, any_perpendicular(t0), 0.0)
+    out[0] = start.sample;
+    let (mut x, mut t, mut r) = start.sample;
+    for (k, slot) in out.iter_mut().enumerate().skip(1) {
+        let (mut x1, t1) = bezier(&b, k as f32 * inv_l);
+        if k == l {
+            x1 = node.p1;
+        }
+        r = rmf_step(x, t, r, x1, t1);
+        (x, t) = (x1, t1);
+        *slot = (x, t, r);
+    }
+    (node.length(), start.v0)
+}
+
+/// Samples the nodes `range` in order into `samples` / `len_and_v0` (which
+/// start at `range.start`); a node whose parent lies before the range starts
+/// from `outside`.
+fn frames_of_range(
+    sk: &Skeleton,
+    range: std::ops::Range<usize>,
+    outside: Option<(Sample, (f32, f32))>,
+    samples: &mut [Sample],
+    len_and_v0: &mut [(f32, f32)],
+) {
+    let per = samples.len() / range.len().max(1);
+    let first = range.start;
+    for i in range {
+        let parent_end = match sk.nodes[i].parent {
+            Some(p) if p.index() >= first => {
+                let p = p.index() - first;
+                Some((samples[p * per + per - 1], len_and_v0[p]))
             }
-            Some(p) => {
-                let p = p.index();
-                let (x, t, r) = samples[p * (l + 1) + l];
-                let (plen, pv0) = len_and_v0[p];
-                (x, t, r, pv0 + plen)
-            }
+            Some(_) => outside,
+            None => None,
         };
-        len_and_v0.push((node.length(), v0));
-        samples.push((x0, t0, r0));
-        let (mut x, mut t, mut r) = (x0, t0, r0);
-        for k in 1..=l {
-            let (mut x1, t1) = bezier(&b, k as f32 * inv_l);
-            if k == l {
-                x1 = node.p1;
-            }
-            r = rmf_step(x, t, r, x1, t1);
-            (x, t) = (x1, t1);
-            samples.push((x, t, r));
+        let start = start_of(sk, i, parent_end);
+        let k = i - first;
+        len_and_v0[k] = node_frames(sk, i, start, &mut samples[k * per..(k + 1) * per]);
+    }
+}
+
+/// The subtree size of every node when the skeleton is in depth-first
+/// order (every subtree a contiguous id range starting at its root), else None.
+fn preorder_sizes(sk: &Skeleton) -> Option<Vec<u32>> {
+    let n = sk.len();
+    let mut size = vec![1u32; n];
+    for i in (0..n).rev() {
+        if let Some(p) = sk.nodes[i].parent {
+            size[p.index()] += size[i];
         }
     }
+    let contiguous = |first: usize, kids: &mut dyn Iterator<Item = usize>| {
+        let mut next = first;
+        for c in kids {
+            if c != next {
+                return false;
+            }
+            next += size[c] as usize;
+        }
+        true
+    };
+    let mut roots = (0..n).filter(|&i| sk.nodes[i].parent.is_none());
+    let preorder = contiguous(0, &mut roots)
+        && (0..n).all(|i| contiguous(i + 1, &mut sk.nodes[i].children.iter().map(|c| c.index())));
+    preorder.then_some(size)
+}
+
+/// Samples every branch and carries the frames down the tree (parents first).
+///
+/// A skeleton in depth-first order (every subtree a contiguous id range, as
+/// the turtle and simplification make them) is cut into subtrees sampled in
+/// parallel; each node's samples depend only on its parent's last sample, so
+/// the result is the same as [`frames_sequential`]'s, on any number of threads.
+pub(crate) fn frames(sk: &Skeleton, l: u32) -> Frames {
+    let n = sk.len();
+    const MIN_TASK: u32 = 2048;
+    if n < 4 * MIN_TASK as usize {
+        return frames_sequential(sk, l);
+    }
+    let Some(size) = preorder_sizes(sk) else {
+        return frames_sequential(sk, l);
+    };
+    let per = l as usize + 1;
+    let cut = (n as u32 / 64).max(MIN_TASK);
+    let mut samples = vec![(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO); n * per];
+    let mut len_and_v0 = vec![(0.0f32, 0.0f32); n];
+    // The top of the tree (subtrees above the cut) first, in order.
+    for i in 0..n {
+        if size[i] > cut {
+            let parent_end = sk.nodes[i]
+                .parent
+                .map(|p| (samples[p.index() * per + per - 1], len_and_v0[p.index()]));
+            let start = start_of(sk, i, parent_end);
+            len_and_v0[i] = node_frames(sk, i, start, &mut samples[i * per..(i + 1) * per]);
+        }
+    }
+    // The subtrees just below the cut: their ranges and their parents' ends.
+    let mut ranges = Vec::new();
+    let mut i = 0usize;
+    while i < n {
+        if size[i] > cut {
+            i += 1;
+            continue;
+        }
+        let end = i + size[i] as usize;
+        let outside = sk.nodes[i]
+            .parent
+            .map(|p| (samples[p.index() * per + per - 1], len_and_v0[p.index()]));
+        ranges.push((i..end, outside));
+        i = end;
+    }
+    // Carve the disjoint slices of each subtree and sample them in parallel.
+    let mut tasks = Vec::with_capacity(ranges.len());
+    let (mut rest_s, mut rest_l) = (&mut samples[..], &mut len_and_v0[..]);
+    let mut at = 0usize;
+    for (range, outside) in ranges {
+        let (_, s_tail) = std::mem::take(&mut rest_s).split_at_mut((range.start - at) * per);
+        let (s_task, s_rest) = s_tail.split_at_mut(range.len() * per);
+        let (_, l_tail) = std::mem::take(&mut rest_l).split_at_mut(range.start - at);
+        let (l_task, l_rest) = l_tail.split_at_mut(range.len());
+        at = range.end;
+        tasks.push((range, outside, s_task, l_task));
+        (rest_s, rest_l) = (s_rest, l_rest);
+    }
+    tasks
+        .into_par_iter()
+        .for_each(|(range, outside, s, lv)| frames_of_range(sk, range, outside, s, lv));
     Frames {
-        l,
+        l: l as usize,
+        samples,
+        len_and_v0,
+    }
+}
+
+/// [`frames`] in one pass over the nodes in id order (any skeleton whose
+/// parents come first).
+pub(crate) fn frames_sequential(sk: &Skeleton, l: u32) -> Frames {
+    let per = l as usize + 1;
+    let n = sk.len();
+    let mut samples = vec![(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO); n * per];
+    let mut len_and_v0 = vec![(0.0f32, 0.0f32); n];
+    frames_of_range(sk, 0..n, None, &mut samples, &mut len_and_v0);
+    Frames {
+        l: l as usize,
         samples,
         len_and_v0,
     }
@@ -372,6 +517,29 @@ mod tests {
                 let radial = m.positions[v] - sec.centre;
                 assert!(m.normals[v].dot(radial) > 0.0);
                 assert!((m.normals[v].length() - 1.0).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn parallel_frames_equal_sequential_frames() {
+        use crate::lsystem::{derive, Mode, RewriteOptions};
+        let g = crate::preset::get("small-tree").unwrap();
+        for (it, mode) in [
+            (11, Mode::Deterministic),
+            (12, Mode::Stochastic { seed: 3 }),
+        ] {
+            let d = derive(&g, &RewriteOptions::new(it, mode)).unwrap();
+            let sk =
+                crate::turtle::interpret(&d.symbols, &crate::turtle::TurtleParams::of(&g)).unwrap();
+            for sk in [sk.simplified(1e-4), sk] {
+                assert!(
+                    sk.len() >= 8192 && preorder_sizes(&sk).is_some(),
+                    "{}",
+                    sk.len()
+                );
+                let (a, b) = (frames(&sk, 4), frames_sequential(&sk, 4));
+                assert!(a.samples == b.samples && a.len_and_v0 == b.len_and_v0);
             }
         }
     }
