@@ -95,6 +95,8 @@ pub struct ViewerApp {
     pub(super) show_panel: bool,
     /// Step the scene's camera back to the reference width once the view's size is known.
     pub(super) fit_width: bool,
+    /// The 3D view's resolution as a fraction of the window's pixels (lower it for heavy trees on slow adapters).
+    pub(super) resolution: f32,
     /// The opened file, reloaded when it changes on disk while the editor holds its text unchanged.
     watch: Option<Watch>,
 }
@@ -192,6 +194,7 @@ impl ViewerApp {
             title: String::new(),
             show_panel: true,
             fit_width: false,
+            resolution: 1.0,
             watch: None,
         }
     }
@@ -704,7 +707,7 @@ impl ViewerApp {
             self.redraw = true;
         }
         self.camera_input(ui, &response);
-        let ppp = ui.ctx().pixels_per_point();
+        let ppp = ui.ctx().pixels_per_point() * self.resolution;
         let (w, h) = (
             (rect.width() * ppp).round().max(1.0) as u32,
             (rect.height() * ppp).round().max(1.0) as u32,
@@ -859,7 +862,7 @@ impl ViewerApp {
         if settled {
             self.frames_with_tree += 1;
         }
-        if self.frames_with_tree == 10 {
+        if self.frames_with_tree == (n / 2).clamp(1, 10) {
             // The first frames compile shaders; measure from here.
             self.stats.reset_totals();
         }

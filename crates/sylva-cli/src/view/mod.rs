@@ -79,6 +79,9 @@ pub struct Args {
     /// Start with the side panel hidden (H shows it).
     #[arg(long)]
     pub no_panel: bool,
+    /// The 3D view's resolution as a fraction of the window's pixels, 0.25..=1.
+    #[arg(long, default_value_t = 1.0)]
+    pub resolution: f32,
 }
 
 /// The options the running app needs.
@@ -134,6 +137,12 @@ pub fn run(a: Args) -> Result<()> {
                 sylva::lsystem::MAX_ITERATIONS
             );
         }
+    }
+    if !(0.25..=1.0).contains(&a.resolution) {
+        bail!(
+            "--resolution {}: expected a fraction in 0.25..=1",
+            a.resolution
+        );
     }
     if a.quit_after_frames == Some(0) {
         bail!("--quit-after-frames 0: give at least one frame");
@@ -234,6 +243,7 @@ pub fn run(a: Args) -> Result<()> {
     );
     let source = a.source.clone();
     let no_panel = a.no_panel;
+    let resolution = a.resolution;
     let a_row = a.scene.is_some_and(|id| id.spec().tree_offsets.len() > 1);
     let result = eframe::run_native(
         "sylva",
@@ -289,6 +299,7 @@ pub fn run(a: Args) -> Result<()> {
             }
             app.fit_width = a_row;
             app.show_panel = !no_panel;
+            app.resolution = resolution;
             Ok(Box::new(app))
         }),
     );

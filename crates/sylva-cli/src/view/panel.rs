@@ -490,6 +490,15 @@ impl ViewerApp {
                         ui.label("adapter");
                         ui.label(egui::RichText::new(&self.adapter).small());
                         ui.end_row();
+                        ui.label("3D resolution").on_hover_text(
+                            "fraction of the window's pixels the 3D view renders; lower it for big trees on a slow adapter",
+                        );
+                        ui.add(
+                            egui::Slider::new(&mut self.resolution, 0.25..=1.0)
+                                .step_by(0.05)
+                                .custom_formatter(|v, _| format!("{:.0}%", v * 100.0)),
+                        );
+                        ui.end_row();
                     });
             });
     }
