@@ -69,7 +69,7 @@ pub struct ViewerApp {
     pub(super) wind_error: Option<String>,
     redraw: bool,
     /// Frame the next tree (a preset or file was opened).
-    frame_next: bool,
+    pub(super) frame_next: bool,
     pub(super) path_field: String,
     pub(super) export_path: String,
     pub(super) browser: Option<super::panel::Browser>,

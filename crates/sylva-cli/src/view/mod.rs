@@ -278,6 +278,7 @@ pub fn run(a: Args) -> Result<()> {
                         app.params = keep.0;
                         app.params.text = text;
                         app.orbit = keep.1;
+                        app.frame_next = false;
                     }
                 }
                 _ => {}
