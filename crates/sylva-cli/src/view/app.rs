@@ -387,8 +387,8 @@ impl ViewerApp {
         if let Some(m) = &mut self.motion {
             m.set(w.sim_params(), false, w.time_scale);
             m.step_once();
-            let t = m.time_and_steps().0 + w.sim_params().dt;
-            self.say(format!("wind: paused, one step to t = {t:.2} s"));
+            let dt = w.sim_params().dt;
+            self.say(format!("wind: paused, one step of {dt} s"));
         }
     }
 
