@@ -333,3 +333,49 @@ fn the_generated_glb_validates_and_loads_in_three_js_standing_up() {
         );
     }
 }
+
+#[test]
+fn generate_renders_a_preview_beside_the_export() {
+    let dir = tempfile::tempdir().unwrap();
+    let glb = dir.path().join("tree.glb");
+    let png = dir.path().join("tree.png");
+    let o = sylva(&[
+        "generate",
+        "small-tree",
+        "-n",
+        "6",
+        "-o",
+        glb.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+        "--png-size",
+        "320x180",
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(field(&out, "preview:").contains("320x180"), "{out}");
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (320, 180));
+    // Sky at the top, ground at the bottom, and bark or leaves in between.
+    let sky = img.get_pixel(5, 5).0;
+    assert!(sky[2] > sky[0] && sky[2] > 150, "sky {sky:?}");
+    let ground = img.get_pixel(5, 175).0;
+    assert!(
+        ground[1] > ground[0] && ground[1] > ground[2],
+        "ground {ground:?}"
+    );
+    let tree = img.pixels().filter(|p| p.0[1] < 120 && p.0[2] < 80).count();
+    assert!(tree > 500, "only {tree} dark tree pixels");
+
+    // A preview that cannot be written as PNG is refused before any work.
+    let o = sylva(&[
+        "generate",
+        "small-tree",
+        "-o",
+        glb.to_str().unwrap(),
+        "--png",
+        "x.jpg",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("use a .png name"));
+}

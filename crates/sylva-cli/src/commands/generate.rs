@@ -65,6 +65,12 @@ pub struct Args {
     /// Output file: `.glb` (glTF 2.0 binary) or `.obj` (with a `.mtl` beside it).
     #[arg(long, short = 'o')]
     pub output: PathBuf,
+    /// Also render a preview of the tree in the world into this PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub png: Option<PathBuf>,
+    /// Size of the preview, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_name = "WxH")]
+    pub png_size: String,
 }
 
 /// The output formats, chosen by extension.
@@ -102,6 +108,19 @@ fn ms(d: Duration) -> String {
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
     let format = format_of(&a.output)?;
+    let preview_size = match &a.png {
+        Some(p) => {
+            let is_png = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+            if !is_png {
+                bail!(
+                    "--png {}: the preview is written as PNG (use a .png name)",
+                    p.display()
+                );
+            }
+            Some(super::render::parse_size(&a.png_size).context("--png-size")?)
+        }
+        None => None,
+    };
     a.animate.options(format == Format::Glb)?;
     if let Some(t) = a.simplify {
         if !(t.is_finite() && t >= 0.0) {
@@ -155,6 +174,18 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     let write_time = t.elapsed();
+    let mut preview_time = None;
+    if let (Some(path), Some((w, h))) = (&a.png, preview_size) {
+        let t = Instant::now();
+        let gpu = sylva_render::Gpu::new().context("rendering the preview")?;
+        let img =
+            sylva_render::preview(&gpu, &tree, sk.len(), w, h).context("rendering the preview")?;
+        write_atomic(path, |out| {
+            Ok(sylva_render::animation::write_png(out, &img)?)
+        })?;
+        written.push(path.clone());
+        preview_time = Some(t.elapsed());
+    }
 
     println!(
         "grammar:  {} ({} iterations, {} symbols)",
@@ -193,6 +224,9 @@ pub fn run(a: Args) -> Result<()> {
         ms(mesh_time),
         ms(write_time)
     );
+    if let Some(d) = preview_time {
+        println!("preview:  {} ({})", ms(d), a.png_size);
+    }
     if let Some(line) = animated {
         println!("animated: {line}");
     }
