@@ -44,6 +44,16 @@ pub fn load(spec: &str) -> Result<Grammar> {
     Ok(g)
 }
 
+/// Checks a `--simplify` threshold: a finite angle >= 0, in radians.
+pub fn check_simplify(threshold: Option<f32>) -> Result<()> {
+    match threshold {
+        Some(t) if !(t.is_finite() && t >= 0.0) => {
+            bail!("--simplify {t}: the threshold must be a finite angle >= 0 (radians)")
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Options that pick a grammar and how to grow it.
 #[derive(clap::Args, Clone, Debug)]
 pub struct TreeArgs {

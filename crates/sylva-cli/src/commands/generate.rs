@@ -122,11 +122,7 @@ pub fn run(a: Args) -> Result<()> {
         None => None,
     };
     a.animate.options(format == Format::Glb)?;
-    if let Some(t) = a.simplify {
-        if !(t.is_finite() && t >= 0.0) {
-            bail!("--simplify {t}: the threshold must be a finite angle >= 0 (radians)");
-        }
-    }
+    crate::source::check_simplify(a.simplify)?;
     let opts = a.mesh.options(a.tree.seed);
     opts.validate()
         .map_err(|e| anyhow::anyhow!("--{}", e.to_string().replace('_', "-")))?;

@@ -118,11 +118,7 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
     let Some(source) = &a.source else {
         bail!("say what to render: --scene a1..d2, or a preset name or grammar file");
     };
-    if let Some(t) = a.simplify {
-        if !(t.is_finite() && t >= 0.0) {
-            bail!("--simplify {t}: the threshold must be a finite angle >= 0 (radians)");
-        }
-    }
+    crate::source::check_simplify(a.simplify)?;
     let template = match a.model.as_str() {
         "skeleton" => SceneId::A1,
         "rough" => SceneId::B2,

@@ -182,11 +182,7 @@ impl Second {
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
     let params = a.wind.params()?;
-    if let Some(t) = a.simplify {
-        if !(t.is_finite() && t >= 0.0) {
-            bail!("--simplify {t}: the threshold must be a finite angle >= 0 (radians)");
-        }
-    }
+    crate::source::check_simplify(a.simplify)?;
     if !(a.seconds.is_finite() && a.seconds > 0.0) {
         bail!("--seconds {}: must be a positive number", a.seconds);
     }

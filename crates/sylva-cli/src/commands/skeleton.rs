@@ -3,7 +3,7 @@
 use crate::output::write_atomic;
 use crate::progress::Progress;
 use crate::source::TreeArgs;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 use sylva::Skeleton;
 
@@ -22,11 +22,7 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
-    if let Some(t) = a.simplify {
-        if !(t.is_finite() && t >= 0.0) {
-            bail!("--simplify {t}: the threshold must be a finite angle >= 0 (radians)");
-        }
-    }
+    crate::source::check_simplify(a.simplify)?;
     let grown = a.tree.grow()?;
     let mut sk = grown.skeleton()?;
     let before = sk.len();
