@@ -69,14 +69,8 @@ fn covered(a: &[bool], b: &[bool], w: usize, h: usize, r: usize) -> f64 {
 
 #[test]
 fn a1_overlays_the_reference() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/reference/A1.png"
-    );
-    let Ok(reference) = image::open(path) else {
-        eprintln!("skipped: no reference image at {path}");
-        return;
-    };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/A1.png");
+    let reference = image::open(path).expect("tests/data/A1.png (a copy of the reference A1.png)");
     let reference = reference.to_rgba8();
     let (w, h) = reference.dimensions();
     let ours = render_lines(SceneId::A1, w, h, 0.0);
