@@ -14,6 +14,9 @@ use glam::{DMat3, DVec3};
 /// The default most nodes one skeleton may have (about 1.5 GB of nodes).
 pub const DEFAULT_MAX_NODES: usize = 20_000_000;
 
+/// The most `[` open at once (each saved turtle takes about 100 bytes).
+pub const MAX_DEPTH: usize = 1 << 20;
+
 /// Turtle parameters, usually taken from the grammar.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TurtleParams {
@@ -53,6 +56,20 @@ pub enum TurtleError {
     TooManyNodes {
         /// The limit in force.
         limit: usize,
+    },
+    /// More nested `[` than [`MAX_DEPTH`].
+    #[error("`[` at symbol {position} (0-based) nests deeper than the limit of {limit}")]
+    TooDeep {
+        /// Its index in the string.
+        position: usize,
+        /// The limit in force.
+        limit: usize,
+    },
+    /// A node whose position or radius does not fit in an f32 (alpha or decay too large).
+    #[error("the node of symbol {position} (0-based) has a non-finite position or radius (alpha or decay too large)")]
+    NonFinite {
+        /// Its index in the string.
+        position: usize,
     },
 }
 
@@ -103,7 +120,11 @@ pub fn interpret(symbols: &[u8], p: &TurtleParams) -> Result<Skeleton, TurtleErr
                 let p1 = p0 + dir * p.alpha;
                 let a0 = t.radius;
                 let a1 = a0 * p.decay;
-                let id = sk.push(t.node, p0.as_vec3(), p1.as_vec3(), a0 as f32, a1 as f32);
+                let (q1, r1) = (p1.as_vec3(), a1 as f32);
+                if !(q1.is_finite() && r1.is_finite() && (a0 as f32).is_finite()) {
+                    return Err(TurtleError::NonFinite { position: i });
+                }
+                let id = sk.push(t.node, p0.as_vec3(), q1, a0 as f32, r1);
                 t = State {
                     rot: t.rot,
                     pos: p1,
@@ -111,7 +132,15 @@ pub fn interpret(symbols: &[u8], p: &TurtleParams) -> Result<Skeleton, TurtleErr
                     radius: a1,
                 };
             }
-            b'[' => stack.push(t),
+            b'[' => {
+                if stack.len() == MAX_DEPTH {
+                    return Err(TurtleError::TooDeep {
+                        position: i,
+                        limit: MAX_DEPTH,
+                    });
+                }
+                stack.push(t)
+            }
             b']' => {
                 t = stack
                     .pop()
@@ -197,6 +226,43 @@ mod tests {
         assert_eq!(
             interpret(b"AAA", &p),
             Err(TurtleError::TooManyNodes { limit: 2 })
+        );
+    }
+
+    #[test]
+    fn overflowing_sizes_are_errors_not_infinities() {
+        let p = TurtleParams {
+            alpha: 1e300,
+            ..params(0.5)
+        };
+        assert_eq!(
+            interpret(b"+AB", &p),
+            Err(TurtleError::NonFinite { position: 1 })
+        );
+        let p = TurtleParams {
+            alpha: 1.0,
+            decay: 1e30,
+            ..params(0.5)
+        };
+        assert_eq!(
+            interpret(b"AB", &p),
+            Err(TurtleError::NonFinite { position: 1 })
+        );
+    }
+
+    #[test]
+    fn nesting_is_bounded() {
+        let mut s = vec![b'['; MAX_DEPTH];
+        s.push(b'A');
+        s.extend(std::iter::repeat_n(b']', MAX_DEPTH));
+        assert_eq!(interpret(&s, &params(0.5)).unwrap().len(), 1);
+        let deeper = vec![b'['; MAX_DEPTH + 1];
+        assert_eq!(
+            interpret(&deeper, &params(0.5)),
+            Err(TurtleError::TooDeep {
+                position: MAX_DEPTH,
+                limit: MAX_DEPTH
+            })
         );
     }
 }
