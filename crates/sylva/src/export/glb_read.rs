@@ -66,7 +66,11 @@ pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
     let json = json.ok_or_else(|| err("chunks", "no JSON chunk"))?;
     let doc: Value = serde_json::from_slice(json).map_err(|e| err("JSON chunk", e.to_string()))?;
     let bin = bin.unwrap_or(&[]);
-    let reader = Reader { doc: &doc, bin };
+    let reader = Reader {
+        doc: &doc,
+        bin,
+        budget: std::cell::Cell::new((bin.len() as u64).saturating_mul(READ_FACTOR).max(1 << 16)),
+    };
     let mut out = Vec::new();
     let meshes = doc
         .get("meshes")
@@ -133,9 +137,16 @@ pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
     Ok(out)
 }
 
+/// Accessors may together read at most this many times the BIN chunk's bytes
+/// (accessors shared by many primitives, or overlapping strides, would
+/// otherwise multiply a small file into an unbounded allocation).
+const READ_FACTOR: u64 = 4;
+
 struct Reader<'a> {
     doc: &'a Value,
     bin: &'a [u8],
+    /// Bytes of elements the accessors may still read.
+    budget: std::cell::Cell<u64>,
 }
 
 impl Reader<'_> {
@@ -217,6 +228,18 @@ impl Reader<'_> {
                 ));
             }
         }
+        let bytes = (count as u64).saturating_mul(elem as u64);
+        let left = self.budget.get();
+        if bytes > left {
+            return Err(err(
+                &at,
+                format!(
+                    "{count} elements of {elem} bytes: the accessors read more than {READ_FACTOR} times the BIN chunk's {} bytes",
+                    self.bin.len()
+                ),
+            ));
+        }
+        self.budget.set(left - bytes);
         let data = (0..count)
             .map(|i| &view_bytes[aoff + i * stride..aoff + i * stride + elem])
             .collect();
@@ -257,5 +280,53 @@ impl Reader<'_> {
                 ))
             }
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A GLB of `json` and a BIN chunk of `bin` bytes.
+    fn glb(json: &str, bin: usize) -> Vec<u8> {
+        let mut j = json.as_bytes().to_vec();
+        j.resize(j.len().div_ceil(4) * 4, b' ');
+        let b = vec![0u8; bin.div_ceil(4) * 4];
+        let total = 12 + 8 + j.len() + 8 + b.len();
+        let mut out = Vec::new();
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+        out.extend_from_slice(&0x4E4F_534Au32.to_le_bytes());
+        out.extend_from_slice(&j);
+        out.extend_from_slice(&(b.len() as u32).to_le_bytes());
+        out.extend_from_slice(&0x004E_4942u32.to_le_bytes());
+        out.extend_from_slice(&b);
+        out
+    }
+
+    fn doc(primitives: usize, count: usize, stride: usize) -> String {
+        let prims = vec![r#"{"attributes":{"POSITION":0}}"#; primitives].join(",");
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"byteLength":{len}}}],
+            "bufferViews":[{{"buffer":0,"byteLength":{len},"byteStride":{stride}}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":{count},"type":"VEC3"}}],
+            "meshes":[{{"primitives":[{prims}]}}]}}"#,
+            len = 12 * 10_000,
+        )
+    }
+
+    #[test]
+    fn reads_are_bounded_by_the_bin_chunk() {
+        // One accessor of 10,000 vertices read by 4 primitives: within the budget.
+        let ok = read_glb(&glb(&doc(4, 10_000, 12), 120_000)).unwrap();
+        assert_eq!(ok[0].mesh.positions.len(), 40_000);
+        // Read by 1,000 primitives it would allocate 250 times the file.
+        let e = read_glb(&glb(&doc(1000, 10_000, 12), 120_000)).unwrap_err();
+        assert!(e.to_string().contains("BIN chunk"), "{e}");
+        // Overlapping elements (stride 1) read 12 times the bytes they span.
+        let e = read_glb(&glb(&doc(1, 119_989, 1), 120_000)).unwrap_err();
+        assert!(e.to_string().contains("BIN chunk"), "{e}");
     }
 }
