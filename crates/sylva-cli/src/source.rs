@@ -26,22 +26,42 @@ pub fn load(spec: &str) -> Result<Grammar> {
             names.join(", ")
         );
     }
-    let meta = std::fs::metadata(p).with_context(|| format!("cannot read {path}"))?;
     const MAX_FILE: u64 = 64 << 20;
-    if meta.len() > MAX_FILE {
-        bail!(
-            "{path}: {} bytes is over the grammar file limit of {MAX_FILE} bytes",
-            meta.len()
-        );
-    }
-    let text =
-        std::fs::read_to_string(p).with_context(|| format!("cannot read {path} as UTF-8 text"))?;
+    let bytes = read_limited(p, MAX_FILE, "grammar file")?;
+    let text = String::from_utf8(bytes).with_context(|| format!("{path} is not UTF-8 text"))?;
     let g = if path.ends_with(".json") {
         lsystem::json::parse_json(&text, path, name)?
     } else {
         lsystem::parse(&text, path)?
     };
     Ok(g)
+}
+
+/// Reads a whole file of at most `limit` bytes; `what` names the limit in
+/// the error. The bound holds for pipes and devices too (`/dev/stdin`,
+/// `/dev/zero`), whose size is not known in advance.
+pub fn read_limited(path: &Path, limit: u64, what: &str) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let size = file.metadata().map_or(0, |m| m.len());
+    if size > limit {
+        bail!(
+            "{}: {size} bytes is over the {what} limit of {limit} bytes",
+            path.display()
+        );
+    }
+    let mut bytes = Vec::with_capacity(size as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    if bytes.len() as u64 > limit {
+        bail!(
+            "{}: more than the {what} limit of {limit} bytes",
+            path.display()
+        );
+    }
+    Ok(bytes)
 }
 
 /// Checks a `--simplify` threshold: a finite angle >= 0, in radians.
@@ -129,5 +149,27 @@ impl Grown {
         let sk = turtle::interpret(&self.symbols, &turtle::TurtleParams::of(&self.grammar))
             .with_context(|| format!("reading {} with the turtle", self.grammar.name))?;
         Ok(sk)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_are_bounded_even_without_a_size() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("g.lsys");
+        std::fs::write(&p, "axiom: A\n").unwrap();
+        assert_eq!(read_limited(&p, 9, "test").unwrap(), b"axiom: A\n");
+        let e = read_limited(&p, 8, "test").unwrap_err().to_string();
+        assert!(e.contains("limit of 8 bytes"), "{e}");
+        // A device that never ends: refused at the limit, not read forever.
+        let e = read_limited(Path::new("/dev/zero"), 1 << 20, "test")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("more than the test limit"), "{e}");
+        let e = load("/dev/zero").unwrap_err().to_string();
+        assert!(e.contains("grammar file limit"), "{e}");
     }
 }

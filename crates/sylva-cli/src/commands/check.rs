@@ -39,16 +39,7 @@ fn failures(name: &str, r: &CheckReport) -> Vec<(&'static str, usize)> {
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
     let path = &a.file;
-    let meta =
-        std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
-    if meta.len() > MAX_FILE {
-        bail!(
-            "{}: {} bytes is over the limit of {MAX_FILE} bytes",
-            path.display(),
-            meta.len()
-        );
-    }
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bytes = crate::source::read_limited(path, MAX_FILE, "mesh file")?;
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());

@@ -298,14 +298,14 @@ impl ViewerApp {
             return;
         }
         w.modified = now;
-        match std::fs::read_to_string(&w.path) {
-            Ok(text) if text.len() as u64 <= MAX_GRAMMAR_FILE => {
-                w.text = text.clone();
-                self.params.text = text;
-                let msg = format!("reloaded {}", w.path.display());
-                self.say(msg);
-            }
-            _ => {}
+        let read = crate::source::read_limited(&w.path, MAX_GRAMMAR_FILE, "editor's")
+            .ok()
+            .and_then(|b| String::from_utf8(b).ok());
+        if let Some(text) = read {
+            w.text = text.clone();
+            self.params.text = text;
+            let msg = format!("reloaded {}", w.path.display());
+            self.say(msg);
         }
     }
 
@@ -963,14 +963,8 @@ pub fn read_grammar_file(spec: &str) -> anyhow::Result<(Source, String, Vec<Stri
     if meta.is_dir() {
         anyhow::bail!("{path} is a folder, not a grammar file");
     }
-    if meta.len() > MAX_GRAMMAR_FILE {
-        anyhow::bail!(
-            "{path}: {} bytes is over the editor's limit of {MAX_GRAMMAR_FILE} bytes",
-            meta.len()
-        );
-    }
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read {path} as UTF-8 text"))?;
+    let bytes = crate::source::read_limited(Path::new(path), MAX_GRAMMAR_FILE, "editor's")?;
+    let text = String::from_utf8(bytes).with_context(|| format!("{path} is not UTF-8 text"))?;
     let names = if path.ends_with(".json") {
         sylva::lsystem::json::preset_names(&text)
     } else {

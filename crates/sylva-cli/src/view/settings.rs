@@ -39,20 +39,14 @@ pub fn default_path() -> Option<PathBuf> {
 /// Reads settings: `Ok(None)` when the file does not exist, an error
 /// naming the file when it cannot be read or parsed.
 pub fn load(path: &Path) -> Result<Option<Settings>> {
-    let meta = match std::fs::metadata(path) {
-        Ok(m) => m,
+    match std::fs::metadata(path) {
+        Ok(_) => {}
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
-    };
-    if meta.len() > MAX_SETTINGS_BYTES {
-        anyhow::bail!(
-            "{}: {} bytes is over the settings limit of {MAX_SETTINGS_BYTES} bytes",
-            path.display(),
-            meta.len()
-        );
     }
+    let bytes = crate::source::read_limited(path, MAX_SETTINGS_BYTES, "settings")?;
     let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))?;
     let mut s: Settings = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a viewer settings file", path.display()))?;
     s.params.sanitize();
