@@ -98,9 +98,8 @@ impl Offscreen {
         self.target.size()
     }
 
-    /// Draws `frame` and waits for the GPU, without reading the image back (for timing).
-    pub fn draw(&mut self, gpu: &Gpu, frame: &Frame<'_>) -> Result<(), RenderError> {
-        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+    /// A command encoder holding the passes that draw `frame` into the target.
+    fn encode(&mut self, gpu: &Gpu, frame: &Frame<'_>) -> wgpu::CommandEncoder {
         let mut enc = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -114,6 +113,13 @@ impl Offscreen {
             &self.target.view,
             frame,
         );
+        enc
+    }
+
+    /// Draws `frame` and waits for the GPU, without reading the image back (for timing).
+    pub fn draw(&mut self, gpu: &Gpu, frame: &Frame<'_>) -> Result<(), RenderError> {
+        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let enc = self.encode(gpu, frame);
         gpu.queue.submit([enc.finish()]);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(RenderError::Gpu(e.to_string()));
@@ -132,19 +138,7 @@ impl Offscreen {
     ) -> Result<image::RgbaImage, RenderError> {
         let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let (w, h) = self.size();
-        let mut enc = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("sylva frame"),
-            });
-        self.renderer.render(
-            &gpu.device,
-            &gpu.queue,
-            &mut enc,
-            &self.target.targets,
-            &self.target.view,
-            frame,
-        );
+        let mut enc = self.encode(gpu, frame);
         enc.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture: &self.target.texture,
