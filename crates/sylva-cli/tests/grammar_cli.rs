@@ -75,7 +75,7 @@ fn skeleton_prints_figures_and_writes_json() {
     assert_eq!(nodes.len(), 1791);
     assert_eq!(nodes[0]["parent"], serde_json::Value::Null);
     assert_eq!(nodes[1]["parent"], 0);
-    assert_eq!(nodes[0]["a0"], 0.2f32 as f64);
+    assert_eq!(nodes[0]["a0"].as_f64().unwrap() as f32, 0.2f32);
 }
 
 #[test]

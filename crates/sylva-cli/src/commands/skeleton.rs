@@ -50,27 +50,71 @@ pub fn run(a: Args) -> Result<()> {
     let [x1, y1, z1] = s.bbox_max;
     println!("bounding box: ({x0:.4}, {y0:.4}, {z0:.4}) to ({x1:.4}, {y1:.4}, {z1:.4})");
     if let Some(path) = &a.json {
-        write_atomic(path, |w| Ok(serde_json::to_writer(w, &to_json(&sk))?))?;
+        write_atomic(path, |w| Ok(serde_json::to_writer(w, &NodesJson(&sk))?))?;
         println!("wrote {}", path.display());
     }
     Ok(())
 }
 
-fn to_json(sk: &Skeleton) -> serde_json::Value {
-    let nodes: Vec<_> = sk
-        .nodes
-        .iter()
-        .enumerate()
-        .map(|(i, n)| {
-            serde_json::json!({
-                "id": i,
-                "parent": n.parent.map(|p| p.0),
-                "p0": n.p0.to_array(),
-                "p1": n.p1.to_array(),
-                "a0": n.a0,
-                "a1": n.a1,
-            })
-        })
-        .collect();
-    serde_json::json!({ "nodes": nodes })
+/// The skeleton as `{"nodes": [{"id", "parent", "p0", "p1", "a0", "a1"}, ...]}`,
+/// serialized node by node as it is written (no document tree in memory:
+/// a 20 M-node skeleton would otherwise need tens of GB).
+struct NodesJson<'a>(&'a Skeleton);
+
+#[derive(serde::Serialize)]
+struct NodeJson {
+    id: usize,
+    parent: Option<u32>,
+    p0: [f32; 3],
+    p1: [f32; 3],
+    a0: f32,
+    a1: f32,
+}
+
+impl serde::Serialize for NodesJson<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(1))?;
+        m.serialize_entry("nodes", &Nodes(self.0))?;
+        m.end()
+    }
+}
+
+/// The node list of [`NodesJson`].
+struct Nodes<'a>(&'a Skeleton);
+
+impl serde::Serialize for Nodes<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.0.nodes.iter().enumerate().map(|(id, n)| NodeJson {
+            id,
+            parent: n.parent.map(|p| p.0),
+            p0: n.p0.to_array(),
+            p1: n.p1.to_array(),
+            a0: n.a0,
+            a1: n.a1,
+        }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nodes_stream_in_order_with_f32_values() {
+        let mut sk = Skeleton::default();
+        let root = sk.push(None, glam::Vec3::ZERO, glam::Vec3::Y, 0.2, 0.176);
+        sk.push(
+            Some(root),
+            glam::Vec3::Y,
+            glam::Vec3::new(0.5, 2.0, -1.0),
+            0.176,
+            0.1,
+        );
+        let text = serde_json::to_string(&NodesJson(&sk)).unwrap();
+        assert_eq!(
+            text,
+            r#"{"nodes":[{"id":0,"parent":null,"p0":[0.0,0.0,0.0],"p1":[0.0,1.0,0.0],"a0":0.2,"a1":0.176},{"id":1,"parent":0,"p0":[0.0,1.0,0.0],"p1":[0.5,2.0,-1.0],"a0":0.176,"a1":0.1}]}"#
+        );
+    }
 }
