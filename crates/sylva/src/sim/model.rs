@@ -20,6 +20,12 @@
 //!    perpendicular to the branch, `phi` the angle between the two.
 //! 5. **Damping**: `vel *= damping`.
 //!
+//! Steps 2-5 are one branch-free kernel written over lanes (a trait): two
+//! consecutive independent nodes go through it together in SSE2's two f64
+//! lanes, bit for bit what each would get alone (so the result never depends
+//! on the layout); zero-length, detached and degenerate nodes take the
+//! general step with every special case.
+//!
 //! State is kept in f64 (a million steps keep lengths to about 1e-15); the
 //! [`Pose`] handed to meshes is f32. [`FixedStep`] spends wall time in whole
 //! steps, so the motion does not depend on the frame rate; the wind's `t` is
@@ -179,25 +185,24 @@ pub fn rotation_between(a: DVec3, b: DVec3) -> DQuat {
 /// Marks a root in `Fixed::parent`.
 const NO_PARENT: u32 = u32::MAX;
 
-/// Per-node constants, in the model's order.
+/// Per-node constants, in the model's order (64 bytes: one cache line).
 #[derive(Clone, Copy, Debug)]
 struct Fixed {
     /// Parent's index in the model's order, or `NO_PARENT`.
     parent: u32,
-    /// Rest direction of `p1 - p0` (unit; zero for a zero-length branch).
-    dir0: DVec3,
+    /// True when the node's rest `p0` is off its parent's rest `p1` (its
+    /// offset, in `Sim::offsets`, is carried too).
+    detached: bool,
+    /// Rest `p1 - p0` (zero for a zero-length branch).
+    axis0: DVec3,
     /// Rest length.
     len: f64,
-    /// `1 / len` (0 for a zero-length branch).
-    inv_len: f64,
     /// `1 / sqrt(mass)` (0 for a massless branch: no wind load).
     inv_sqrt_mass: f64,
     /// Subtree mass: `a1` plus the children's masses.
     mass: f64,
     /// Strength: `a0`.
     a0: f64,
-    /// Rest `p0` minus the parent's rest `p1` (zero when attached; a root: its rest `p0`).
-    offset: DVec3,
 }
 
 /// Per-node state, in the model's order.
@@ -230,40 +235,593 @@ struct StepConsts {
     /// Gravity velocity change per unit mass: `gravity_scale * dt`.
     gravity_dt: f64,
     dt: f64,
-    inv_dt: f64,
-    stiffness: f64,
-    damping: f64,
+    /// `damping / dt`: a displacement to a damped velocity.
+    damping_inv_dt: f64,
+    /// `damping * stiffness`.
+    damping_stiffness: f64,
+}
+
+/// Arithmetic on one node (`f64`) or two at once ([`F2`]): the step's
+/// kernel is written once over this, so a node gets bit-identical results
+/// whichever way it is stepped (IEEE operations lane by lane, same order).
+trait Lane:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+{
+    /// A per-lane condition.
+    type M: Copy;
+    fn splat(x: f64) -> Self;
+    fn sqrt(self) -> Self;
+    fn abs(self) -> Self;
+    /// `self > o` per lane (false with NaN).
+    fn gt(self, o: Self) -> Self::M;
+    fn select(m: Self::M, a: Self, b: Self) -> Self;
+    fn and(a: Self::M, b: Self::M) -> Self::M;
+    fn or(a: Self::M, b: Self::M) -> Self::M;
+    fn not(a: Self::M) -> Self::M;
+}
+
+impl Lane for f64 {
+    type M = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn and(a: bool, b: bool) -> bool {
+        a & b
+    }
+    #[inline(always)]
+    fn or(a: bool, b: bool) -> bool {
+        a | b
+    }
+    #[inline(always)]
+    fn not(a: bool) -> bool {
+        !a
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod f2 {
+    //! Two f64 lanes in one SSE2 register (SSE2 is part of x86_64).
+    use std::arch::x86_64::*;
+
+    /// Two nodes' values.
+    #[derive(Clone, Copy)]
+    pub(super) struct F2(__m128d);
+
+    impl F2 {
+        #[inline(always)]
+        pub(super) fn new(a: f64, b: f64) -> F2 {
+            // SAFETY: SSE2 is always present on x86_64.
+            F2(unsafe { _mm_set_pd(b, a) })
+        }
+        #[inline(always)]
+        pub(super) fn lanes(self) -> [f64; 2] {
+            let mut out = [0.0; 2];
+            // SAFETY: SSE2; an unaligned store into two f64.
+            unsafe { _mm_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+        /// True when either lane's condition holds.
+        #[inline(always)]
+        pub(super) fn any(m: F2) -> bool {
+            // SAFETY: SSE2.
+            unsafe { _mm_movemask_pd(m.0) != 0 }
+        }
+    }
+
+    macro_rules! op {
+        ($tr:ident, $f:ident, $intr:ident) => {
+            impl std::ops::$tr for F2 {
+                type Output = F2;
+                #[inline(always)]
+                fn $f(self, o: F2) -> F2 {
+                    // SAFETY: SSE2.
+                    F2(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    op!(Add, add, _mm_add_pd);
+    op!(Sub, sub, _mm_sub_pd);
+    op!(Mul, mul, _mm_mul_pd);
+    op!(Div, div, _mm_div_pd);
+
+    impl super::Lane for F2 {
+        type M = F2;
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            // SAFETY: SSE2.
+            F2(unsafe { _mm_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            // SAFETY: SSE2.
+            F2(unsafe { _mm_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            // SAFETY: SSE2.
+            F2(unsafe { _mm_andnot_pd(_mm_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> F2 {
+            // SAFETY: SSE2.
+            F2(unsafe { _mm_cmpgt_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn select(m: F2, a: Self, b: Self) -> Self {
+            // SAFETY: SSE2.
+            F2(unsafe { _mm_or_pd(_mm_and_pd(m.0, a.0), _mm_andnot_pd(m.0, b.0)) })
+        }
+        #[inline(always)]
+        fn and(a: F2, b: F2) -> F2 {
+            // SAFETY: SSE2.
+            F2(unsafe { _mm_and_pd(a.0, b.0) })
+        }
+        #[inline(always)]
+        fn or(a: F2, b: F2) -> F2 {
+            // SAFETY: SSE2.
+            F2(unsafe { _mm_or_pd(a.0, b.0) })
+        }
+        #[inline(always)]
+        fn not(a: F2) -> F2 {
+            // SAFETY: SSE2.
+            F2(unsafe { _mm_xor_pd(a.0, _mm_castsi128_pd(_mm_set1_epi64x(-1))) })
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod f2 {
+    //! Two f64 lanes as a pair (the compiler may vectorise it).
+
+    /// Two nodes' values.
+    #[derive(Clone, Copy)]
+    pub(super) struct F2([f64; 2]);
+
+    impl F2 {
+        #[inline(always)]
+        pub(super) fn new(a: f64, b: f64) -> F2 {
+            F2([a, b])
+        }
+        #[inline(always)]
+        pub(super) fn lanes(self) -> [f64; 2] {
+            self.0
+        }
+        /// True when either lane's condition holds.
+        #[inline(always)]
+        pub(super) fn any(m: [bool; 2]) -> bool {
+            m[0] | m[1]
+        }
+    }
+
+    macro_rules! op {
+        ($tr:ident, $f:ident, $o:tt) => {
+            impl std::ops::$tr for F2 {
+                type Output = F2;
+                #[inline(always)]
+                fn $f(self, o: F2) -> F2 {
+                    F2([self.0[0] $o o.0[0], self.0[1] $o o.0[1]])
+                }
+            }
+        };
+    }
+    op!(Add, add, +);
+    op!(Sub, sub, -);
+    op!(Mul, mul, *);
+    op!(Div, div, /);
+
+    impl super::Lane for F2 {
+        type M = [bool; 2];
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            F2([x, x])
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            F2([self.0[0].sqrt(), self.0[1].sqrt()])
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            F2([self.0[0].abs(), self.0[1].abs()])
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> [bool; 2] {
+            [self.0[0] > o.0[0], self.0[1] > o.0[1]]
+        }
+        #[inline(always)]
+        fn select(m: [bool; 2], a: Self, b: Self) -> Self {
+            F2([
+                if m[0] { a.0[0] } else { b.0[0] },
+                if m[1] { a.0[1] } else { b.0[1] },
+            ])
+        }
+        #[inline(always)]
+        fn and(a: [bool; 2], b: [bool; 2]) -> [bool; 2] {
+            [a[0] & b[0], a[1] & b[1]]
+        }
+        #[inline(always)]
+        fn or(a: [bool; 2], b: [bool; 2]) -> [bool; 2] {
+            [a[0] | b[0], a[1] | b[1]]
+        }
+        #[inline(always)]
+        fn not(a: [bool; 2]) -> [bool; 2] {
+            [!a[0], !a[1]]
+        }
+    }
+}
+
+use f2::F2;
+
+/// A 3-vector of lanes.
+#[derive(Clone, Copy)]
+struct V3<L>(L, L, L);
+
+impl<L: Lane> V3<L> {
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        V3(self.0 + o.0, self.1 + o.1, self.2 + o.2)
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        V3(self.0 - o.0, self.1 - o.1, self.2 - o.2)
+    }
+    #[inline(always)]
+    fn scale(self, s: L) -> Self {
+        V3(self.0 * s, self.1 * s, self.2 * s)
+    }
+    #[inline(always)]
+    fn dot(self, o: Self) -> L {
+        (self.0 * o.0) + (self.1 * o.1) + (self.2 * o.2)
+    }
+    #[inline(always)]
+    fn cross(self, o: Self) -> Self {
+        V3(
+            self.1 * o.2 - o.1 * self.2,
+            self.2 * o.0 - o.2 * self.0,
+            self.0 * o.1 - o.0 * self.1,
+        )
+    }
+    #[inline(always)]
+    fn select(m: L::M, a: Self, b: Self) -> Self {
+        V3(
+            L::select(m, a.0, b.0),
+            L::select(m, a.1, b.1),
+            L::select(m, a.2, b.2),
+        )
+    }
+}
+
+/// A quaternion of lanes `(x, y, z, w)`.
+#[derive(Clone, Copy)]
+struct Q4<L>(L, L, L, L);
+
+impl<L: Lane> Q4<L> {
+    /// The Hamilton product `self * r` (glam's order of operations).
+    #[inline(always)]
+    fn mul(self, r: Self) -> Self {
+        let (x0, y0, z0, w0) = (self.0, self.1, self.2, self.3);
+        let (x1, y1, z1, w1) = (r.0, r.1, r.2, r.3);
+        Q4(
+            w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
+            w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
+            w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
+            w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
+        )
+    }
+    /// Rotates `v` (glam's `mul_vec3`).
+    #[inline(always)]
+    fn rotate(self, v: V3<L>) -> V3<L> {
+        let b = V3(self.0, self.1, self.2);
+        let w = self.3;
+        let b2 = b.dot(b);
+        let two = L::splat(2.0);
+        v.scale(w * w - b2)
+            .add(b.scale(v.dot(b) * two))
+            .add(b.cross(v).scale(w * two))
+    }
+}
+
+/// A rotation matrix of lanes, by columns.
+#[derive(Clone, Copy)]
+struct M3<L>(V3<L>, V3<L>, V3<L>);
+
+impl<L: Lane> M3<L> {
+    /// glam's `DMat3::from_quat`.
+    #[inline(always)]
+    fn from_quat(q: Q4<L>) -> Self {
+        let (x, y, z, w) = (q.0, q.1, q.2, q.3);
+        let (x2, y2, z2) = (x + x, y + y, z + z);
+        let (xx, xy, xz) = (x * x2, x * y2, x * z2);
+        let (yy, yz, zz) = (y * y2, y * z2, z * z2);
+        let (wx, wy, wz) = (w * x2, w * y2, w * z2);
+        let one = L::splat(1.0);
+        M3(
+            V3(one - (yy + zz), xy + wz, xz - wy),
+            V3(xy - wz, one - (xx + zz), yz + wx),
+            V3(xz + wy, yz - wx, one - (xx + yy)),
+        )
+    }
+    #[inline(always)]
+    fn mul(self, v: V3<L>) -> V3<L> {
+        self.0
+            .scale(v.0)
+            .add(self.1.scale(v.1))
+            .add(self.2.scale(v.2))
+    }
+    #[inline(always)]
+    fn mul_transpose(self, v: V3<L>) -> V3<L> {
+        V3(self.0.dot(v), self.1.dot(v), self.2.dot(v))
+    }
+}
+
+/// [`angle_of`] for `s >= 0` and `(s, c)` not both zero, over lanes.
+#[inline(always)]
+fn angle_of_lanes<L: Lane>(s: L, c: L) -> L {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI};
+    const TAN_PI_12: f64 = 0.267_949_192_431_122_7;
+    const SQRT_3: f64 = 1.732_050_807_568_877_2;
+    let ac = c.abs();
+    let swap = s.gt(ac);
+    let num = L::select(swap, ac, s);
+    let den = L::select(swap, s, ac);
+    let reduce = num.gt(L::splat(TAN_PI_12) * den);
+    let sq3 = L::splat(SQRT_3);
+    let top = L::select(reduce, sq3 * num - den, num);
+    let bottom = L::select(reduce, sq3 * den + num, den);
+    let base = L::select(reduce, L::splat(FRAC_PI_6), L::splat(0.0));
+    let x = top / bottom;
+    let k = L::splat;
+    let z = x * x;
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let series = (k(1.0) - z * k(1.0 / 3.0))
+        + z2 * (k(1.0 / 5.0) - z * k(1.0 / 7.0))
+        + z4 * ((k(1.0 / 9.0) - z * k(1.0 / 11.0)) + z2 * (k(1.0 / 13.0) - z * k(1.0 / 15.0)))
+        + z4 * z4 * k(1.0 / 17.0);
+    let a = base + x * series;
+    let a = L::select(swap, k(FRAC_PI_2) - a, a);
+    L::select(L::splat(0.0).gt(c), k(PI) - a, a)
+}
+
+/// One attached, non-zero-length node's inputs, in lanes.
+#[derive(Clone, Copy)]
+struct KernelIn<L> {
+    rp: Q4<L>,
+    local: Q4<L>,
+    vel: V3<L>,
+    axis0: V3<L>,
+    len: L,
+    inv_sqrt_mass: L,
+    mass: L,
+    a0: L,
+}
+
+/// The kernel's results: new `local`, `world`, `vel`, and the branch's
+/// world vector `p1 - p0`; `rare` marks a lane the kernel does not cover
+/// (degenerate projection, a nearly opposite turn, a half-turned bend),
+/// which [`step_node_general`] steps instead.
+struct KernelOut<L: Lane> {
+    local: Q4<L>,
+    world: Q4<L>,
+    vel: V3<L>,
+    branch: V3<L>,
+    rare: L::M,
+}
+
+/// Steps 2-5 of the model for the common case, branch-free (see
+/// [`step_node_general`] for the same steps with every special case).
+#[inline(always)]
+fn kernel<L: Lane>(k: &StepConsts, n: KernelIn<L>) -> KernelOut<L> {
+    let s = L::splat;
+    let m = M3::from_quat(n.rp);
+    let dl = n.local.rotate(n.axis0); // current p1 - p0, parent's rest frame
+                                      // 2. Forces (world).
+    let wind = V3(s(k.wind_dt.x), s(k.wind_dt.y), s(k.wind_dt.z));
+    let mut vel = n.vel.add(wind.scale(n.inv_sqrt_mass));
+    vel.1 = vel.1 - n.mass * s(k.gravity_dt);
+    // 3. Projection in the parent's frame.
+    let q = dl.add(m.mul_transpose(vel.scale(s(k.dt))));
+    let q_len2 = q.dot(q);
+    let valid = L::and(q_len2.gt(s(0.0)), s(f64::INFINITY).gt(q_len2));
+    let q_len = q_len2.sqrt();
+    let lq = n.len * q_len;
+    let w = lq + dl.dot(q);
+    let turned = w.gt(s(1e-12) * lq);
+    let c = dl.cross(q);
+    let norm = s(1.0) / (s(2.0) * lq * w).sqrt();
+    let turn = Q4(c.0 * norm, c.1 * norm, c.2 * norm, w * norm);
+    let local = turn.mul(n.local);
+    let drift = local.0 * local.0 + local.1 * local.1 + local.2 * local.2 + local.3 * local.3;
+    let fix = s(1.5) - s(0.5) * drift;
+    let local = Q4(local.0 * fix, local.1 * fix, local.2 * fix, local.3 * fix);
+    let dl2 = q.scale(n.len / q_len);
+    let vl = dl2.sub(dl).scale(s(k.damping_inv_dt));
+    // 4. Restitution from q (see step_node_general).
+    let a = q.cross(n.axis0);
+    let a2 = a.dot(a);
+    let cq = q.dot(n.axis0);
+    let bent = a2.gt(s(1e-24) * (q_len2 * n.len * n.len));
+    let sa = a2.sqrt();
+    let phi = angle_of_lanes(sa, cq);
+    let towards = n
+        .axis0
+        .scale(q_len2)
+        .sub(q.scale(cq))
+        .scale(s(1.0) / (q_len * sa));
+    let gain = s(k.damping_stiffness) * n.a0 * phi * phi;
+    let vl = V3::select(bent, vl.add(towards.scale(gain)), vl);
+    let half_turned = L::and(L::not(bent), s(0.0).gt(cq));
+    let rare = L::or(L::or(L::not(valid), L::not(turned)), half_turned);
+    // 5. Damping (in the factors); back to world.
+    KernelOut {
+        local,
+        world: n.rp.mul(local),
+        vel: m.mul(vl),
+        branch: m.mul(dl2),
+        rare,
+    }
+}
+
+#[inline(always)]
+fn q4(q: DQuat) -> Q4<f64> {
+    Q4(q.x, q.y, q.z, q.w)
+}
+
+#[inline(always)]
+fn v3(v: DVec3) -> V3<f64> {
+    V3(v.x, v.y, v.z)
+}
+
+/// The kernel's inputs for node `f` with state `d` under parent rotation `rp`.
+#[inline(always)]
+fn kernel_in(f: &Fixed, rp: DQuat, d: &Dynamic) -> KernelIn<f64> {
+    KernelIn {
+        rp: q4(rp),
+        local: q4(d.local),
+        vel: v3(d.vel),
+        axis0: v3(f.axis0),
+        len: f.len,
+        inv_sqrt_mass: f.inv_sqrt_mass,
+        mass: f.mass,
+        a0: f.a0,
+    }
 }
 
 /// One node's step given its parent's new rotation `rp` and new tip `pp1`
-/// (a root: identity and zero).
+/// (a root: identity and zero): the kernel, or [`step_node_general`] for
+/// the cases it does not cover.
 #[inline(always)]
-fn step_node(f: &Fixed, k: &StepConsts, rp: DQuat, pp1: DVec3, d: &mut Dynamic) {
+fn step_node(f: &Fixed, offset: &DVec3, k: &StepConsts, rp: DQuat, pp1: DVec3, d: &mut Dynamic) {
+    if !f.detached && f.len != 0.0 {
+        let o = kernel::<f64>(k, kernel_in(f, rp, d));
+        if !o.rare {
+            d.local = DQuat::from_xyzw(o.local.0, o.local.1, o.local.2, o.local.3);
+            d.world = DQuat::from_xyzw(o.world.0, o.world.1, o.world.2, o.world.3);
+            d.vel = DVec3::new(o.vel.0, o.vel.1, o.vel.2);
+            d.p1 = pp1 + DVec3::new(o.branch.0, o.branch.1, o.branch.2);
+            return;
+        }
+    }
+    step_node_general(f, offset, k, rp, pp1, d);
+}
+
+/// Two independent attached, non-zero-length nodes' steps at once, one per
+/// lane (the same results as [`step_node`] on each).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn step_pair(
+    (fa, fb): (&Fixed, &Fixed),
+    (oa, ob): (&DVec3, &DVec3),
+    k: &StepConsts,
+    (rpa, ppa): (DQuat, DVec3),
+    (rpb, ppb): (DQuat, DVec3),
+    da: &mut Dynamic,
+    db: &mut Dynamic,
+) {
+    let (a, b) = (kernel_in(fa, rpa, da), kernel_in(fb, rpb, db));
+    let q = |a: Q4<f64>, b: Q4<f64>| {
+        Q4(
+            F2::new(a.0, b.0),
+            F2::new(a.1, b.1),
+            F2::new(a.2, b.2),
+            F2::new(a.3, b.3),
+        )
+    };
+    let v = |a: V3<f64>, b: V3<f64>| V3(F2::new(a.0, b.0), F2::new(a.1, b.1), F2::new(a.2, b.2));
+    let o = kernel::<F2>(
+        k,
+        KernelIn {
+            rp: q(a.rp, b.rp),
+            local: q(a.local, b.local),
+            vel: v(a.vel, b.vel),
+            axis0: v(a.axis0, b.axis0),
+            len: F2::new(a.len, b.len),
+            inv_sqrt_mass: F2::new(a.inv_sqrt_mass, b.inv_sqrt_mass),
+            mass: F2::new(a.mass, b.mass),
+            a0: F2::new(a.a0, b.a0),
+        },
+    );
+    if F2::any(o.rare) {
+        step_node(fa, oa, k, rpa, ppa, da);
+        step_node(fb, ob, k, rpb, ppb, db);
+        return;
+    }
+    let ql = |q: Q4<F2>| {
+        let (x, y, z, w) = (q.0.lanes(), q.1.lanes(), q.2.lanes(), q.3.lanes());
+        [0, 1].map(|i| DQuat::from_xyzw(x[i], y[i], z[i], w[i]))
+    };
+    let vl = |v: V3<F2>| {
+        let (x, y, z) = (v.0.lanes(), v.1.lanes(), v.2.lanes());
+        [0, 1].map(|i| DVec3::new(x[i], y[i], z[i]))
+    };
+    let ([la, lb], [wa, wb]) = (ql(o.local), ql(o.world));
+    let ([va, vb], [ba, bb]) = (vl(o.vel), vl(o.branch));
+    (da.local, da.world, da.vel, da.p1) = (la, wa, va, ppa + ba);
+    (db.local, db.world, db.vel, db.p1) = (lb, wb, vb, ppb + bb);
+}
+
+/// One node's step with every special case (zero length, detached, a
+/// degenerate projection, a nearly opposite turn, a half-turned bend), the
+/// reference for [`kernel`]; `offset` is read only for a detached node.
+///
+/// Work is done in the parent's rest frame, and the restitution is computed
+/// from the unnormalised projected tip `q`, so its square root and divisions
+/// run alongside the projection's instead of after them.
+#[inline(never)]
+fn step_node_general(
+    f: &Fixed,
+    offset: &DVec3,
+    k: &StepConsts,
+    rp: DQuat,
+    pp1: DVec3,
+    d: &mut Dynamic,
+) {
     // The parent's rotation as a matrix: three products with it below.
     let m = DMat3::from_quat(rp);
     // 1. Carry.
-    let p0 = if f.offset == DVec3::ZERO {
-        pp1
-    } else {
-        pp1 + m * f.offset
-    };
+    let p0 = if f.detached { pp1 + m * *offset } else { pp1 };
     if f.len == 0.0 {
         d.world = rp * d.local;
         d.p1 = p0;
         d.vel = DVec3::ZERO;
         return;
     }
-    let axis0 = f.dir0 * f.len;
-    let dl = d.local * axis0; // current p1 - p0, in the parent's rest frame
-                              // 2. Forces (world).
+    let dl = d.local * f.axis0; // current p1 - p0, in the parent's rest frame
+                                // 2. Forces (world).
     let mut vel = d.vel + k.wind_dt * f.inv_sqrt_mass;
     vel.y -= f.mass * k.gravity_dt;
     // 3. Projection, done in the parent's frame (the same rotation, conjugated):
     // the tip goes to p0 + len * dir(q), the branch turns by the shortest arc.
     let v = vel * k.dt;
-    let q = dl + DVec3::new(m.x_axis.dot(v), m.y_axis.dot(v), m.z_axis.dot(v));
-    let q_len2 = q.length_squared();
-    let (local, dl2) = if q_len2 > 0.0 && q_len2.is_finite() {
+    let mut q = dl + DVec3::new(m.x_axis.dot(v), m.y_axis.dot(v), m.z_axis.dot(v));
+    let mut q_len2 = q.length_squared();
+    let (local, dl2, q_len) = if q_len2 > 0.0 && q_len2.is_finite() {
         let q_len = q_len2.sqrt();
         let lq = f.len * q_len;
         let w = lq + dl.dot(q);
@@ -274,27 +832,33 @@ fn step_node(f: &Fixed, k: &StepConsts, rp: DQuat, pp1: DVec3, d: &mut Dynamic) 
         } else {
             rotation_between(dl, q) // (nearly) opposite
         };
-        (renormalize(turn * d.local), q * (f.len / q_len))
+        (renormalize(turn * d.local), q * (f.len / q_len), q_len)
     } else {
-        (d.local, dl)
+        q = dl;
+        q_len2 = f.len * f.len;
+        (d.local, dl, f.len)
     };
-    let mut vl = (dl2 - dl) * k.inv_dt;
-    // 4. Restitution towards the rest direction (dir0 in the parent's frame).
-    let cur = dl2 * f.inv_len;
-    let s2 = cur.cross(f.dir0).length_squared();
-    let c = cur.dot(f.dir0);
-    if s2 > 1e-24 || c < 0.0 {
-        let s = s2.sqrt();
-        let phi = angle_of(s, c);
-        let towards = if s2 > 1e-24 {
-            (f.dir0 - cur * c) * (1.0 / s)
+    let mut vl = (dl2 - dl) * k.damping_inv_dt;
+    // 4. Restitution towards the rest direction (axis0 in the parent's frame),
+    // from q (the new direction): with s and c the sine and cosine of the
+    // bend, |q x axis0| = |q| len s and q . axis0 = |q| len c.
+    let a = q.cross(f.axis0);
+    let a2 = a.length_squared();
+    let cq = q.dot(f.axis0);
+    let bent = a2 > 1e-24 * (q_len2 * f.len * f.len);
+    if bent || cq < 0.0 {
+        let sa = a2.sqrt();
+        let phi = angle_of(sa, cq);
+        // axis0 |q|^2 - q (q . axis0) has length len |q|^2 s = |q| |q x axis0|.
+        let towards = if bent {
+            (f.axis0 * q_len2 - q * cq) * (1.0 / (q_len * sa))
         } else {
-            cur.any_orthonormal_vector()
+            (q / q_len).any_orthonormal_vector()
         };
-        vl += towards * (k.stiffness * f.a0 * phi * phi);
+        vl += towards * (k.damping_stiffness * f.a0 * phi * phi);
     }
-    // 5. Damping; back to world.
-    d.vel = m * (vl * k.damping);
+    // 5. Damping (folded into the factors above); back to world.
+    d.vel = m * vl;
     d.local = local;
     d.world = rp * local;
     d.p1 = p0 + m * dl2;
@@ -312,12 +876,15 @@ pub fn angle_of(s: f64, c: f64) -> f64 {
     /// atan(num / den) for 0 <= num <= den, den > 0.
     #[inline(always)]
     fn atan_ratio(num: f64, den: f64) -> f64 {
-        let (base, x) = if num > TAN_PI_12 * den {
-            // atan(t) = pi/6 + atan((sqrt3 t - 1) / (sqrt3 + t)).
-            (FRAC_PI_6, (SQRT_3 * num - den) / (SQRT_3 * den + num))
+        // atan(t) = pi/6 + atan((sqrt3 t - 1) / (sqrt3 + t)) above tan(pi/12);
+        // the operands are selected, then divided once.
+        let reduce = num > TAN_PI_12 * den;
+        let (base, top, bottom) = if reduce {
+            (FRAC_PI_6, SQRT_3 * num - den, SQRT_3 * den + num)
         } else {
-            (0.0, num / den)
+            (0.0, num, den)
         };
+        let x = top / bottom;
         // The series in z = x^2 by Estrin's scheme (short dependency chains).
         let z = x * x;
         let z2 = z * z;
@@ -333,11 +900,12 @@ pub fn angle_of(s: f64, c: f64) -> f64 {
     if !(s >= 0.0 && ac >= 0.0) || (s == 0.0 && ac == 0.0) {
         return 0.0; // NaN, or both zero
     }
-    let a = if s <= ac {
-        atan_ratio(s, ac)
-    } else {
-        FRAC_PI_2 - atan_ratio(ac, s)
-    };
+    // atan_ratio(s, ac) or pi/2 - atan_ratio(ac, s): selects, not branches
+    // (the bend's angle is not predictable).
+    let swap = s > ac;
+    let (num, den) = if swap { (ac, s) } else { (s, ac) };
+    let a = atan_ratio(num, den);
+    let a = if swap { FRAC_PI_2 - a } else { a };
     if c < 0.0 {
         PI - a
     } else {
@@ -387,6 +955,9 @@ pub struct Measures {
 pub struct Sim {
     params: SimParams,
     fixed: Vec<Fixed>,
+    /// Rest `p0` minus the parent's rest `p1` by model index (zero when
+    /// attached; a root: its rest `p0`).
+    offsets: Vec<DVec3>,
     state: Vec<Dynamic>,
     /// Rest `p0` and `p1` by model index.
     rest_p0: Vec<DVec3>,
@@ -451,6 +1022,7 @@ impl Sim {
         }
         let mut fixed = Vec::with_capacity(n);
         let (mut rest_p0, mut rest_p1) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut offsets = Vec::with_capacity(n);
         for &o in &order {
             let node = &skeleton.nodes[o as usize];
             let (p0, p1) = (node.p0.as_dvec3(), node.p1.as_dvec3());
@@ -463,20 +1035,21 @@ impl Sim {
             };
             fixed.push(Fixed {
                 parent,
-                dir0: if len > 0.0 { axis / len } else { DVec3::ZERO },
+                detached: offset != DVec3::ZERO,
+                axis0: if len > 0.0 { axis } else { DVec3::ZERO },
                 len,
-                inv_len: if len > 0.0 { 1.0 / len } else { 0.0 },
                 inv_sqrt_mass: if m > 0.0 { 1.0 / m.sqrt() } else { 0.0 },
                 mass: m,
                 a0: node.a0 as f64,
-                offset,
             });
+            offsets.push(offset);
             rest_p0.push(p0);
             rest_p1.push(p1);
         }
         let mut sim = Sim {
             params,
             fixed,
+            offsets,
             state: vec![Dynamic::REST; n],
             rest_p0,
             rest_p1,
@@ -543,9 +1116,8 @@ impl Sim {
             wind_dt: w * p.dt,
             gravity_dt: p.gravity_scale * p.dt,
             dt: p.dt,
-            inv_dt: 1.0 / p.dt,
-            stiffness: p.stiffness,
-            damping: p.damping,
+            damping_inv_dt: p.damping / p.dt,
+            damping_stiffness: p.damping * p.stiffness,
         }
     }
 
@@ -553,13 +1125,15 @@ impl Sim {
     pub fn step(&mut self) {
         let k = self.consts();
         let fixed = &self.fixed;
+        let offsets = &self.offsets;
         let state = &mut self.state;
         match &self.plan {
-            None => step_range(fixed, &k, 0, state, (DQuat::IDENTITY, DVec3::ZERO)),
+            None => step_range(fixed, offsets, &k, 0, state, (DQuat::IDENTITY, DVec3::ZERO)),
             Some(plan) => {
                 let top = plan.top as usize;
                 step_range(
                     fixed,
+                    offsets,
                     &k,
                     0,
                     &mut state[..top],
@@ -586,7 +1160,7 @@ impl Sim {
                     .into_par_iter()
                     .zip(chunks)
                     .for_each(|((start, parent), chunk)| {
-                        step_range(fixed, &k, start, chunk, parent)
+                        step_range(fixed, offsets, &k, start, chunk, parent)
                     });
             }
         }
@@ -626,13 +1200,13 @@ impl Sim {
     fn p0_at(&self, i: usize) -> DVec3 {
         let f = &self.fixed[i];
         if f.parent == NO_PARENT {
-            return f.offset;
+            return self.offsets[i];
         }
         let p = &self.state[f.parent as usize];
-        if f.offset == DVec3::ZERO {
-            p.p1
+        if f.detached {
+            p.p1 + p.world * self.offsets[i]
         } else {
-            p.p1 + p.world * f.offset
+            p.p1
         }
     }
 
@@ -736,11 +1310,12 @@ impl Sim {
             if f.len > 0.0 {
                 let len = axis.length();
                 m.max_length_error = m.max_length_error.max((len - f.len).abs() / f.len);
-                let sway = crate::skeleton::angle_between(axis.as_vec3(), f.dir0.as_vec3());
+                let dir0 = f.axis0 / f.len;
+                let sway = crate::skeleton::angle_between(axis.as_vec3(), dir0.as_vec3());
                 let rest_dir = if f.parent == NO_PARENT {
-                    f.dir0
+                    dir0
                 } else {
-                    self.state[f.parent as usize].world * f.dir0
+                    self.state[f.parent as usize].world * dir0
                 };
                 let bend = angle64(axis, rest_dir);
                 m.max_bend_degrees = m.max_bend_degrees.max(bend.to_degrees());
@@ -750,7 +1325,7 @@ impl Sim {
                 // The joint as the node's transform and the parent's place it.
                 let (id, pid) = (self.node_at(i), self.node_at(f.parent as usize));
                 let mine = pose.affine(id).transform_point3(self.rest_p0[i].as_vec3());
-                let joint_in_parent = self.rest_p1[f.parent as usize] + f.offset;
+                let joint_in_parent = self.rest_p1[f.parent as usize] + self.offsets[i];
                 let theirs = pose.affine(pid).transform_point3(joint_in_parent.as_vec3());
                 m.max_p0_gap = m.max_p0_gap.max((mine - theirs).length() as f64);
             }
@@ -839,23 +1414,55 @@ fn parent_state(state: &[Dynamic], fixed: &[Fixed], i: usize) -> (DQuat, DVec3) 
 /// `root_parent`), or the whole skeleton with `start == 0`.
 fn step_range(
     fixed: &[Fixed],
+    offsets: &[DVec3],
     k: &StepConsts,
     start: usize,
     chunk: &mut [Dynamic],
     root_parent: (DQuat, DVec3),
 ) {
     let fixed = &fixed[start..start + chunk.len()];
-    for i in 0..chunk.len() {
-        let f = &fixed[i];
-        let (rp, pp1) = if f.parent == NO_PARENT {
+    let offsets = &offsets[start..start + chunk.len()];
+    let parent = |chunk: &[Dynamic], f: &Fixed| {
+        if f.parent == NO_PARENT {
             (DQuat::IDENTITY, DVec3::ZERO)
         } else if (f.parent as usize) < start {
             root_parent
         } else {
             let d = &chunk[f.parent as usize - start];
             (d.world, d.p1)
-        };
-        step_node(f, k, rp, pp1, &mut chunk[i]);
+        }
+    };
+    let n = chunk.len();
+    let mut i = 0;
+    while i < n {
+        let f = &fixed[i];
+        // Two consecutive nodes in lanes, unless the second is the first's
+        // child or either needs the general step.
+        if i + 1 < n {
+            let g = &fixed[i + 1];
+            if !(f.detached | g.detached)
+                && f.len != 0.0
+                && g.len != 0.0
+                && g.parent as usize != start + i
+            {
+                let (pa, pb) = (parent(chunk, f), parent(chunk, g));
+                let (head, tail) = chunk.split_at_mut(i + 1);
+                step_pair(
+                    (f, g),
+                    (&offsets[i], &offsets[i + 1]),
+                    k,
+                    pa,
+                    pb,
+                    &mut head[i],
+                    &mut tail[0],
+                );
+                i += 2;
+                continue;
+            }
+        }
+        let (rp, pp1) = parent(chunk, f);
+        step_node(f, &offsets[i], k, rp, pp1, &mut chunk[i]);
+        i += 1;
     }
 }
 
@@ -1255,6 +1862,89 @@ mod tests {
         assert_eq!(clock.advance(&mut sim, -1.0), 0);
         assert_eq!(clock.advance(&mut sim, f64::NAN), 0);
         assert_eq!(clock.advance(&mut sim, 0.025), 2);
+    }
+
+    #[test]
+    fn the_kernel_agrees_with_the_general_step_and_two_lanes_with_one() {
+        let mut rng = crate::rng::Pcg32::seeded(11);
+        let mut r = move || rng.next_f32() as f64 * 2.0 - 1.0;
+        let sim = Sim::new(&chain(&[1.0]), SimParams::default()).unwrap();
+        let mut k = sim.consts();
+        let (mut kernel_steps, mut checked) = (0, 0);
+        let mut node = |r: &mut dyn FnMut() -> f64| {
+            let axis0 = DVec3::new(r(), r(), r()) * 2.0;
+            let mass = r().abs() * 0.5;
+            let f = Fixed {
+                parent: 0,
+                detached: false,
+                axis0,
+                len: axis0.length(),
+                inv_sqrt_mass: if mass > 0.0 { 1.0 / mass.sqrt() } else { 0.0 },
+                mass,
+                a0: r().abs() * 0.1,
+            };
+            let quat = |r: &mut dyn FnMut() -> f64| {
+                DQuat::from_xyzw(r(), r(), r(), r() + 2.0 * r().signum()).normalize()
+            };
+            let (rp, local) = (quat(r), quat(r));
+            let d = Dynamic {
+                local,
+                world: rp * local,
+                p1: DVec3::new(r(), r(), r()),
+                vel: DVec3::new(r(), r(), r()) * 10.0,
+            };
+            (f, rp, DVec3::new(r(), r(), r()), d)
+        };
+        for i in 0..4000 {
+            k.wind_dt = DVec3::new(r(), 0.0, r()) * 0.1;
+            let (f, rp, pp1, d) = node(&mut r);
+            let (g, rq, pq1, e) = node(&mut r);
+            let (mut one, mut general) = (d, d);
+            step_node(&f, &DVec3::ZERO, &k, rp, pp1, &mut one);
+            step_node_general(&f, &DVec3::ZERO, &k, rp, pp1, &mut general);
+            let close = |a: DVec3, b: DVec3| (a - b).length() <= 1e-9 * (1.0 + b.length());
+            assert!(
+                (one.local - general.local).length() < 1e-12
+                    && (one.world - general.world).length() < 1e-12
+                    && close(one.p1, general.p1)
+                    && close(one.vel, general.vel),
+                "{i}: {one:?} vs {general:?}"
+            );
+            if !kernel::<f64>(&k, kernel_in(&f, rp, &d)).rare {
+                kernel_steps += 1;
+            }
+            // Two nodes in lanes: bit for bit what each gets alone.
+            let (mut a, mut b, mut lone_b) = (d, e, e);
+            step_node(&g, &DVec3::ZERO, &k, rq, pq1, &mut lone_b);
+            step_pair(
+                (&f, &g),
+                (&DVec3::ZERO, &DVec3::ZERO),
+                &k,
+                (rp, pp1),
+                (rq, pq1),
+                &mut a,
+                &mut b,
+            );
+            let bits = |d: &Dynamic| {
+                let (l, w) = (d.local.to_array(), d.world.to_array());
+                let (p, v) = (d.p1.to_array(), d.vel.to_array());
+                l.into_iter()
+                    .chain(w)
+                    .chain(p)
+                    .chain(v)
+                    .map(f64::to_bits)
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&a), bits(&one), "{i}");
+            assert_eq!(bits(&b), bits(&lone_b), "{i}");
+            checked += 1;
+        }
+        // Random states take the kernel (its special cases are the general
+        // step's, exercised by the zero-length and half-turn tests).
+        assert!(
+            kernel_steps > checked * 9 / 10,
+            "{kernel_steps} of {checked}"
+        );
     }
 
     #[test]
