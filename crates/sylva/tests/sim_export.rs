@@ -137,7 +137,6 @@ fn limits_and_bad_options_are_errors_before_any_work() {
     broken.bark.joints[0] = [999, 0];
     let e = animated::glb(&sk, &broken, &clip).unwrap_err();
     assert!(e.to_string().contains("node 999"), "{e}");
-    let _ = NodeId(0);
 }
 
 /// Writes the animated GLB of a D2-like tree and the simulation's own figures

@@ -22,7 +22,8 @@ struct Target {
     // Kept alive while egui samples it.
     _texture: wgpu::Texture,
     srgb_view: wgpu::TextureView,
-    unorm_view: wgpu::TextureView,
+    /// The view egui samples (registered with its renderer; kept alive here).
+    _unorm_view: wgpu::TextureView,
 }
 
 /// The 3D view's GPU state: renderer, target and the uploaded scene.
@@ -115,7 +116,7 @@ impl Viewport {
             targets,
             _texture: texture,
             srgb_view,
-            unorm_view,
+            _unorm_view: unorm_view,
         });
         true
     }
@@ -182,6 +183,5 @@ impl Viewport {
             &frame,
         );
         rs.queue.submit([enc.finish()]);
-        let _ = &target.unorm_view;
     }
 }

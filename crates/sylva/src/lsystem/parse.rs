@@ -2,7 +2,7 @@
 //! `X -> successor` or `X (p) -> successor`; `#` starts a comment.
 
 use super::grammar::{
-    check_parameter, check_probability, check_probability_sum, is_symbol, Grammar, Rule,
+    check_parameter, check_probability, check_probability_sum, is_symbol, Grammar,
     StochasticSuccessor, MAX_ITERATIONS,
 };
 use std::fmt;
@@ -241,7 +241,7 @@ fn parse_rule(
         _ => return Err(cur.err_at(lhs_at, ParseErrorKind::BadPredecessor(pred_text.into()))),
     };
     let successor = symbols(cur, succ_part, succ_at)?;
-    let rule = g.rules.entry(pred).or_insert_with(Rule::default);
+    let rule = g.rules.entry(pred).or_default();
     match prob {
         None => {
             if rule.default.is_some() {
