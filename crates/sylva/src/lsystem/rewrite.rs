@@ -7,10 +7,14 @@
 //!   string is written by memoised expansion: the first occurrence of a
 //!   symbol's k-fold expansion is written symbol by symbol, every later one is
 //!   a block copy of it (in parallel when long). Memory-bandwidth bound.
-//! - Stochastic: one iteration at a time, the input cut into chunks written in
-//!   parallel into their own regions of the output (sized by each chunk's
-//!   largest possible output), then closed up. The result does not depend on
-//!   the chunking or the thread count.
+//! - Stochastic: one iteration at a time. Only the symbols that do not stay
+//!   themselves are looked up (found 64 bytes at a time, with SSE2 on
+//!   x86_64); the runs between them are block copies. On one thread the
+//!   input is written in one pass into a buffer of the iteration's bound (the
+//!   largest possible output, a by-product of the previous pass); on several,
+//!   chunks' exact lengths are summed first and the chunks are written in
+//!   parallel into their final places. The result does not depend on the
+//!   chunking or the thread count.
 //!
 //! **Reproducibility promise.** A stochastic choice depends only on the seed,
 //! the iteration number and the symbol's position in that iteration's input:
@@ -228,68 +232,90 @@ fn copy_forward(out: &mut [u8], src: usize, dst: usize, len: usize) {
     }
 }
 
-/// Stochastic rewriting, one iteration at a time. A cheap pass sums each
-/// chunk's largest possible output (no random draws); when that bound is
-/// within the limit, each chunk writes into its own bounded region in parallel
-/// and the regions are closed up. Otherwise the exact lengths are summed first
-/// (the same draws), so the limit is still checked before allocating.
+/// Stochastic rewriting, one iteration at a time. Each iteration's largest
+/// possible output (its bound) is a by-product of writing the previous one,
+/// so the limit is checked before allocating without an extra pass; when the
+/// bound is over the limit, the exact length is summed first (the same
+/// draws). On one thread the whole input is written in one pass into a
+/// buffer of the bound's size. On several, the exact length of every chunk is
+/// summed first (cheap: only the non-identity symbols are looked at), then the
+/// chunks write in parallel straight into their final places.
 fn derive_stochastic(
     g: &Grammar,
     opts: &RewriteOptions,
     progress: &mut dyn FnMut(u32, u64) -> bool,
 ) -> Result<Derivation, RewriteError> {
+    let parallel = rayon::current_num_threads() > 1;
+    derive_stochastic_in(g, opts, progress, CHUNK, parallel)
+}
+
+/// [`derive_stochastic`] with the chunk size and the strategy given (the
+/// string does not depend on either; tests vary them).
+fn derive_stochastic_in(
+    g: &Grammar,
+    opts: &RewriteOptions,
+    progress: &mut dyn FnMut(u32, u64) -> bool,
+    chunk: usize,
+    parallel: bool,
+) -> Result<Derivation, RewriteError> {
     let table = Table::new(g);
     let mut lengths = vec![g.axiom.len() as u64];
     let mut current = g.axiom.clone();
+    let mut bound = table.output_bound(&current);
     for it in 0..opts.iterations {
         let key = iteration_key(&opts.mode, it);
-        let chunks = chunk_bounds(current.len());
-        let inputs: Vec<(usize, &[u8])> = chunks
-            .windows(2)
-            .map(|w| (w[0], &current[w[0]..w[1]]))
-            .collect();
-        let mut room: Vec<u64> = inputs
-            .par_iter()
-            .map(|(_, c)| table.output_bound(c))
-            .collect();
-        if room.iter().sum::<u64>() > opts.max_symbols {
-            room = inputs
-                .par_iter()
-                .map(|&(at, c)| table.output_len(c, key, at as u64))
-                .collect();
-            let needed: u64 = room.iter().sum();
-            if needed > opts.max_symbols {
-                let limit = opts.max_symbols;
-                return Err(RewriteError::TooManySymbols {
-                    iteration: it + 1,
-                    needed,
-                    limit,
-                });
+        let n = current.len();
+        let too_many = |needed: u64| RewriteError::TooManySymbols {
+            iteration: it + 1,
+            needed,
+            limit: opts.max_symbols,
+        };
+        let (next, next_bound) = if !parallel || n <= chunk {
+            let mut room = bound;
+            if room > opts.max_symbols {
+                room = table.output_len(&current, 0, n, key);
+                if room > opts.max_symbols {
+                    return Err(too_many(room));
+                }
             }
-        }
-        let mut next = vec![0u8; room.iter().sum::<u64>() as usize];
-        let mut pieces = Vec::with_capacity(inputs.len());
-        let mut rest: &mut [u8] = &mut next;
-        for (&(at, input), &len) in inputs.iter().zip(&room) {
-            let (piece, tail) = rest.split_at_mut(len as usize);
-            pieces.push((at, input, piece));
-            rest = tail;
-        }
-        let written: Vec<usize> = pieces
-            .into_par_iter()
-            .map(|(at, input, out)| table.write(input, out, key, at as u64))
-            .collect();
-        // Close up the regions, left to right.
-        let (mut region, mut total) = (0usize, 0usize);
-        for (&len, &room) in written.iter().zip(&room) {
-            next.copy_within(region..region + len, total);
-            region += room as usize;
-            total += len;
-        }
-        next.truncate(total);
+            let mut next = vec![0u8; room as usize];
+            let (written, next_bound) = table.write(&current, 0, n, &mut next, key);
+            next.truncate(written);
+            (next, next_bound)
+        } else {
+            let chunks = chunk_bounds(n, chunk);
+            let ranges: Vec<(usize, usize)> = chunks.windows(2).map(|w| (w[0], w[1])).collect();
+            let room: Vec<u64> = ranges
+                .par_iter()
+                .map(|&(a, b)| table.output_len(&current, a, b, key))
+                .collect();
+            let needed = room.iter().fold(0u64, |s, &r| s.saturating_add(r));
+            if needed > opts.max_symbols {
+                return Err(too_many(needed));
+            }
+            let mut next = vec![0u8; needed as usize];
+            let mut pieces = Vec::with_capacity(ranges.len());
+            let mut rest: &mut [u8] = &mut next;
+            for (&range, &len) in ranges.iter().zip(&room) {
+                let (piece, tail) = rest.split_at_mut(len as usize);
+                pieces.push((range, piece));
+                rest = tail;
+            }
+            let input = &current;
+            let next_bound = pieces
+                .into_par_iter()
+                .map(|((a, b), out)| {
+                    let (written, next_bound) = table.write(input, a, b, out, key);
+                    debug_assert_eq!(written, out.len());
+                    next_bound
+                })
+                .reduce(|| 0, u64::saturating_add);
+            (next, next_bound)
+        };
         current = next;
-        lengths.push(total as u64);
-        if !progress(it + 1, total as u64) {
+        bound = next_bound;
+        lengths.push(current.len() as u64);
+        if !progress(it + 1, current.len() as u64) {
             return Err(RewriteError::Cancelled);
         }
     }
@@ -303,8 +329,8 @@ fn derive_stochastic(
 /// to balance two to sixteen cores.
 const CHUNK: usize = 1 << 18;
 
-fn chunk_bounds(n: usize) -> Vec<usize> {
-    let mut b: Vec<usize> = (0..n).step_by(CHUNK).collect();
+fn chunk_bounds(n: usize, chunk: usize) -> Vec<usize> {
+    let mut b: Vec<usize> = (0..n).step_by(chunk).collect();
     b.push(n);
     if b.len() == 1 {
         b.insert(0, 0);
@@ -356,30 +382,40 @@ pub(crate) fn choice_bits(key: u64, position: u64) -> u64 {
     wyrand(weyl(key, position))
 }
 
-const FIXED: u8 = 0;
-const CHOICE: u8 = 1;
-const SLOW: u8 = 2;
-
 /// Alternatives of one symbol kept inline; more go through the slow path.
 const FAST_ALTS: usize = 4;
-/// Successor bytes kept inline for a one-store copy.
-const PAD: usize = 16;
+/// Successors and identity runs up to this long are copied as one block of
+/// this size (the excess is overwritten by what follows).
+const PAD: usize = 32;
 
-/// One symbol's successors laid out for a branch-free inner loop: the
-/// alternative is the number of thresholds at or below the random bits.
+/// One symbol's successors laid out for a branch-free pick: the alternative
+/// is the number of thresholds at or below the random bits.
 #[derive(Clone, Copy)]
 #[repr(align(64))]
 struct Entry {
     /// Cumulative probabilities x 2^64 (u64::MAX where unused).
     thresholds: [u64; FAST_ALTS - 1],
-    /// Number of alternatives (1 for a deterministic symbol).
+    /// Each alternative's successor: offset in `Table::bytes`, length, and
+    /// the largest output it can become in the next iteration.
+    alts: [Alt; FAST_ALTS],
+    /// Number of alternatives (1 for a deterministic symbol), at most FAST_ALTS.
     count: u8,
-    /// Some alternative is longer than PAD, or there are more than FAST_ALTS.
+    /// More than FAST_ALTS alternatives: picked from `Table::alts`.
     slow: bool,
-    /// `FIXED` (one short successor), `CHOICE` (short alternatives) or `SLOW`.
-    kind: u8,
-    lens: [u8; FAST_ALTS],
-    pads: [[u8; PAD]; FAST_ALTS],
+}
+
+/// One alternative successor.
+#[derive(Clone, Copy, Default)]
+struct Alt {
+    /// Cumulative probability x 2^64 (u64::MAX for the last alternative).
+    threshold: u64,
+    /// Offset of the successor in `Table::bytes`.
+    off: usize,
+    /// Length of the successor.
+    len: usize,
+    /// Sum of the longest successors of its symbols: its share of the next
+    /// iteration's bound.
+    next_bound: u64,
 }
 
 /// Successors of every byte for stochastic rewriting.
@@ -387,30 +423,25 @@ struct Table {
     entries: Box<[Entry; 256]>,
     /// Longest successor of each byte.
     max_len: [u64; 256],
-    /// Every alternative of every byte: threshold, offset in `bytes`, length.
-    alts: Vec<Vec<(u64, usize, usize)>>,
+    /// Every alternative of every byte.
+    alts: Vec<Vec<Alt>>,
+    /// All successors, then PAD zero bytes so that a PAD-byte copy from any
+    /// successor stays in bounds.
     bytes: Vec<u8>,
+    /// Bytes that do not simply stay themselves ("special"): the only ones the
+    /// rewriting loops look up; the others are copied in runs.
+    special: [bool; 256],
+    /// The special bytes, for the SSE2 classifier.
+    special_list: Vec<u8>,
 }
 
 impl Table {
     fn new(g: &Grammar) -> Table {
-        let empty = Entry {
-            thresholds: [u64::MAX; FAST_ALTS - 1],
-            count: 1,
-            slow: false,
-            kind: FIXED,
-            lens: [0; FAST_ALTS],
-            pads: [[0; PAD]; FAST_ALTS],
-        };
-        let mut t = Table {
-            entries: Box::new([empty; 256]),
-            max_len: [0; 256],
-            alts: Vec::with_capacity(256),
-            bytes: Vec::new(),
-        };
+        let mut successors: Vec<Vec<(f64, Vec<u8>)>> = Vec::with_capacity(256);
+        let mut max_len = [0u64; 256];
         for b in 0..=255u8 {
             let rule = g.rules.get(&b);
-            let mut alts: Vec<(f64, Vec<u8>)> = match rule {
+            let alts: Vec<(f64, Vec<u8>)> = match rule {
                 Some(r) if !r.stochastic.is_empty() => r
                     .stochastic
                     .iter()
@@ -422,39 +453,65 @@ impl Table {
                         .unwrap_or_else(|| vec![b]),
                 )],
             };
-            let mut cumulative = 0.0f64;
-            let mut list = Vec::with_capacity(alts.len());
+            max_len[b as usize] = alts.iter().map(|a| a.1.len() as u64).max().unwrap_or(0);
+            successors.push(alts);
+        }
+        let unused = Alt {
+            threshold: u64::MAX,
+            ..Alt::default()
+        };
+        let empty = Entry {
+            thresholds: [u64::MAX; FAST_ALTS - 1],
+            alts: [unused; FAST_ALTS],
+            count: 1,
+            slow: false,
+        };
+        let mut t = Table {
+            entries: Box::new([empty; 256]),
+            max_len,
+            alts: Vec::with_capacity(256),
+            bytes: Vec::new(),
+            special: [false; 256],
+            special_list: Vec::new(),
+        };
+        for (b, alts) in successors.into_iter().enumerate() {
             let count = alts.len();
-            for (k, (p, s)) in alts.drain(..).enumerate() {
+            t.special[b] = !(count == 1 && alts[0].1 == [b as u8]);
+            if t.special[b] {
+                t.special_list.push(b as u8);
+            }
+            let mut cumulative = 0.0f64;
+            let mut list = Vec::with_capacity(count);
+            for (k, (p, s)) in alts.into_iter().enumerate() {
                 cumulative += p;
                 let threshold = if k + 1 == count {
                     u64::MAX
                 } else {
                     (cumulative * 18446744073709551616.0) as u64
                 };
-                list.push((threshold, t.bytes.len(), s.len()));
+                let next_bound = s.iter().map(|&c| max_len[c as usize]).sum();
+                list.push(Alt {
+                    threshold,
+                    off: t.bytes.len(),
+                    len: s.len(),
+                    next_bound,
+                });
                 t.bytes.extend_from_slice(&s);
             }
-            t.max_len[b as usize] = list.iter().map(|a| a.2 as u64).max().unwrap_or(0);
-            let e = &mut t.entries[b as usize];
+            let e = &mut t.entries[b];
             e.count = count.min(FAST_ALTS) as u8;
-            e.slow = count > FAST_ALTS || list.iter().any(|&(_, _, len)| len > PAD);
-            e.kind = match (e.slow, count) {
-                (true, _) => SLOW,
-                (false, 1) => FIXED,
-                _ => CHOICE,
-            };
+            e.slow = count > FAST_ALTS;
             if !e.slow {
-                for (k, &(threshold, off, len)) in list.iter().enumerate() {
+                for (k, a) in list.iter().enumerate() {
                     if k + 1 < count {
-                        e.thresholds[k] = threshold;
+                        e.thresholds[k] = a.threshold;
                     }
-                    e.lens[k] = len as u8;
-                    e.pads[k][..len].copy_from_slice(&t.bytes[off..off + len]);
+                    e.alts[k] = *a;
                 }
             }
             t.alts.push(list);
         }
+        t.bytes.extend_from_slice(&[0; PAD]);
         t
     }
 
@@ -469,14 +526,26 @@ impl Table {
         k.min(e.count as usize - 1)
     }
 
-    /// (offset, length) of the successor of a slow entry.
-    fn slow_pick(&self, b: u8, r: u64) -> (usize, usize) {
+    /// The successor of a slow entry for random bits `r`.
+    #[cold]
+    fn slow_pick(&self, b: u8, r: u64) -> &Alt {
         let alts = &self.alts[b as usize];
-        let &(_, off, len) = alts
-            .iter()
-            .find(|a| r < a.0)
-            .unwrap_or(alts.last().expect("one or more"));
-        (off, len)
+        alts.iter()
+            .find(|a| r < a.threshold)
+            .unwrap_or(alts.last().expect("one or more"))
+    }
+
+    /// The successor chosen for `b` at `position` in an iteration keyed by `key`.
+    #[inline(always)]
+    fn pick(&self, b: u8, key: u64, position: usize) -> &Alt {
+        let e = &self.entries[b as usize];
+        // A deterministic symbol draws too (branch-free); its thresholds make
+        // the draw irrelevant.
+        let r = wyrand(weyl(key, position as u64));
+        if e.slow {
+            return self.slow_pick(b, r);
+        }
+        &e.alts[Self::fast_pick(e, r) & (FAST_ALTS - 1)]
     }
 
     /// The most symbols `input` can become.
@@ -484,54 +553,197 @@ impl Table {
         input.iter().map(|&b| self.max_len[b as usize]).sum()
     }
 
-    /// The exact number of symbols `input` becomes.
-    fn output_len(&self, input: &[u8], key: u64, first: u64) -> u64 {
-        let mut total = 0u64;
-        let mut state = weyl(key, first);
-        for &b in input {
-            let e = &self.entries[b as usize];
-            total += if e.slow {
-                self.slow_pick(b, wyrand(state)).1 as u64
-            } else if e.count == 1 {
-                e.lens[0] as u64
-            } else {
-                e.lens[Self::fast_pick(e, wyrand(state))] as u64
-            };
-            state = state.wrapping_add(WY0);
+    /// The exact number of symbols `input[start..end]` becomes (`input` is
+    /// the whole iteration's string, positions are indices in it).
+    fn output_len(&self, input: &[u8], start: usize, end: usize, key: u64) -> u64 {
+        #[cfg(target_arch = "x86_64")]
+        match self.special_list.len() {
+            1..=4 => return self.output_len_with(&Sse2::<4>::new(self), input, start, end, key),
+            5..=8 => return self.output_len_with(&Sse2::<8>::new(self), input, start, end, key),
+            _ => {}
         }
-        total
+        self.output_len_with(&ByTable(&self.special), input, start, end, key)
     }
 
-    /// Writes the successors of `input` (whose first symbol is at `first` in
-    /// the iteration's string) into `out`, which has room for them; returns
-    /// the number written. The Weyl state advances by one step per symbol.
-    fn write(&self, input: &[u8], out: &mut [u8], key: u64, first: u64) -> usize {
-        let mut o = 0usize;
-        let mut state = weyl(key, first);
-        for &b in input {
-            let e = &self.entries[b as usize];
-            // The common case first: a short deterministic successor.
-            let k = if e.kind == FIXED {
-                0
-            } else if e.kind == CHOICE {
-                Self::fast_pick(e, wyrand(state))
-            } else {
-                let (off, len) = self.slow_pick(b, wyrand(state));
-                out[o..o + len].copy_from_slice(&self.bytes[off..off + len]);
-                o += len;
-                state = state.wrapping_add(WY0);
-                continue;
-            };
-            let len = e.lens[k & (FAST_ALTS - 1)] as usize;
-            if let Some(dst) = out.get_mut(o..o + PAD) {
-                dst.copy_from_slice(&e.pads[k & (FAST_ALTS - 1)]);
-            } else {
-                out[o..o + len].copy_from_slice(&e.pads[k & (FAST_ALTS - 1)][..len]);
-            }
-            o += len;
-            state = state.wrapping_add(WY0);
+    #[inline(always)]
+    fn output_len_with<C: Classify>(
+        &self,
+        c: &C,
+        input: &[u8],
+        start: usize,
+        end: usize,
+        key: u64,
+    ) -> u64 {
+        let (mut total, mut specials) = (0u64, 0u64);
+        for_each_special(c, &self.special, input, start, end, |p| {
+            total += self.pick(input[p], key, p).len as u64;
+            specials += 1;
+        });
+        total + (end - start) as u64 - specials
+    }
+
+    /// Writes the successors of `input[start..end]` (`input` is the whole
+    /// iteration's string, positions are indices in it) into `out`, which has
+    /// room for them. Returns the number written and the largest number of
+    /// symbols those can become in the next iteration.
+    fn write(
+        &self,
+        input: &[u8],
+        start: usize,
+        end: usize,
+        out: &mut [u8],
+        key: u64,
+    ) -> (usize, u64) {
+        #[cfg(target_arch = "x86_64")]
+        match self.special_list.len() {
+            1..=4 => return self.write_with(&Sse2::<4>::new(self), input, start, end, out, key),
+            5..=8 => return self.write_with(&Sse2::<8>::new(self), input, start, end, out, key),
+            _ => {}
         }
-        o
+        self.write_with(&ByTable(&self.special), input, start, end, out, key)
+    }
+
+    /// [`Table::write`] with a given classifier: runs of bytes that stay
+    /// themselves are block copies, only the special bytes are looked up.
+    #[inline(always)]
+    fn write_with<C: Classify>(
+        &self,
+        c: &C,
+        input: &[u8],
+        start: usize,
+        end: usize,
+        out: &mut [u8],
+        key: u64,
+    ) -> (usize, u64) {
+        // `extra`: the next bound less one per symbol (wrapping; one per
+        // symbol is added back at the end).
+        let (mut o, mut run, mut extra) = (0usize, start, 0u64);
+        for_each_special(c, &self.special, input, start, end, |p| {
+            copy_padded(input, run, p - run, out, o);
+            o += p - run;
+            let a = self.pick(input[p], key, p);
+            copy_padded(&self.bytes, a.off, a.len, out, o);
+            o += a.len;
+            extra = extra.wrapping_add(a.next_bound.wrapping_sub(1));
+            run = p + 1;
+        });
+        copy_padded(input, run, end - run, out, o);
+        o += end - run;
+        (o, extra.wrapping_add((end - start) as u64))
+    }
+}
+
+/// Copies `src[s..s + len]` to `out[o..o + len]` (both in bounds). A short
+/// copy where both slices have room is one PAD-byte block (bytes past
+/// `o + len` may be overwritten); anything else is an exact copy.
+#[inline(always)]
+fn copy_padded(src: &[u8], s: usize, len: usize, out: &mut [u8], o: usize) {
+    if len <= PAD {
+        let to = out.get_mut(o..).and_then(|t| t.first_chunk_mut::<PAD>());
+        let from = src.get(s..).and_then(|t| t.first_chunk::<PAD>());
+        if let (Some(to), Some(from)) = (to, from) {
+            *to = *from;
+            return;
+        }
+    }
+    copy_exact(src, s, len, out, o);
+}
+
+#[inline(never)]
+fn copy_exact(src: &[u8], s: usize, len: usize, out: &mut [u8], o: usize) {
+    out[o..o + len].copy_from_slice(&src[s..s + len]);
+}
+
+/// Finds the special bytes of 64 bytes at a time.
+trait Classify {
+    /// Bit `j` is set if `block[j]` is special.
+    fn block(&self, block: &[u8; 64]) -> u64;
+}
+
+/// The portable classifier: one table lookup per byte.
+struct ByTable<'a>(&'a [bool; 256]);
+
+impl Classify for ByTable<'_> {
+    #[inline(always)]
+    fn block(&self, block: &[u8; 64]) -> u64 {
+        block
+            .iter()
+            .enumerate()
+            .fold(0, |m, (j, &b)| m | (self.0[b as usize] as u64) << j)
+    }
+}
+
+/// The SSE2 classifier for up to `N` special bytes: 16 bytes compared with
+/// each of them at once (unused slots repeat a special byte).
+#[cfg(target_arch = "x86_64")]
+struct Sse2<const N: usize>([core::arch::x86_64::__m128i; N]);
+
+#[cfg(target_arch = "x86_64")]
+impl<const N: usize> Sse2<N> {
+    fn new(t: &Table) -> Self {
+        use core::arch::x86_64::_mm_set1_epi8;
+        let list = &t.special_list;
+        debug_assert!(!list.is_empty() && list.len() <= N);
+        // SAFETY: SSE2 is part of the x86_64 baseline, always available.
+        Sse2(core::array::from_fn(|k| unsafe {
+            _mm_set1_epi8(list[k.min(list.len() - 1)] as i8)
+        }))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<const N: usize> Classify for Sse2<N> {
+    #[inline(always)]
+    fn block(&self, block: &[u8; 64]) -> u64 {
+        use core::arch::x86_64::*;
+        let mut m = 0u64;
+        for q in 0..4 {
+            // SAFETY: SSE2 is part of the x86_64 baseline, always available;
+            // the load reads bytes 16q..16q+16, inside the 64-byte array, and
+            // `_mm_loadu_si128` has no alignment requirement.
+            let hits = unsafe {
+                let v = _mm_loadu_si128(block.as_ptr().add(16 * q).cast());
+                let mut hit = _mm_cmpeq_epi8(v, self.0[0]);
+                for s in &self.0[1..] {
+                    hit = _mm_or_si128(hit, _mm_cmpeq_epi8(v, *s));
+                }
+                _mm_movemask_epi8(hit)
+            };
+            m |= (hits as u16 as u64) << (16 * q);
+        }
+        m
+    }
+}
+
+/// Calls `f(p)` for every `p` in `start..end` where `input[p]` is special,
+/// in order, classifying 64 bytes at a time (the last block, where `input`
+/// has fewer than 64 bytes left, through the table).
+#[inline(always)]
+fn for_each_special<C: Classify>(
+    c: &C,
+    special: &[bool; 256],
+    input: &[u8],
+    start: usize,
+    end: usize,
+    mut f: impl FnMut(usize),
+) {
+    let mut base = start;
+    while base < end {
+        let mut m = match input.get(base..base + 64) {
+            Some(block) => c.block(block.try_into().expect("64 bytes")),
+            None => input[base..]
+                .iter()
+                .enumerate()
+                .fold(0, |m, (j, &b)| m | (special[b as usize] as u64) << j),
+        };
+        if end - base < 64 {
+            m &= (1u64 << (end - base)) - 1;
+        }
+        while m != 0 {
+            f(base + m.trailing_zeros() as usize);
+            m &= m - 1;
+        }
+        base += 64;
     }
 }
 
@@ -705,6 +917,210 @@ mod tests {
             let sto = derive(&g, &RewriteOptions::new(iterations, Mode::Stochastic { seed: 9 })).unwrap();
             proptest::prop_assert_eq!(&sto.symbols, &want);
             proptest::prop_assert_eq!(det.lengths, sto.lengths);
+        }
+    }
+
+    /// The successors of `input[start..end]` symbol by symbol, straight from
+    /// the grammar and the documented stream: the reference for the fast path.
+    fn reference(g: &Grammar, input: &[u8], start: usize, end: usize, key: u64) -> Vec<u8> {
+        let mut out = Vec::new();
+        for (p, &b) in input.iter().enumerate().take(end).skip(start) {
+            let rule = g.rules.get(&b);
+            match rule {
+                Some(r) if !r.stochastic.is_empty() => {
+                    let bits = choice_bits(key, p as u64);
+                    let (mut cumulative, count) = (0.0f64, r.stochastic.len());
+                    let chosen = r.stochastic.iter().enumerate().find(|(k, a)| {
+                        cumulative += a.probability;
+                        *k + 1 == count || bits < (cumulative * 18446744073709551616.0) as u64
+                    });
+                    out.extend_from_slice(&chosen.unwrap().1.successor);
+                }
+                Some(Rule {
+                    default: Some(d), ..
+                }) => out.extend_from_slice(d),
+                _ => out.push(b),
+            }
+        }
+        out
+    }
+
+    /// One random rule: weighted successors (indices into the alphabet), or
+    /// the identity.
+    type RuleSpec = (Vec<(u32, Vec<usize>)>, bool);
+
+    /// A grammar over `symbols` (the first `rules.len()` get rules: a
+    /// default successor or weighted alternatives, possibly the identity).
+    fn random_grammar(symbols: &[u8], rules: &[RuleSpec], axiom: Vec<u8>) -> Grammar {
+        let mut g = Grammar {
+            axiom,
+            ..Grammar::default()
+        };
+        for (&b, (alts, identity)) in symbols.iter().zip(rules) {
+            let succ = |s: &Vec<usize>| s.iter().map(|&i| symbols[i % symbols.len()]).collect();
+            let rule = if *identity {
+                Rule {
+                    default: Some(vec![b]),
+                    stochastic: vec![],
+                }
+            } else if alts.len() == 1 {
+                Rule {
+                    default: Some(succ(&alts[0].1)),
+                    stochastic: vec![],
+                }
+            } else {
+                let total: u32 = alts.iter().map(|a| a.0).sum();
+                Rule {
+                    default: None,
+                    stochastic: alts
+                        .iter()
+                        .map(|(w, s)| StochasticSuccessor {
+                            probability: *w as f64 / total as f64,
+                            successor: succ(s),
+                        })
+                        .collect(),
+                }
+            };
+            g.rules.insert(b, rule);
+        }
+        g
+    }
+
+    use crate::lsystem::{Rule, StochasticSuccessor};
+    use proptest::prelude::*;
+
+    /// Symbols of the random grammars: printable ones, a NUL and high bytes.
+    const ALPHABET: &[u8] = b"A\x80B\x00CDEFGH\xffIJK[]+-/\\^_";
+
+    fn rules_strategy() -> impl Strategy<Value = Vec<RuleSpec>> {
+        let succ = prop::collection::vec(0usize..64, 0..40);
+        let alts = prop::collection::vec((1u32..10, succ), 1..7);
+        prop::collection::vec((alts, prop::bool::weighted(0.15)), 0..12)
+    }
+
+    /// An input of identity runs (of the symbols without rules, lengths
+    /// 0..80) and other symbols.
+    fn input_strategy() -> impl Strategy<Value = Vec<(usize, usize, usize)>> {
+        prop::collection::vec((0usize..80, 0usize..64, 0usize..64), 0..24)
+    }
+
+    fn build_input(g: &Grammar, parts: &[(usize, usize, usize)]) -> Vec<u8> {
+        let free: Vec<u8> = ALPHABET
+            .iter()
+            .copied()
+            .filter(|b| !g.rules.contains_key(b))
+            .collect();
+        let mut input = Vec::new();
+        for &(run, a, b) in parts {
+            for j in 0..run {
+                input.push(free[(a + j) % free.len()]);
+            }
+            input.push(ALPHABET[b % ALPHABET.len()]);
+        }
+        input
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("SYLVA_PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)
+        ))]
+        #[test]
+        fn fast_writes_match_the_symbol_by_symbol_reference(
+            rules in rules_strategy(),
+            parts in input_strategy(),
+            cuts in prop::collection::vec(0usize..2000, 0..6),
+            key in any::<u64>(),
+            spare in 0usize..70,
+        ) {
+            let g = random_grammar(ALPHABET, &rules, vec![]);
+            let table = Table::new(&g);
+            let input = build_input(&g, &parts);
+            let mut bounds: Vec<usize> = cuts.iter().map(|c| c % (input.len() + 1)).collect();
+            bounds.extend([0, input.len()]);
+            bounds.sort();
+            let want = reference(&g, &input, 0, input.len(), key);
+            let (mut got, mut next_bound) = (Vec::new(), 0u64);
+            for w in bounds.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                let piece = reference(&g, &input, a, b, key);
+                prop_assert_eq!(table.output_len(&input, a, b, key), piece.len() as u64);
+                prop_assert!(table.output_bound(&input[a..b]) >= piece.len() as u64);
+                // Exact room, and room to spare (over-long padded stores).
+                for room in [piece.len(), piece.len() + spare] {
+                    let mut out = vec![0xAA; room];
+                    let (n, nb) = table.write(&input, a, b, &mut out, key);
+                    prop_assert_eq!(&out[..n], &piece[..]);
+                    prop_assert_eq!(nb, table.output_bound(&piece));
+                    let mut by_table = vec![0x55; room];
+                    let r = table.write_with(&ByTable(&table.special), &input, a, b, &mut by_table, key);
+                    prop_assert_eq!(r, (n, nb));
+                    prop_assert_eq!(&by_table[..n], &piece[..]);
+                    prop_assert_eq!(
+                        table.output_len_with(&ByTable(&table.special), &input, a, b, key),
+                        n as u64
+                    );
+                }
+                got.extend_from_slice(&piece);
+                next_bound += table.output_bound(&piece);
+            }
+            prop_assert_eq!(&got, &want);
+            prop_assert_eq!(next_bound, table.output_bound(&want));
+        }
+
+        #[test]
+        fn stochastic_strategies_and_chunkings_agree(
+            rules in rules_strategy(),
+            parts in input_strategy(),
+            chunk in 1usize..300,
+            iterations in 0u32..4,
+            seed in any::<u64>(),
+        ) {
+            let mut g = random_grammar(ALPHABET, &rules, vec![]);
+            g.axiom = build_input(&g, &parts);
+            let mut opts = RewriteOptions::new(iterations, Mode::Stochastic { seed });
+            opts.max_symbols = 1 << 16;
+            let mut quiet = |_, _| true;
+            let one = derive_stochastic_in(&g, &opts, &mut quiet, CHUNK, false);
+            let many = derive_stochastic_in(&g, &opts, &mut quiet, chunk, true);
+            prop_assert_eq!(&one, &many);
+            if let Ok(d) = one {
+                let mut s = g.axiom.clone();
+                for it in 0..iterations {
+                    s = reference(&g, &s, 0, s.len(), iteration_key(&opts.mode, it));
+                    prop_assert_eq!(d.lengths[it as usize + 1], s.len() as u64);
+                }
+                prop_assert_eq!(d.symbols, s);
+            }
+        }
+    }
+
+    #[test]
+    fn stochastic_growth_limit_counts_the_draws_when_the_bound_is_over() {
+        // Each B becomes B or BBBBBBBBBB: bound 10 per B, about 5.5 on average.
+        let mut g = parse("axiom: A\nB (0.5) -> B\nB (0.5) -> BBBBBBBBBB\n", "t").unwrap();
+        g.axiom = vec![b'B'; 1000];
+        let mode = Mode::Stochastic { seed: 5 };
+        let exact = derive(&g, &RewriteOptions::new(1, mode))
+            .unwrap()
+            .symbols
+            .len() as u64;
+        assert!(exact > 1000 && exact < 10_000);
+        for parallel in [false, true] {
+            let mut quiet = |_, _| true;
+            let mut opts = RewriteOptions::new(1, mode);
+            opts.max_symbols = exact;
+            let d = derive_stochastic_in(&g, &opts, &mut quiet, 100, parallel).unwrap();
+            assert_eq!(d.lengths, vec![1000, exact]);
+            opts.max_symbols = exact - 1;
+            let e = derive_stochastic_in(&g, &opts, &mut quiet, 100, parallel).unwrap_err();
+            assert_eq!(
+                e,
+                RewriteError::TooManySymbols {
+                    iteration: 1,
+                    needed: exact,
+                    limit: exact - 1
+                }
+            );
         }
     }
 
