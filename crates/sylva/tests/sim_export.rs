@@ -103,6 +103,19 @@ fn limits_and_bad_options_are_errors_before_any_work() {
         let e = animated::record(&mut sim, &AnimationOptions { seconds, fps }).unwrap_err();
         assert!(matches!(e, AnimatedError::Option { .. }), "{e}");
     }
+    // A tiny step makes an hour of wind billions of steps: refused before stepping.
+    let fine = SimParams {
+        dt: 1e-7,
+        ..SimParams::default()
+    };
+    let mut fine_sim = Sim::new(&sk, fine).unwrap();
+    let opts = AnimationOptions {
+        seconds: 3600.0,
+        fps: 1.0,
+    };
+    let e = animated::record(&mut fine_sim, &opts).unwrap_err();
+    assert!(e.to_string().contains("10000000 steps"), "{e}");
+    assert_eq!(fine_sim.step_count(), 0);
     assert_eq!(sim.step_count(), 0);
     // More nodes than a skin can address.
     let mut big = Skeleton::default();

@@ -199,6 +199,17 @@ pub fn run(mut a: Args) -> Result<()> {
             );
         }
     }
+    if a.time.is_some() || a.frames.is_some() {
+        let dt = a.wind.params()?.dt;
+        let end = a.time.unwrap_or(0.0) + a.frames.unwrap_or(0) as f64 / a.fps as f64;
+        let steps = (end / dt).round();
+        if steps > super::simulate::MAX_STEPS {
+            bail!(
+                "--time/--frames end at {end} simulated seconds, {steps} steps of --dt {dt}: over the limit of {} steps",
+                super::simulate::MAX_STEPS
+            );
+        }
+    }
     if let Some(n) = a.measure {
         if !(1..=10_000).contains(&n) {
             bail!("--measure {n}: expected 1..=10000 frames");
@@ -340,7 +351,28 @@ pub fn run(mut a: Args) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::parse_size;
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    #[test]
+    fn a_tiny_step_cannot_make_a_pose_take_forever() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("t.png");
+        let o = out.to_str().unwrap();
+        let line = [
+            "render", "--scene", "d2", "--time", "3600", "--dt", "1e-7", "-o", o,
+        ];
+        let a = Cli::try_parse_from(line).unwrap().args;
+        let e = format!("{:#}", run(a).unwrap_err());
+        assert!(e.contains("over the limit of 10000000 steps"), "{e}");
+        assert!(!out.exists());
+    }
 
     #[test]
     fn sizes_parse_and_bad_ones_say_why() {

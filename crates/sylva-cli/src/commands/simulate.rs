@@ -134,7 +134,7 @@ impl AnimateArgs {
 }
 
 /// Most steps one run may take.
-pub const MAX_STEPS: f64 = 10_000_000.0;
+pub const MAX_STEPS: f64 = sylva::sim::MAX_STEPS as f64;
 
 /// Arguments of `sylva simulate`.
 #[derive(clap::Args)]

@@ -138,6 +138,18 @@ impl AnimationOptions {
                 format!("a rate in [1, {max_fps}] (at most one frame per step of {dt} s)"),
             );
         }
+        let steps = (self.seconds / dt).round();
+        if steps > crate::sim::MAX_STEPS as f64 {
+            return bad(
+                "seconds",
+                self.seconds,
+                format!(
+                    "at most {} steps of {dt} s ({} s)",
+                    crate::sim::MAX_STEPS,
+                    crate::sim::MAX_STEPS as f64 * dt
+                ),
+            );
+        }
         Ok((self.seconds * self.fps).round() as usize + 1)
     }
 }

@@ -27,6 +27,10 @@ pub mod model;
 pub use deform::{deform, deform_into, deform_tree, DeformError};
 pub use model::{rotation_between, wind, FixedStep, Measures, Sim, SimError, SimParams};
 
+/// The most steps one headless run may take (`sylva simulate`, an animated
+/// export, a rendered pose or animation): 10 M, checked before stepping.
+pub const MAX_STEPS: u64 = 10_000_000;
+
 use glam::{Affine3A, Quat, Vec3};
 
 /// Per-node rigid transforms from rest: a rest point `x` of node `i` is now at
