@@ -74,6 +74,11 @@ pub fn check_simplify(threshold: Option<f32>) -> Result<()> {
     }
 }
 
+/// The largest `--max-symbols` accepted: 4 G symbols (a 4 GB string). A
+/// larger limit would let the growth check pass strings no machine can hold,
+/// turning its clear error into an allocation failure.
+pub const MAX_MAX_SYMBOLS: u64 = 1 << 32;
+
 /// Options that pick a grammar and how to grow it.
 #[derive(clap::Args, Clone, Debug)]
 pub struct TreeArgs {
@@ -110,6 +115,12 @@ impl TreeArgs {
             bail!(
                 "--iterations {iterations} is over the limit of {}",
                 lsystem::MAX_ITERATIONS
+            );
+        }
+        if self.max_symbols > MAX_MAX_SYMBOLS {
+            bail!(
+                "--max-symbols {} is over the limit of {MAX_MAX_SYMBOLS}",
+                self.max_symbols
             );
         }
         let mode = if self.stochastic {
@@ -171,5 +182,24 @@ mod tests {
         assert!(e.contains("more than the test limit"), "{e}");
         let e = load("/dev/zero").unwrap_err().to_string();
         assert!(e.contains("grammar file limit"), "{e}");
+    }
+
+    #[test]
+    fn the_growth_limit_itself_is_bounded() {
+        let args = |max_symbols| TreeArgs {
+            source: "small-tree".into(),
+            iterations: Some(64),
+            stochastic: false,
+            seed: 0,
+            max_symbols,
+        };
+        // Without the bound, the rewriter sized a string of 10^19 bytes (a panic).
+        let e = format!("{:#}", args(u64::MAX).grow().err().unwrap());
+        assert!(
+            e.contains("--max-symbols 18446744073709551615 is over"),
+            "{e}"
+        );
+        let e = format!("{:#}", args(MAX_MAX_SYMBOLS).grow().err().unwrap());
+        assert!(e.contains("growth limit"), "{e}");
     }
 }
