@@ -56,7 +56,6 @@ pub(crate) struct Glb {
     extra: Map<String, Value>,
 }
 
-#[allow(dead_code)] // parts are used only by the animated export
 impl Glb {
     /// An empty GLB.
     pub(crate) fn new() -> Self {
