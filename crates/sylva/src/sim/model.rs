@@ -20,10 +20,12 @@
 //!    perpendicular to the branch, `phi` the angle between the two.
 //! 5. **Damping**: `vel *= damping`.
 //!
-//! Steps 2-5 are one branch-free kernel written over lanes (a trait): two
-//! consecutive independent nodes go through it together in SSE2's two f64
-//! lanes, bit for bit what each would get alone (so the result never depends
-//! on the layout); zero-length, detached and degenerate nodes take the
+//! Steps 2-5 are one branch-free kernel written over lanes (a trait): four
+//! consecutive independent nodes go through it together in AVX's four f64
+//! lanes where the CPU has AVX (checked at run time), else two in SSE2's,
+//! bit for bit what each would get alone (the same IEEE operations in the
+//! same order, no fused multiply-add), so the result never depends on the
+//! layout or the CPU; zero-length, detached and degenerate nodes take the
 //! general step with every special case.
 //!
 //! State is kept in f64 (a million steps keep lengths to about 1e-15); the
@@ -774,16 +776,185 @@ fn step_pair(
     }
     let ql = |q: Q4<F2>| {
         let (x, y, z, w) = (q.0.lanes(), q.1.lanes(), q.2.lanes(), q.3.lanes());
-        [0, 1].map(|i| DQuat::from_xyzw(x[i], y[i], z[i], w[i]))
+        [
+            DQuat::from_xyzw(x[0], y[0], z[0], w[0]),
+            DQuat::from_xyzw(x[1], y[1], z[1], w[1]),
+        ]
     };
     let vl = |v: V3<F2>| {
         let (x, y, z) = (v.0.lanes(), v.1.lanes(), v.2.lanes());
-        [0, 1].map(|i| DVec3::new(x[i], y[i], z[i]))
+        [DVec3::new(x[0], y[0], z[0]), DVec3::new(x[1], y[1], z[1])]
     };
     let ([la, lb], [wa, wb]) = (ql(o.local), ql(o.world));
     let ([va, vb], [ba, bb]) = (vl(o.vel), vl(o.branch));
     (da.local, da.world, da.vel, da.p1) = (la, wa, va, ppa + ba);
     (db.local, db.world, db.vel, db.p1) = (lb, wb, vb, ppb + bb);
+}
+
+#[cfg(target_arch = "x86_64")]
+mod f4 {
+    //! Four f64 lanes in one AVX register: used only inside functions
+    //! compiled for AVX, after checking the CPU has it.
+    use std::arch::x86_64::*;
+
+    /// Four nodes' values.
+    #[derive(Clone, Copy)]
+    pub(super) struct F4(__m256d);
+
+    impl F4 {
+        #[inline(always)]
+        pub(super) fn new(a: f64, b: f64, c: f64, d: f64) -> F4 {
+            // SAFETY: only reached from AVX code (see the module docs).
+            F4(unsafe { _mm256_set_pd(d, c, b, a) })
+        }
+        #[inline(always)]
+        pub(super) fn lanes(self) -> [f64; 4] {
+            let mut out = [0.0; 4];
+            // SAFETY: AVX; an unaligned store into four f64.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+        /// True when any lane's condition holds.
+        #[inline(always)]
+        pub(super) fn any(m: F4) -> bool {
+            // SAFETY: AVX.
+            unsafe { _mm256_movemask_pd(m.0) != 0 }
+        }
+    }
+
+    macro_rules! op {
+        ($tr:ident, $f:ident, $intr:ident) => {
+            impl std::ops::$tr for F4 {
+                type Output = F4;
+                #[inline(always)]
+                fn $f(self, o: F4) -> F4 {
+                    // SAFETY: AVX.
+                    F4(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    op!(Add, add, _mm256_add_pd);
+    op!(Sub, sub, _mm256_sub_pd);
+    op!(Mul, mul, _mm256_mul_pd);
+    op!(Div, div, _mm256_div_pd);
+
+    impl super::Lane for F4 {
+        type M = F4;
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            // SAFETY: AVX.
+            F4(unsafe { _mm256_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            // SAFETY: AVX.
+            F4(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            // SAFETY: AVX.
+            F4(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> F4 {
+            // SAFETY: AVX. Ordered, non-signalling: false with NaN, like `>`.
+            F4(unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn select(m: F4, a: Self, b: Self) -> Self {
+            // SAFETY: AVX.
+            F4(unsafe { _mm256_blendv_pd(b.0, a.0, m.0) })
+        }
+        #[inline(always)]
+        fn and(a: F4, b: F4) -> F4 {
+            // SAFETY: AVX.
+            F4(unsafe { _mm256_and_pd(a.0, b.0) })
+        }
+        #[inline(always)]
+        fn or(a: F4, b: F4) -> F4 {
+            // SAFETY: AVX.
+            F4(unsafe { _mm256_or_pd(a.0, b.0) })
+        }
+        #[inline(always)]
+        fn not(a: F4) -> F4 {
+            // SAFETY: AVX.
+            F4(unsafe { _mm256_xor_pd(a.0, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))) })
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+use f4::F4;
+
+/// Four independent attached, non-zero-length nodes' steps at once, one per
+/// AVX lane (the same results as [`step_node`] on each). Only for AVX code.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn step_quad(
+    f: [&Fixed; 4],
+    offsets: &[DVec3],
+    k: &StepConsts,
+    parents: [(DQuat, DVec3); 4],
+    d: &mut [Dynamic],
+) {
+    let n = [
+        kernel_in(f[0], parents[0].0, &d[0]),
+        kernel_in(f[1], parents[1].0, &d[1]),
+        kernel_in(f[2], parents[2].0, &d[2]),
+        kernel_in(f[3], parents[3].0, &d[3]),
+    ];
+    let l = |g: &dyn Fn(&KernelIn<f64>) -> f64| F4::new(g(&n[0]), g(&n[1]), g(&n[2]), g(&n[3]));
+    let o = kernel::<F4>(
+        k,
+        KernelIn {
+            rp: Q4(
+                l(&|n| n.rp.0),
+                l(&|n| n.rp.1),
+                l(&|n| n.rp.2),
+                l(&|n| n.rp.3),
+            ),
+            local: Q4(
+                l(&|n| n.local.0),
+                l(&|n| n.local.1),
+                l(&|n| n.local.2),
+                l(&|n| n.local.3),
+            ),
+            vel: V3(l(&|n| n.vel.0), l(&|n| n.vel.1), l(&|n| n.vel.2)),
+            axis0: V3(l(&|n| n.axis0.0), l(&|n| n.axis0.1), l(&|n| n.axis0.2)),
+            len: l(&|n| n.len),
+            inv_sqrt_mass: l(&|n| n.inv_sqrt_mass),
+            mass: l(&|n| n.mass),
+            a0: l(&|n| n.a0),
+        },
+    );
+    if F4::any(o.rare) {
+        for j in 0..4 {
+            step_node(f[j], &offsets[j], k, parents[j].0, parents[j].1, &mut d[j]);
+        }
+        return;
+    }
+    let (lx, ly, lz, lw) = (
+        o.local.0.lanes(),
+        o.local.1.lanes(),
+        o.local.2.lanes(),
+        o.local.3.lanes(),
+    );
+    let (wx, wy, wz, ww) = (
+        o.world.0.lanes(),
+        o.world.1.lanes(),
+        o.world.2.lanes(),
+        o.world.3.lanes(),
+    );
+    let (vx, vy, vz) = (o.vel.0.lanes(), o.vel.1.lanes(), o.vel.2.lanes());
+    let (bx, by, bz) = (o.branch.0.lanes(), o.branch.1.lanes(), o.branch.2.lanes());
+    for j in 0..4 {
+        let e = &mut d[j];
+        e.local = DQuat::from_xyzw(lx[j], ly[j], lz[j], lw[j]);
+        e.world = DQuat::from_xyzw(wx[j], wy[j], wz[j], ww[j]);
+        e.vel = DVec3::new(vx[j], vy[j], vz[j]);
+        e.p1 = parents[j].1 + DVec3::new(bx[j], by[j], bz[j]);
+    }
 }
 
 /// One node's step with every special case (zero length, detached, a
@@ -1411,8 +1582,43 @@ fn parent_state(state: &[Dynamic], fixed: &[Fixed], i: usize) -> (DQuat, DVec3) 
 
 /// Steps the nodes of `chunk`, model indices `start..start + chunk.len()`,
 /// in order: a whole subtree rooted at `start` (whose parent's new state is
-/// `root_parent`), or the whole skeleton with `start == 0`.
+/// `root_parent`), or the whole skeleton with `start == 0`. Where the CPU has
+/// AVX the same code runs with its three-operand encoding (fewer register
+/// copies; the same IEEE operations, so the same results).
 fn step_range(
+    fixed: &[Fixed],
+    offsets: &[DVec3],
+    k: &StepConsts,
+    start: usize,
+    chunk: &mut [Dynamic],
+    root_parent: (DQuat, DVec3),
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        return unsafe { step_range_avx(fixed, offsets, k, start, chunk, root_parent) };
+    }
+    step_range_body::<false>(fixed, offsets, k, start, chunk, root_parent)
+}
+
+/// [`step_range_body`] compiled for AVX, four nodes at a time where it can.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn step_range_avx(
+    fixed: &[Fixed],
+    offsets: &[DVec3],
+    k: &StepConsts,
+    start: usize,
+    chunk: &mut [Dynamic],
+    root_parent: (DQuat, DVec3),
+) {
+    step_range_body::<true>(fixed, offsets, k, start, chunk, root_parent)
+}
+
+/// [`step_range`]'s loop; `QUADS`: four nodes per AVX register where four
+/// consecutive nodes are independent (only in AVX code).
+#[inline(always)]
+fn step_range_body<const QUADS: bool>(
     fixed: &[Fixed],
     offsets: &[DVec3],
     k: &StepConsts,
@@ -1436,6 +1642,28 @@ fn step_range(
     let mut i = 0;
     while i < n {
         let f = &fixed[i];
+        #[cfg(target_arch = "x86_64")]
+        if QUADS && i + 3 < n {
+            let g = [f, &fixed[i + 1], &fixed[i + 2], &fixed[i + 3]];
+            let regular = |f: &Fixed| !f.detached && f.len != 0.0;
+            // Parents come first: none of the four is another's child when
+            // the last three's parents lie before the first.
+            if g.iter().all(|f| regular(f))
+                && g[1..]
+                    .iter()
+                    .all(|f| f.parent == NO_PARENT || (f.parent as usize) < start + i)
+            {
+                let parents = [
+                    parent(chunk, g[0]),
+                    parent(chunk, g[1]),
+                    parent(chunk, g[2]),
+                    parent(chunk, g[3]),
+                ];
+                step_quad(g, &offsets[i..i + 4], k, parents, &mut chunk[i..i + 4]);
+                i += 4;
+                continue;
+            }
+        }
         // Two consecutive nodes in lanes, unless the second is the first's
         // child or either needs the general step.
         if i + 1 < n {
@@ -1871,7 +2099,7 @@ mod tests {
         let sim = Sim::new(&chain(&[1.0]), SimParams::default()).unwrap();
         let mut k = sim.consts();
         let (mut kernel_steps, mut checked) = (0, 0);
-        let mut node = |r: &mut dyn FnMut() -> f64| {
+        let node = |r: &mut dyn FnMut() -> f64| {
             let axis0 = DVec3::new(r(), r(), r()) * 2.0;
             let mass = r().abs() * 0.5;
             let f = Fixed {
@@ -1894,6 +2122,16 @@ mod tests {
                 vel: DVec3::new(r(), r(), r()) * 10.0,
             };
             (f, rp, DVec3::new(r(), r(), r()), d)
+        };
+        let bits = |d: &Dynamic| {
+            let (l, w) = (d.local.to_array(), d.world.to_array());
+            let (p, v) = (d.p1.to_array(), d.vel.to_array());
+            l.into_iter()
+                .chain(w)
+                .chain(p)
+                .chain(v)
+                .map(f64::to_bits)
+                .collect::<Vec<_>>()
         };
         for i in 0..4000 {
             k.wind_dt = DVec3::new(r(), 0.0, r()) * 0.1;
@@ -1925,19 +2163,36 @@ mod tests {
                 &mut a,
                 &mut b,
             );
-            let bits = |d: &Dynamic| {
-                let (l, w) = (d.local.to_array(), d.world.to_array());
-                let (p, v) = (d.p1.to_array(), d.vel.to_array());
-                l.into_iter()
-                    .chain(w)
-                    .chain(p)
-                    .chain(v)
-                    .map(f64::to_bits)
-                    .collect::<Vec<_>>()
-            };
             assert_eq!(bits(&a), bits(&one), "{i}");
             assert_eq!(bits(&b), bits(&lone_b), "{i}");
             checked += 1;
+        }
+        // Four nodes in AVX lanes (where the CPU has it): a parent and four
+        // children stepped as one range, against each child alone.
+        for i in 0..500 {
+            let (f0, _, _, d0) = node(&mut r);
+            let kids: Vec<_> = (0..4).map(|_| node(&mut r)).collect();
+            let mut fixed = vec![Fixed {
+                parent: NO_PARENT,
+                ..f0
+            }];
+            fixed.extend(kids.iter().map(|(f, ..)| *f));
+            let mut state = vec![d0];
+            state.extend(kids.iter().map(|(.., d)| *d));
+            let offsets = vec![DVec3::ZERO; 5];
+            step_range(
+                &fixed,
+                &offsets,
+                &k,
+                0,
+                &mut state,
+                (DQuat::IDENTITY, DVec3::ZERO),
+            );
+            for (j, (f, .., d)) in kids.iter().enumerate() {
+                let mut alone = *d;
+                step_node(f, &DVec3::ZERO, &k, state[0].world, state[0].p1, &mut alone);
+                assert_eq!(bits(&state[j + 1]), bits(&alone), "{i} {j}");
+            }
         }
         // Random states take the kernel (its special cases are the general
         // step's, exercised by the zero-length and half-turn tests).
