@@ -61,6 +61,10 @@ pub struct AnimationEncoder<W: Write> {
     fps: u32,
 }
 
+/// The fastest GIF: delays are in hundredths of a second, and browsers play
+/// a delay under 2/100 s as 1/10 s.
+pub const MAX_GIF_FPS: u32 = 50;
+
 impl<W: Write> AnimationEncoder<W> {
     /// Starts an animation of `frames` frames of `width` x `height` at `fps`, looping forever.
     pub fn new(
@@ -74,6 +78,12 @@ impl<W: Write> AnimationEncoder<W> {
         if frames == 0 || fps == 0 || fps > 1000 {
             return Err(RenderError::Encode(format!(
                 "an animation needs at least one frame and 1..=1000 fps (got {frames} frames at {fps} fps)"
+            )));
+        }
+        if format == AnimationFormat::Gif && fps > MAX_GIF_FPS {
+            return Err(RenderError::Encode(format!(
+                "{fps} fps: a GIF's frame delays are whole hundredths of a second and players \
+                 slow shorter ones to 1/10 s, so a GIF plays at most {MAX_GIF_FPS} fps (use .png for APNG)"
             )));
         }
         let inner = match format {
@@ -202,6 +212,12 @@ mod tests {
         a.push(&frame(0)).unwrap();
         assert!(a.finish().is_err());
         assert!(AnimationEncoder::new(Vec::new(), AnimationFormat::Gif, 8, 4, 0, 30).is_err());
+        assert!(AnimationEncoder::new(Vec::new(), AnimationFormat::Gif, 8, 4, 2, 50).is_ok());
+        let e = AnimationEncoder::new(Vec::new(), AnimationFormat::Gif, 8, 4, 2, 60)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("at most 50 fps"), "{e}");
+        assert!(AnimationEncoder::new(Vec::new(), AnimationFormat::Apng, 8, 4, 2, 60).is_ok());
         assert_eq!(
             AnimationFormat::from_path(Path::new("a/b.GIF")),
             Some(AnimationFormat::Gif)
