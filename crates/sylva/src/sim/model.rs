@@ -2203,6 +2203,28 @@ mod tests {
     }
 
     #[test]
+    fn two_lanes_and_four_lanes_step_alike() {
+        use crate::lsystem::{derive, Mode, RewriteOptions};
+        let g = crate::preset::get("small-tree").unwrap();
+        let d = derive(&g, &RewriteOptions::new(7, Mode::Deterministic)).unwrap();
+        let sk = crate::turtle::interpret(&d.symbols, &crate::turtle::TurtleParams::of(&g))
+            .unwrap()
+            .simplified(1e-4);
+        let mut a = Sim::with_layout(&sk, SimParams::default(), false).unwrap();
+        let mut b = a.clone();
+        for _ in 0..60 {
+            a.step(); // four lanes where the CPU has AVX
+            let k = b.consts();
+            let root = (DQuat::IDENTITY, DVec3::ZERO);
+            step_range_body::<false>(&b.fixed, &b.offsets, &k, 0, &mut b.state, root);
+            b.time += b.params.dt;
+        }
+        assert_eq!(a.positions(), b.positions());
+        assert_eq!(a.local_rotations(), b.local_rotations());
+        assert!(a.tips() != Sim::new(&sk, SimParams::default()).unwrap().tips());
+    }
+
+    #[test]
     fn parallel_steps_equal_sequential_ones() {
         use crate::lsystem::{derive, Mode, RewriteOptions};
         let g = crate::preset::get("small-tree").unwrap();
