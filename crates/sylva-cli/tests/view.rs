@@ -35,48 +35,47 @@ impl Display {
                 _runtime: runtime,
             };
         }
-        for n in 90..190 {
-            if Path::new(&format!("/tmp/.X{n}-lock")).exists()
-                || Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
-            {
-                continue;
+        // Xvfb picks a free display itself (`-displayfd`: it skips live
+        // servers and clears stale locks) and writes its number once it
+        // accepts connections.
+        let child = Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1280x800x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn();
+        let mut child = match child {
+            Ok(c) => c,
+            Err(e) => panic!(
+                "the viewer tests need an X display: DISPLAY is unset and Xvfb cannot be started ({e}). Install it: {INSTALL}"
+            ),
+        };
+        let out = child.stdout.take().expect("Xvfb's stdout");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            let _ = BufReader::new(out).read_line(&mut line);
+            let _ = tx.send(line);
+        });
+        match rx.recv_timeout(Duration::from_secs(10)) {
+            Ok(line) if line.trim().parse::<u32>().is_ok() => Display {
+                name: format!(":{}", line.trim()),
+                xvfb: Some(child),
+                _runtime: runtime,
+            },
+            _ => {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("Xvfb did not report a display within 10 s");
             }
-            let child = Command::new("Xvfb")
-                .args([
-                    &format!(":{n}"),
-                    "-screen",
-                    "0",
-                    "1280x800x24",
-                    "-nolisten",
-                    "tcp",
-                ])
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn();
-            let mut child = match child {
-                Ok(c) => c,
-                Err(e) => panic!(
-                    "the viewer tests need an X display: DISPLAY is unset and Xvfb cannot be started ({e}). Install it: {INSTALL}"
-                ),
-            };
-            let deadline = Instant::now() + Duration::from_secs(10);
-            while Instant::now() < deadline {
-                if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
-                    return Display {
-                        name: format!(":{n}"),
-                        xvfb: Some(child),
-                        _runtime: runtime,
-                    };
-                }
-                if let Ok(Some(_)) = child.try_wait() {
-                    break; // lost a race for this number: try the next
-                }
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            let _ = child.kill();
-            let _ = child.wait();
         }
-        panic!("no free display number for Xvfb in :90..:190");
     }
 
     fn command(&self, program: &str) -> Command {
@@ -104,8 +103,20 @@ impl Display {
 }
 
 impl Drop for Display {
+    /// Stops Xvfb with SIGTERM, so that it removes its lock file and socket
+    /// (SIGKILL left one /tmp/.X*-lock per test run behind).
     fn drop(&mut self) {
         if let Some(c) = &mut self.xvfb {
+            let _ = Command::new("kill")
+                .args(["-TERM", &c.id().to_string()])
+                .status();
+            let deadline = Instant::now() + Duration::from_secs(5);
+            while Instant::now() < deadline {
+                if let Ok(Some(_)) = c.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
             let _ = c.kill();
             let _ = c.wait();
         }
