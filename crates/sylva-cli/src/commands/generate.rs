@@ -117,7 +117,7 @@ pub fn run(a: Args) -> Result<()> {
                     p.display()
                 );
             }
-            Some(super::render::parse_size(&a.png_size).context("--png-size")?)
+            Some(super::render::parse_size_of("--png-size", &a.png_size)?)
         }
         None => None,
     };

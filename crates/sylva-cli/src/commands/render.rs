@@ -85,18 +85,23 @@ fn parse_scene(s: &str) -> Result<SceneId, String> {
     SceneId::parse(s).map_err(|e| e.to_string())
 }
 
-/// Parses `WIDTHxHEIGHT`.
+/// Parses `WIDTHxHEIGHT` given to `--size`.
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    parse_size_of("--size", s)
+}
+
+/// Parses `WIDTHxHEIGHT` given to `flag` (named in the errors).
+pub fn parse_size_of(flag: &str, s: &str) -> Result<(u32, u32)> {
     let (w, h) = s
         .split_once(['x', 'X'])
-        .with_context(|| format!("--size {s}: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
+        .with_context(|| format!("{flag} {s}: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
     let parse = |v: &str, what| -> Result<u32> {
         let n: u32 = v
             .trim()
             .parse()
-            .with_context(|| format!("--size {s}: the {what} `{v}` is not a whole number"))?;
+            .with_context(|| format!("{flag} {s}: the {what} `{v}` is not a whole number"))?;
         if !(1..=16384).contains(&n) {
-            bail!("--size {s}: the {what} must be 1..=16384 pixels");
+            bail!("{flag} {s}: the {what} must be 1..=16384 pixels");
         }
         Ok(n)
     };
@@ -382,5 +387,7 @@ mod tests {
             let e = parse_size(bad).unwrap_err().to_string();
             assert!(e.contains(bad), "{bad}: {e}");
         }
+        let e = parse_size_of("--png-size", "0x0").unwrap_err().to_string();
+        assert!(e.starts_with("--png-size 0x0: the width"), "{e}");
     }
 }
