@@ -133,7 +133,14 @@ impl<W: Write> AnimationEncoder<W> {
         }
         match &mut self.inner {
             Inner::Gif(g) => {
-                let delay = image::Delay::from_numer_denom_ms(1000, self.fps);
+                // Delays are whole hundredths of a second: spread them so
+                // that frame k starts at k / fps to the nearest 1/100 s
+                // (30 fps: 3, 4, 3, ...; one delay of 1000/30 ms truncated
+                // to 3/100 s played 11 % fast).
+                let fps = self.fps as u64;
+                let cs = |k: u32| (k as u64 * 100 + fps / 2) / fps;
+                let delay_cs = cs(self.written + 1) - cs(self.written);
+                let delay = image::Delay::from_numer_denom_ms(delay_cs as u32 * 10, 1);
                 g.encode_frame(image::Frame::from_parts(img.clone(), 0, 0, delay))
                     .map_err(enc)?;
             }
@@ -200,6 +207,12 @@ mod tests {
                 let frames = d.into_frames().collect_frames().unwrap();
                 assert_eq!(frames.len(), 3);
                 assert_eq!(frames[2].buffer().get_pixel(0, 0)[0] / 10, 20);
+                // Three frames at 30 fps last 1/10 s exactly (3 + 4 + 3 hundredths).
+                let ms: Vec<u32> = frames
+                    .iter()
+                    .map(|f| f.delay().numer_denom_ms().0 / f.delay().numer_denom_ms().1)
+                    .collect();
+                assert_eq!(ms, [30, 40, 30]);
             }
         }
     }
