@@ -379,3 +379,20 @@ fn generate_renders_a_preview_beside_the_export() {
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("use a .png name"));
 }
+
+#[test]
+fn a_tree_without_branches_is_refused_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let grammar = dir.path().join("empty.lsys");
+    std::fs::write(&grammar, "axiom: +-[]\n").unwrap();
+    let glb = dir.path().join("empty.glb");
+    let o = sylva(&[
+        "generate",
+        grammar.to_str().unwrap(),
+        "-o",
+        glb.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("no branch to mesh"), "{}", text(&o).1);
+    assert!(!glb.exists());
+}

@@ -137,6 +137,12 @@ pub fn run(a: Args) -> Result<()> {
         sk = sk.simplified(th);
         t.elapsed()
     });
+    if sk.is_empty() {
+        bail!(
+            "{}: the tree has no branch to mesh (its string has no letter A-Z)",
+            grown.grammar.name
+        );
+    }
     a.animate.check_skeleton(sk.len())?;
     let alpha = grown.grammar.alpha as f32;
     let counts = Counts::of(&sk, alpha, &opts);
@@ -146,6 +152,17 @@ pub fn run(a: Args) -> Result<()> {
         .context("building the meshes")?;
     let mesh_time = t.elapsed();
     debug_assert_eq!(tree.bark.vertex_count() as u64, counts.bark_vertices);
+
+    // The preview is rendered before any file is written, so a failure
+    // (no adapter, say) leaves nothing behind.
+    let mut preview = None;
+    if let (Some(path), Some((w, h))) = (&a.png, preview_size) {
+        let t = Instant::now();
+        let gpu = sylva_render::Gpu::new().context("rendering the preview")?;
+        let img =
+            sylva_render::preview(&gpu, &tree, sk.len(), w, h).context("rendering the preview")?;
+        preview = Some((path, img, t.elapsed()));
+    }
 
     let t = Instant::now();
     let mut written = vec![a.output.clone()];
@@ -163,24 +180,24 @@ pub fn run(a: Args) -> Result<()> {
                 .to_string_lossy()
                 .into_owned();
             write_atomic(&mtl, |w| Ok(sylva::export::write_mtl(w)?))?;
-            write_atomic(&a.output, |w| {
+            if let Err(e) = write_atomic(&a.output, |w| {
                 Ok(sylva::export::write_obj(&tree, &mtl_name, w)?)
-            })?;
+            }) {
+                // No .mtl left without its .obj.
+                let _ = std::fs::remove_file(&mtl);
+                return Err(e);
+            }
             written.push(mtl);
         }
     }
     let write_time = t.elapsed();
     let mut preview_time = None;
-    if let (Some(path), Some((w, h))) = (&a.png, preview_size) {
-        let t = Instant::now();
-        let gpu = sylva_render::Gpu::new().context("rendering the preview")?;
-        let img =
-            sylva_render::preview(&gpu, &tree, sk.len(), w, h).context("rendering the preview")?;
+    if let Some((path, img, d)) = preview {
         write_atomic(path, |out| {
             Ok(sylva_render::animation::write_png(out, &img)?)
         })?;
         written.push(path.clone());
-        preview_time = Some(t.elapsed());
+        preview_time = Some(d);
     }
 
     println!(
