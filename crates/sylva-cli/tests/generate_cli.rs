@@ -5,21 +5,9 @@
 //! `npm ci --prefix tests/js`).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn sylva(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sylva"))
-        .args(args)
-        .output()
-        .expect("run sylva")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+mod common;
+use common::{sylva, text};
+use std::process::Command;
 
 fn field(out: &str, key: &str) -> String {
     out.lines()

@@ -2,21 +2,17 @@
 //! and errors (clear message, non-zero exit, no file left behind).
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn sylva(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sylva"))
-        .args(args)
-        .output()
-        .expect("run sylva")
-}
+mod common;
+use common::{sylva, text};
 
 fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
+    text(o).0
 }
 
 fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    text(o).1
 }
 
 #[test]

@@ -4,21 +4,9 @@
 //! tests/js`), and errors (clear message, non-zero exit, no file left).
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn sylva(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sylva"))
-        .args(args)
-        .output()
-        .expect("run sylva")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+mod common;
+use common::{sylva, text};
+use std::process::Command;
 
 #[test]
 fn simulate_prints_and_writes_per_second_figures() {
