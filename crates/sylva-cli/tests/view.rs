@@ -1,4 +1,4 @@
-//! `sylva view` in a real X11 window. Each test uses `DISPLAY` when it is
+//! `sylva view` in a real X11 window (and one scripted run on Wayland). Each test uses `DISPLAY` when it is
 //! set, otherwise starts its own Xvfb on a free display number (and fails,
 //! saying what to install, when Xvfb is missing). Keys are typed with
 //! xdotool; screenshots come from the viewer itself (`--screenshot`) or from
@@ -335,6 +335,81 @@ fn scripted_run_screenshots_the_panel_and_a_tree() {
     assert_world_with_tree(&img, 460, 0.05);
     // Nothing but the screenshot in the folder: written atomically.
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+/// The same scripted run as a native Wayland client, on a headless weston
+/// (`apt-get install -y weston`): the path where presenting a frame hands
+/// over shared memory instead of writing it through the X socket.
+#[test]
+fn scripted_run_on_wayland() {
+    let runtime = tempfile::tempdir().unwrap();
+    let socket = "sylva-test-wayland";
+    let weston = Command::new("weston")
+        .args([
+            "--backend=headless-backend.so",
+            "--width=1280",
+            "--height=800",
+            "--idle-time=0",
+            &format!("--socket={socket}"),
+        ])
+        .env("XDG_RUNTIME_DIR", runtime.path())
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| {
+            panic!("cannot start weston ({e}); install it: apt-get install -y weston")
+        });
+    struct Stop(Child);
+    impl Drop for Stop {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut weston = Stop(weston);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !runtime.path().join(socket).exists() {
+        assert!(
+            weston.0.try_wait().unwrap().is_none(),
+            "weston exited before listening"
+        );
+        assert!(
+            Instant::now() < deadline,
+            "weston did not listen within 20 s"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("shot.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_sylva"))
+        .args([
+            "view",
+            "--scene",
+            "d2",
+            "--size",
+            "1024x640",
+            "--no-settings",
+        ])
+        .args(["--stats", "--quit-after-frames", "30", "--screenshot"])
+        .arg(&shot)
+        .env("XDG_RUNTIME_DIR", runtime.path())
+        .env("WAYLAND_DISPLAY", socket)
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "sylva view on Wayland failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("UI thread CPU"), "{stdout}");
+    let img = image::open(&shot).unwrap().to_rgba8();
+    assert_eq!(img.dimensions(), (1024, 640));
+    assert_side_panel(&img);
+    assert_world_with_tree(&img, 460, 0.05);
 }
 
 #[test]
