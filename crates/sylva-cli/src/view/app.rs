@@ -6,7 +6,7 @@ use super::camera::Orbit;
 use super::motion::{Update, WindThread};
 use super::params::{Params, Source, ViewModel, Wind};
 use super::settings::{self, Settings};
-use super::stats::FrameStats;
+use super::stats::{FrameStats, Readout, Summary};
 use super::viewport::Viewport;
 use super::worker::{Built, Job, Message, Worker};
 use super::Options;
@@ -76,7 +76,12 @@ pub struct ViewerApp {
     /// A short message for the user, and when it was set.
     pub(super) status: Option<(String, Instant)>,
     pub(super) focus_editor: bool,
+    /// The side panel's page.
+    pub(super) tab: super::panel::Tab,
     pub(super) stats: FrameStats,
+    /// What the numbers show: recent frame timing and the wind's simulated
+    /// time and steps, refreshed a few times a second.
+    readout: Readout<(Summary, Option<(f64, u64)>)>,
     frames_with_tree: u64,
     pub(super) opts: Options,
     shot: ShotSlot,
@@ -178,7 +183,9 @@ impl ViewerApp {
             browser: None,
             status: None,
             focus_editor: false,
+            tab: super::panel::Tab::default(),
             stats: FrameStats::new(120),
+            readout: Readout::new(Duration::from_millis(500)),
             frames_with_tree: 0,
             opts,
             shot: Arc::new(Mutex::new(None)),
@@ -611,6 +618,8 @@ impl ViewerApp {
         });
         if focus_editor {
             self.focus_editor = true;
+            self.tab = super::panel::Tab::Grammar;
+            self.show_panel = true;
         }
         if let Some(p) = dropped.first() {
             let p = p.to_string_lossy().to_string();
@@ -715,17 +724,16 @@ impl ViewerApp {
         if self.viewport.ensure_size(&self.rs, w, h) {
             self.redraw = true;
         }
+        let painter = ui.painter_at(rect);
         if self.redraw {
             if let Some(b) = &self.built {
-                let c0 = super::stats::thread_cpu_seconds();
                 let mut spec = b.spec.clone();
                 fit_sun(&mut spec, b.bounds);
-                self.viewport.draw(&self.rs, &spec, self.orbit.camera());
-                self.stats.add_draw(super::stats::thread_cpu_seconds() - c0);
+                self.viewport
+                    .draw(&painter, rect, spec, self.orbit.camera());
             }
             self.redraw = false;
         }
-        let painter = ui.painter_at(rect);
         match (self.viewport.texture_id(), &self.built) {
             (Some(id), Some(_)) => {
                 painter.image(
@@ -742,10 +750,19 @@ impl ViewerApp {
         self.overlays(ui, rect);
     }
 
+    /// The numbers to show now (see [`Readout`]): recent frame timing, and
+    /// the wind's simulated time and steps where the view moves.
+    pub(super) fn readout(&mut self) -> (Summary, Option<(f64, u64)>) {
+        let (stats, motion) = (&self.stats, &self.motion);
+        self.readout.get(Instant::now(), || {
+            (stats.recent(), motion.as_ref().map(|m| m.time_and_steps()))
+        })
+    }
+
     fn overlays(&mut self, ui: &mut egui::Ui, rect: egui::Rect) {
         let painter = ui.painter_at(rect);
         let font = egui::FontId::monospace(12.0);
-        let s = self.stats.recent();
+        let (s, _) = self.readout();
         let mut y = rect.top() + 6.0;
         let wrap = (rect.width() - 16.0).max(50.0);
         let mut line = |text: String, color: egui::Color32| {
@@ -1013,7 +1030,8 @@ fn save_png(
 
 impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        self.stats.begin();
+        // The previous frame's 3D view was recorded during eframe's paint.
+        self.stats.begin(self.viewport.take_draw_cpu());
         let ctx = ui.ctx().clone();
         self.finish_shots(&ctx);
         self.keyboard(&ctx);

@@ -64,6 +64,56 @@ fn row(
     ui.end_row();
 }
 
+/// The side panel's pages, below the scene picker. One page is laid out per
+/// frame: egui lays out every widget shown on every frame, so a panel with
+/// all ~90 widgets open costs the UI thread over a millisecond per frame on
+/// a slow CPU, several times what one page costs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Tab {
+    /// Iterations, angles, simplification, model, divisions, leaves.
+    #[default]
+    Tree,
+    /// Play, pause, step, rest and the wind's parameters.
+    Wind,
+    /// Preset, grammar file and the grammar editor.
+    Grammar,
+    /// Counts, stage times, frame timing, adapter, 3D resolution.
+    Numbers,
+    /// Mesh and PNG export.
+    Export,
+}
+
+impl Tab {
+    /// Every page, in the order shown.
+    pub const ALL: [Tab; 5] = [
+        Tab::Tree,
+        Tab::Wind,
+        Tab::Grammar,
+        Tab::Numbers,
+        Tab::Export,
+    ];
+
+    fn label(self) -> &'static str {
+        match self {
+            Tab::Tree => "Tree",
+            Tab::Wind => "Wind",
+            Tab::Grammar => "Grammar",
+            Tab::Numbers => "Numbers",
+            Tab::Export => "Export",
+        }
+    }
+
+    fn hint(self) -> &'static str {
+        match self {
+            Tab::Tree => "iterations, angles, simplification, model, divisions, leaves",
+            Tab::Wind => "play, pause, step, rest; wind, gravity, stiffness, damping, time scale",
+            Tab::Grammar => "preset, grammar file, the grammar editor (Ctrl+E)",
+            Tab::Numbers => "nodes, vertices, triangles, stage times, frame time, fps, adapter",
+            Tab::Export => ".glb (static or animated), .obj, PNG",
+        }
+    }
+}
+
 impl ViewerApp {
     /// Draws the side panel.
     pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) {
@@ -81,11 +131,25 @@ impl ViewerApp {
                 );
                 ui.separator();
                 self.scene_section(ui);
-                self.grammar_section(ui);
-                self.tree_section(ui);
-                self.wind_section(ui);
-                self.numbers_section(ui);
-                self.export_section(ui);
+                ui.horizontal(|ui| {
+                    for tab in Tab::ALL {
+                        if ui
+                            .selectable_label(self.tab == tab, egui::RichText::new(tab.label()).strong())
+                            .on_hover_text(tab.hint())
+                            .clicked()
+                        {
+                            self.tab = tab;
+                        }
+                    }
+                });
+                ui.separator();
+                match self.tab {
+                    Tab::Tree => self.tree_section(ui),
+                    Tab::Wind => self.wind_section(ui),
+                    Tab::Grammar => self.grammar_section(ui),
+                    Tab::Numbers => self.numbers_section(ui),
+                    Tab::Export => self.export_section(ui),
+                }
             });
         self.browser_window(ui.ctx());
     }
@@ -128,144 +192,140 @@ impl ViewerApp {
     }
 
     fn grammar_section(&mut self, ui: &mut egui::Ui) {
-        egui::CollapsingHeader::new(egui::RichText::new("Grammar").strong())
-            .default_open(true)
-            .show(ui, |ui| {
-                let preset_now = match &self.params.source {
-                    super::params::Source::Preset(n) => n.clone(),
-                    super::params::Source::File(_) => "(file)".into(),
-                };
-                let mut chosen = None;
-                egui::ComboBox::from_label("preset")
-                    .selected_text(preset_now.clone())
-                    .show_ui(ui, |ui| {
-                        for name in sylva::preset::names() {
-                            let desc = sylva::preset::description(name).unwrap_or_default();
-                            if ui
-                                .selectable_label(preset_now == name, name)
-                                .on_hover_text(desc)
-                                .clicked()
-                            {
-                                chosen = Some(name);
-                            }
-                        }
-                    });
-                if let Some(n) = chosen {
-                    self.pick_preset(n);
-                }
-                ui.horizontal(|ui| {
-                    let field = ui.add(
-                        egui::TextEdit::singleline(&mut self.path_field)
-                            .hint_text("grammar file (.lsys, .json, FILE.json:NAME)")
-                            .desired_width(ui.available_width() - 130.0),
-                    );
-                    let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-                    if ui.button("Open").clicked() || enter {
-                        let p = self.path_field.trim().to_string();
-                        if !p.is_empty() {
-                            self.open_file(&p);
-                        }
-                    }
-                    if ui.button("Browse").clicked() {
-                        let dir = Path::new(self.path_field.trim())
-                            .parent()
-                            .filter(|d| d.is_dir())
-                            .map(Path::to_path_buf)
-                            .or_else(|| std::env::current_dir().ok())
-                            .unwrap_or_else(|| PathBuf::from("."));
-                        self.browser = Some(Browser::open(dir));
-                    }
-                });
-                if self.json_presets.len() > 1 {
-                    let now = self
-                        .params
-                        .source
-                        .json_parts()
-                        .and_then(|(_, n)| n.map(str::to_string))
-                        .unwrap_or_default();
-                    let mut pick = None;
-                    egui::ComboBox::from_label("preset in file")
-                        .selected_text(now.clone())
-                        .show_ui(ui, |ui| {
-                            for n in &self.json_presets {
-                                if ui.selectable_label(*n == now, n).clicked() {
-                                    pick = Some(n.clone());
-                                }
-                            }
-                        });
-                    if let Some(n) = pick {
-                        self.pick_json_preset(&n);
-                    }
-                }
-                ui.horizontal(|ui| {
-                    ui.label(
-                        egui::RichText::new(format!("editing: {}", self.params.source.label()))
-                            .small()
-                            .weak(),
-                    );
+        let preset_now = match &self.params.source {
+            super::params::Source::Preset(n) => n.clone(),
+            super::params::Source::File(_) => "(file)".into(),
+        };
+        let mut chosen = None;
+        egui::ComboBox::from_label("preset")
+            .selected_text(preset_now.clone())
+            .show_ui(ui, |ui| {
+                for name in sylva::preset::names() {
+                    let desc = sylva::preset::description(name).unwrap_or_default();
                     if ui
-                        .small_button("Save as path")
-                        .on_hover_text("write the editor's text to the file field's path")
+                        .selectable_label(preset_now == name, name)
+                        .on_hover_text(desc)
                         .clicked()
                     {
-                        self.save_grammar();
-                    }
-                });
-                let error_line = self.parse_error.as_ref().map(|e| e.line).filter(|&l| l > 0);
-                let mut layouter = |ui: &egui::Ui, buf: &dyn egui::TextBuffer, wrap: f32| {
-                    let job = highlight(ui, buf.as_str(), error_line, wrap);
-                    ui.fonts_mut(|f| f.layout_job(job))
-                };
-                let mut editor = egui::TextEdit::multiline(&mut self.params.text)
-                    .code_editor()
-                    .desired_rows(12)
-                    .desired_width(ui.available_width() - 8.0)
-                    .id_salt("grammar-editor");
-                if error_line.is_some() {
-                    editor = editor.layouter(&mut layouter);
-                }
-                let out = egui::ScrollArea::vertical()
-                    .id_salt("grammar-editor-scroll")
-                    .max_height(320.0)
-                    .show(ui, |ui| editor.show(ui))
-                    .inner;
-                if self.focus_editor {
-                    self.focus_editor = false;
-                    out.response.request_focus();
-                    self.log("editor focused (Ctrl+E)");
-                }
-                match &self.parse_error {
-                    Some(e) => {
-                        ui.colored_label(
-                            egui::Color32::from_rgb(255, 110, 100),
-                            format!("line {}, column {}: {}", e.line, e.column, e.kind),
-                        );
-                        ui.label(
-                            egui::RichText::new("the last good tree stays on screen")
-                                .small()
-                                .weak(),
-                        );
-                    }
-                    None => {
-                        if let Some(g) = &self.parsed {
-                            ui.label(
-                                egui::RichText::new(format!(
-                                    "ok: axiom of {} symbols, {} rules{}",
-                                    g.axiom.len(),
-                                    g.rules.len(),
-                                    if g.is_stochastic() {
-                                        ", stochastic"
-                                    } else {
-                                        ""
-                                    }
-                                ))
-                                .small()
-                                .weak(),
-                            );
-                        }
+                        chosen = Some(name);
                     }
                 }
             });
+        if let Some(n) = chosen {
+            self.pick_preset(n);
+        }
+        ui.horizontal(|ui| {
+            let field = ui.add(
+                egui::TextEdit::singleline(&mut self.path_field)
+                    .hint_text("grammar file (.lsys, .json, FILE.json:NAME)")
+                    .desired_width(ui.available_width() - 130.0),
+            );
+            let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if ui.button("Open").clicked() || enter {
+                let p = self.path_field.trim().to_string();
+                if !p.is_empty() {
+                    self.open_file(&p);
+                }
+            }
+            if ui.button("Browse").clicked() {
+                let dir = Path::new(self.path_field.trim())
+                    .parent()
+                    .filter(|d| d.is_dir())
+                    .map(Path::to_path_buf)
+                    .or_else(|| std::env::current_dir().ok())
+                    .unwrap_or_else(|| PathBuf::from("."));
+                self.browser = Some(Browser::open(dir));
+            }
+        });
+        if self.json_presets.len() > 1 {
+            let now = self
+                .params
+                .source
+                .json_parts()
+                .and_then(|(_, n)| n.map(str::to_string))
+                .unwrap_or_default();
+            let mut pick = None;
+            egui::ComboBox::from_label("preset in file")
+                .selected_text(now.clone())
+                .show_ui(ui, |ui| {
+                    for n in &self.json_presets {
+                        if ui.selectable_label(*n == now, n).clicked() {
+                            pick = Some(n.clone());
+                        }
+                    }
+                });
+            if let Some(n) = pick {
+                self.pick_json_preset(&n);
+            }
+        }
+        ui.horizontal(|ui| {
+            ui.label(
+                egui::RichText::new(format!("editing: {}", self.params.source.label()))
+                    .small()
+                    .weak(),
+            );
+            if ui
+                .small_button("Save as path")
+                .on_hover_text("write the editor's text to the file field's path")
+                .clicked()
+            {
+                self.save_grammar();
+            }
+        });
+        let error_line = self.parse_error.as_ref().map(|e| e.line).filter(|&l| l > 0);
+        let mut layouter = |ui: &egui::Ui, buf: &dyn egui::TextBuffer, wrap: f32| {
+            let job = highlight(ui, buf.as_str(), error_line, wrap);
+            ui.fonts_mut(|f| f.layout_job(job))
+        };
+        let mut editor = egui::TextEdit::multiline(&mut self.params.text)
+            .code_editor()
+            .desired_rows(12)
+            .desired_width(ui.available_width() - 8.0)
+            .id_salt("grammar-editor");
+        if error_line.is_some() {
+            editor = editor.layouter(&mut layouter);
+        }
+        let out = egui::ScrollArea::vertical()
+            .id_salt("grammar-editor-scroll")
+            .max_height(320.0)
+            .show(ui, |ui| editor.show(ui))
+            .inner;
+        if self.focus_editor {
+            self.focus_editor = false;
+            out.response.request_focus();
+            self.log("editor focused (Ctrl+E)");
+        }
+        match &self.parse_error {
+            Some(e) => {
+                ui.colored_label(
+                    egui::Color32::from_rgb(255, 110, 100),
+                    format!("line {}, column {}: {}", e.line, e.column, e.kind),
+                );
+                ui.label(
+                    egui::RichText::new("the last good tree stays on screen")
+                        .small()
+                        .weak(),
+                );
+            }
+            None => {
+                if let Some(g) = &self.parsed {
+                    ui.label(
+                        egui::RichText::new(format!(
+                            "ok: axiom of {} symbols, {} rules{}",
+                            g.axiom.len(),
+                            g.rules.len(),
+                            if g.is_stochastic() {
+                                ", stochastic"
+                            } else {
+                                ""
+                            }
+                        ))
+                        .small()
+                        .weak(),
+                    );
+                }
+            }
+        }
     }
 
     fn save_grammar(&mut self) {
@@ -285,178 +345,157 @@ impl ViewerApp {
     }
 
     fn tree_section(&mut self, ui: &mut egui::Ui) {
-        egui::CollapsingHeader::new(egui::RichText::new("Tree").strong())
-            .default_open(true)
+        let stochastic_grammar = self.parsed.as_ref().is_some_and(|g| g.is_stochastic());
+        let p = &mut self.params;
+        egui::Grid::new("tree-grid")
+            .num_columns(2)
+            .striped(true)
             .show(ui, |ui| {
-                let stochastic_grammar = self.parsed.as_ref().is_some_and(|g| g.is_stochastic());
-                let p = &mut self.params;
-                egui::Grid::new("tree-grid")
-                    .num_columns(2)
-                    .striped(true)
-                    .show(ui, |ui| {
-                        row(ui, "iterations", "rewriting iterations", |ui| {
-                            ui.add(egui::Slider::new(
-                                &mut p.iterations,
-                                0..=MAX_ITERATIONS_SLIDER,
-                            ))
-                        });
-                        row(ui, "theta", "turtle rotation angle, radians", |ui| {
-                            ui.add(
-                                egui::Slider::new(&mut p.theta, 0.0..=std::f64::consts::PI)
-                                    .suffix(" rad"),
-                            )
-                        });
-                        row(ui, "alpha", "segment length and root radius", |ui| {
-                            ui.add(egui::Slider::new(&mut p.alpha, 0.01..=2.0).logarithmic(true))
-                        });
-                        row(ui, "decay", "radius factor per segment", |ui| {
-                            ui.add(egui::Slider::new(&mut p.decay, 0.5..=1.0))
-                        });
-                        row(
-                            ui,
-                            "seed",
-                            "seed of the stochastic rules and of the leaves",
-                            |ui| ui.add(egui::DragValue::new(&mut p.seed).speed(1.0)),
-                        );
-                        row(
-                            ui,
-                            "stochastic",
-                            "use the grammar's stochastic rules",
-                            |ui| {
-                                ui.add_enabled(
-                                    stochastic_grammar,
-                                    egui::Checkbox::new(&mut p.stochastic, ""),
-                                )
-                            },
-                        );
-                        row(ui, "simplify", "merge straight runs of branches", |ui| {
-                            ui.checkbox(&mut p.simplify, "")
-                        });
-                        row(
-                            ui,
-                            "threshold",
-                            "simplification angle threshold, radians",
-                            |ui| {
-                                ui.add(
-                                    egui::Slider::new(&mut p.threshold, 1e-6..=0.5)
-                                        .logarithmic(true)
-                                        .suffix(" rad"),
-                                )
-                            },
-                        );
-                        row(ui, "model", "how the tree is shown", |ui| {
-                            egui::ComboBox::from_id_salt("model")
-                                .selected_text(p.model.label())
-                                .show_ui(ui, |ui| {
-                                    for m in ViewModel::ALL {
-                                        ui.selectable_value(&mut p.model, m, m.label());
-                                    }
-                                })
-                                .response
-                        });
-                        row(ui, "length div.", "Hermite samples per branch", |ui| {
-                            ui.add(egui::Slider::new(&mut p.length_divisions, 1..=16))
-                        });
-                        row(
-                            ui,
-                            "radial div.",
-                            "points per ring / cylinder sides",
-                            |ui| ui.add(egui::Slider::new(&mut p.radial_divisions, 3..=32)),
-                        );
-                        row(
-                            ui,
-                            "leaves cutoff",
-                            "leaves on branches with a0 < alpha * cutoff",
-                            |ui| ui.add(egui::Slider::new(&mut p.leaves_cutoff, 0.0..=1.0)),
-                        );
-                        row(ui, "leaves density", "leaves per leafy branch", |ui| {
-                            ui.add(egui::Slider::new(&mut p.leaves_density, 0..=50))
-                        });
-                    });
+                row(ui, "iterations", "rewriting iterations", |ui| {
+                    ui.add(egui::Slider::new(
+                        &mut p.iterations,
+                        0..=MAX_ITERATIONS_SLIDER,
+                    ))
+                });
+                row(ui, "theta", "turtle rotation angle, radians", |ui| {
+                    ui.add(
+                        egui::Slider::new(&mut p.theta, 0.0..=std::f64::consts::PI).suffix(" rad"),
+                    )
+                });
+                row(ui, "alpha", "segment length and root radius", |ui| {
+                    ui.add(egui::Slider::new(&mut p.alpha, 0.01..=2.0).logarithmic(true))
+                });
+                row(ui, "decay", "radius factor per segment", |ui| {
+                    ui.add(egui::Slider::new(&mut p.decay, 0.5..=1.0))
+                });
+                row(
+                    ui,
+                    "seed",
+                    "seed of the stochastic rules and of the leaves",
+                    |ui| ui.add(egui::DragValue::new(&mut p.seed).speed(1.0)),
+                );
+                row(
+                    ui,
+                    "stochastic",
+                    "use the grammar's stochastic rules",
+                    |ui| {
+                        ui.add_enabled(
+                            stochastic_grammar,
+                            egui::Checkbox::new(&mut p.stochastic, ""),
+                        )
+                    },
+                );
+                row(ui, "simplify", "merge straight runs of branches", |ui| {
+                    ui.checkbox(&mut p.simplify, "")
+                });
+                row(
+                    ui,
+                    "threshold",
+                    "simplification angle threshold, radians",
+                    |ui| {
+                        ui.add(
+                            egui::Slider::new(&mut p.threshold, 1e-6..=0.5)
+                                .logarithmic(true)
+                                .suffix(" rad"),
+                        )
+                    },
+                );
+                row(ui, "model", "how the tree is shown", |ui| {
+                    egui::ComboBox::from_id_salt("model")
+                        .selected_text(p.model.label())
+                        .show_ui(ui, |ui| {
+                            for m in ViewModel::ALL {
+                                ui.selectable_value(&mut p.model, m, m.label());
+                            }
+                        })
+                        .response
+                });
+                row(ui, "length div.", "Hermite samples per branch", |ui| {
+                    ui.add(egui::Slider::new(&mut p.length_divisions, 1..=16))
+                });
+                row(
+                    ui,
+                    "radial div.",
+                    "points per ring / cylinder sides",
+                    |ui| ui.add(egui::Slider::new(&mut p.radial_divisions, 3..=32)),
+                );
+                row(
+                    ui,
+                    "leaves cutoff",
+                    "leaves on branches with a0 < alpha * cutoff",
+                    |ui| ui.add(egui::Slider::new(&mut p.leaves_cutoff, 0.0..=1.0)),
+                );
+                row(ui, "leaves density", "leaves per leafy branch", |ui| {
+                    ui.add(egui::Slider::new(&mut p.leaves_density, 0..=50))
+                });
             });
     }
 
     fn wind_section(&mut self, ui: &mut egui::Ui) {
-        egui::CollapsingHeader::new(egui::RichText::new("Wind").strong())
-            .default_open(true)
+        let can = self.motion.is_some();
+        ui.horizontal(|ui| {
+            let label = if self.params.wind.playing {
+                "Pause (P)"
+            } else {
+                "Play (P)"
+            };
+            if ui.add_enabled(can, egui::Button::new(label)).clicked() {
+                self.toggle_play();
+            }
+            if ui.add_enabled(can, egui::Button::new("Step (S)")).clicked() {
+                self.step_wind();
+            }
+            if ui.add_enabled(can, egui::Button::new("Rest (R)")).clicked() {
+                self.reset_wind();
+            }
+        });
+        let shown = self.readout().1;
+        match &self.motion {
+            Some(_) => ui.label({
+                let (t, n) = shown.unwrap_or((0.0, 0));
+                egui::RichText::new(format!("t = {t:.2} s, {n} steps"))
+                    .small()
+                    .weak()
+            }),
+            None => ui.label(
+                egui::RichText::new("this view does not move (skeleton, rough or hermite do)")
+                    .small()
+                    .weak(),
+            ),
+        };
+        let w = &mut self.params.wind;
+        egui::Grid::new("wind-grid")
+            .num_columns(2)
+            .striped(true)
             .show(ui, |ui| {
-                let can = self.motion.is_some();
-                ui.horizontal(|ui| {
-                    let label = if self.params.wind.playing {
-                        "Pause (P)"
-                    } else {
-                        "Play (P)"
-                    };
-                    if ui.add_enabled(can, egui::Button::new(label)).clicked() {
-                        self.toggle_play();
-                    }
-                    if ui.add_enabled(can, egui::Button::new("Step (S)")).clicked() {
-                        self.step_wind();
-                    }
-                    if ui.add_enabled(can, egui::Button::new("Rest (R)")).clicked() {
-                        self.reset_wind();
-                    }
+                row(
+                    ui,
+                    "strength",
+                    "factor on the wind (1: the assignment's)",
+                    |ui| ui.add(egui::Slider::new(&mut w.strength, 0.0..=5.0)),
+                );
+                row(ui, "direction", "turn of the wind about +Y", |ui| {
+                    ui.add(egui::Slider::new(&mut w.direction_degrees, -180.0..=180.0).suffix("°"))
                 });
-                match &self.motion {
-                    Some(m) => ui.label(
-                        egui::RichText::new({
-                            let (t, n) = m.time_and_steps();
-                            format!("t = {t:.2} s, {n} steps")
-                        })
-                        .small()
-                        .weak(),
-                    ),
-                    None => ui.label(
-                        egui::RichText::new(
-                            "this view does not move (skeleton, rough or hermite do)",
-                        )
-                        .small()
-                        .weak(),
-                    ),
-                };
-                let w = &mut self.params.wind;
-                egui::Grid::new("wind-grid")
-                    .num_columns(2)
-                    .striped(true)
-                    .show(ui, |ui| {
-                        row(
-                            ui,
-                            "strength",
-                            "factor on the wind (1: the assignment's)",
-                            |ui| ui.add(egui::Slider::new(&mut w.strength, 0.0..=5.0)),
-                        );
-                        row(ui, "direction", "turn of the wind about +Y", |ui| {
-                            ui.add(
-                                egui::Slider::new(&mut w.direction_degrees, -180.0..=180.0)
-                                    .suffix("°"),
-                            )
-                        });
-                        row(ui, "gravity", "factor on gravity", |ui| {
-                            ui.add(egui::Slider::new(&mut w.gravity, 0.0..=5.0))
-                        });
-                        row(ui, "stiffness", "restitution towards rest", |ui| {
-                            ui.add(
-                                egui::Slider::new(&mut w.stiffness, 0.0..=10_000.0)
-                                    .logarithmic(true),
-                            )
-                        });
-                        row(ui, "damping", "velocity kept per step", |ui| {
-                            ui.add(egui::Slider::new(&mut w.damping, 0.0..=1.0))
-                        });
-                        row(ui, "time scale", "simulated seconds per second", |ui| {
-                            ui.add(egui::Slider::new(&mut w.time_scale, 0.0..=4.0))
-                        });
-                    });
+                row(ui, "gravity", "factor on gravity", |ui| {
+                    ui.add(egui::Slider::new(&mut w.gravity, 0.0..=5.0))
+                });
+                row(ui, "stiffness", "restitution towards rest", |ui| {
+                    ui.add(egui::Slider::new(&mut w.stiffness, 0.0..=10_000.0).logarithmic(true))
+                });
+                row(ui, "damping", "velocity kept per step", |ui| {
+                    ui.add(egui::Slider::new(&mut w.damping, 0.0..=1.0))
+                });
+                row(ui, "time scale", "simulated seconds per second", |ui| {
+                    ui.add(egui::Slider::new(&mut w.time_scale, 0.0..=4.0))
+                });
             });
     }
 
     fn numbers_section(&mut self, ui: &mut egui::Ui) {
-        egui::CollapsingHeader::new(egui::RichText::new("Numbers").strong())
-            .default_open(true)
-            .show(ui, |ui| {
-                let s = self.stats.recent();
-                let ms = |d: std::time::Duration| format!("{:.1} ms", d.as_secs_f64() * 1e3);
-                egui::Grid::new("numbers")
+        let (s, _) = self.readout();
+        let ms = |d: std::time::Duration| format!("{:.1} ms", d.as_secs_f64() * 1e3);
+        egui::Grid::new("numbers")
                     .num_columns(2)
                     .striped(true)
                     .show(ui, |ui| {
@@ -500,44 +539,39 @@ impl ViewerApp {
                         );
                         ui.end_row();
                     });
-            });
     }
 
     fn export_section(&mut self, ui: &mut egui::Ui) {
-        egui::CollapsingHeader::new(egui::RichText::new("Export").strong())
-            .default_open(true)
-            .show(ui, |ui| {
-                ui.add(
-                    egui::TextEdit::singleline(&mut self.export_path)
-                        .hint_text("output path")
-                        .desired_width(ui.available_width()),
-                );
-                ui.horizontal_wrapped(|ui| {
-                    for (label, ext, animated) in super::export::MESH_FORMATS {
-                        if ui.button(*label).clicked() {
-                            let mut p = with_extension(&self.export_path, ext);
-                            if *animated {
-                                p = super::export::animated_name(&p);
-                            }
-                            self.export_path = p.to_string_lossy().to_string();
-                            self.export_mesh(&p, *animated);
-                        }
+        ui.add(
+            egui::TextEdit::singleline(&mut self.export_path)
+                .hint_text("output path")
+                .desired_width(ui.available_width()),
+        );
+        ui.horizontal_wrapped(|ui| {
+            for (label, ext, animated) in super::export::MESH_FORMATS {
+                if ui.button(*label).clicked() {
+                    let mut p = with_extension(&self.export_path, ext);
+                    if *animated {
+                        p = super::export::animated_name(&p);
                     }
-                    if ui.button("PNG window").clicked() {
-                        let p = with_extension(&self.export_path, "png");
-                        self.export_path = p.to_string_lossy().to_string();
-                        let ctx = ui.ctx().clone();
-                        self.request_shot(&ctx, Shot::Window(p));
-                    }
-                    if ui.button("PNG view").clicked() {
-                        let p = with_extension(&self.export_path, "png");
-                        self.export_path = p.to_string_lossy().to_string();
-                        let ctx = ui.ctx().clone();
-                        let r = self.view_rect;
-                        self.request_shot(&ctx, Shot::View(p, r));
-                    }
-                });
-            });
+                    self.export_path = p.to_string_lossy().to_string();
+                    self.export_mesh(&p, *animated);
+                }
+            }
+            if ui.button("PNG window").clicked() {
+                let p = with_extension(&self.export_path, "png");
+                self.export_path = p.to_string_lossy().to_string();
+                let ctx = ui.ctx().clone();
+                self.request_shot(&ctx, Shot::Window(p));
+            }
+            if ui.button("PNG view").clicked() {
+                let p = with_extension(&self.export_path, "png");
+                self.export_path = p.to_string_lossy().to_string();
+                let ctx = ui.ctx().clone();
+                let r = self.view_rect;
+                self.request_shot(&ctx, Shot::View(p, r));
+            }
+        });
     }
 
     fn browser_window(&mut self, ctx: &egui::Context) {

@@ -3,7 +3,7 @@
 //! software rasteriser's threads and waits for vsync are not counted).
 
 use std::collections::VecDeque;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// The calling thread's CPU time, seconds (0 where the clock is missing).
 pub fn thread_cpu_seconds() -> f64 {
@@ -66,14 +66,17 @@ impl FrameStats {
         }
     }
 
-    /// Call first thing in a frame.
-    pub fn begin(&mut self) {
+    /// Call first thing in a frame, with the CPU seconds the previous frame
+    /// spent on the app's behalf after its code returned (the 3D view is
+    /// recorded during eframe's paint): counted as drawing and as app code.
+    pub fn begin(&mut self, draw_cpu: f64) {
         let now = (Instant::now(), thread_cpu_seconds());
+        self.parts.1 += draw_cpu;
         if let Some((t, c)) = self.last_start {
             let sample = (
                 now.0.duration_since(t).as_secs_f64(),
                 (now.1 - c).max(0.0),
-                self.pending_ui,
+                self.pending_ui + draw_cpu,
             );
             self.push(sample);
         }
@@ -110,11 +113,6 @@ impl FrameStats {
         self.parts.0 += ui_cpu;
         self.parts.2 += steps;
         self.parts.3 += thread_cpu;
-    }
-
-    /// Counts `cpu` seconds of drawing the 3D view.
-    pub fn add_draw(&mut self, cpu: f64) {
-        self.parts.1 += cpu;
     }
 
     /// Per frame since the last reset: wind upload CPU ms (UI thread), draw
@@ -160,6 +158,40 @@ fn summary(n: u64, sum: (f64, f64, f64)) -> Summary {
     }
 }
 
+/// A value shown as text that changes every frame (frame time, simulated
+/// time), refreshed at most once per `period`. Readable numbers flicker less,
+/// and, more to the point, text that changes must be shaped and laid out
+/// again: a handful of such strings cost the UI thread as much per frame as
+/// all the panel's sliders, while held for a period they hit egui's galley
+/// cache.
+pub struct Readout<T> {
+    period: Duration,
+    shown: Option<(Instant, T)>,
+}
+
+impl<T: Clone> Readout<T> {
+    /// A readout refreshed at most once per `period`.
+    pub fn new(period: Duration) -> Readout<T> {
+        Readout {
+            period,
+            shown: None,
+        }
+    }
+
+    /// The value to show at `now`: the one shown, or `fresh()` once
+    /// `period` has passed since it was taken.
+    pub fn get(&mut self, now: Instant, fresh: impl FnOnce() -> T) -> T {
+        match &self.shown {
+            Some((at, v)) if now.saturating_duration_since(*at) < self.period => v.clone(),
+            _ => {
+                let v = fresh();
+                self.shown = Some((now, v.clone()));
+                v
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,7 +217,7 @@ mod tests {
     fn summaries_average_frames() {
         let mut s = FrameStats::new(2);
         for _ in 0..4 {
-            s.begin();
+            s.begin(0.0);
             s.end();
             std::thread::sleep(std::time::Duration::from_millis(5));
         }
@@ -196,5 +228,17 @@ mod tests {
         assert!(t.ui_cpu_ms <= t.thread_cpu_ms + 1e-9);
         s.reset_totals();
         assert_eq!(s.total(), Summary::default());
+    }
+
+    #[test]
+    fn readouts_hold_their_value_for_a_period() {
+        let mut r = Readout::new(Duration::from_millis(250));
+        let t0 = Instant::now();
+        assert_eq!(r.get(t0, || 1), 1);
+        assert_eq!(r.get(t0 + Duration::from_millis(100), || 2), 1);
+        assert_eq!(r.get(t0 + Duration::from_millis(249), || 3), 1);
+        assert_eq!(r.get(t0 + Duration::from_millis(250), || 4), 4);
+        assert_eq!(r.get(t0 + Duration::from_millis(400), || 5), 4);
+        assert_eq!(r.get(t0 + Duration::from_millis(600), || 6), 6);
     }
 }

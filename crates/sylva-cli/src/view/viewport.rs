@@ -4,10 +4,16 @@
 //! through a plain `Rgba8Unorm` view of the same memory, since egui's shader
 //! treats texels as gamma-encoded: the bytes the sRGB pass wrote are shown
 //! as they are, so the colours match `sylva render`'s PNGs exactly.
+//!
+//! A frame of the 3D view is recorded by an egui paint callback into eframe's
+//! own command encoder, ahead of egui's pass that samples the texture: one
+//! submit per frame instead of two (a submit is the dearest call a frame makes
+//! on the UI thread after presenting).
 
 use eframe::egui;
-use eframe::egui_wgpu::RenderState;
+use eframe::egui_wgpu::{self, RenderState};
 use eframe::wgpu;
+use std::sync::{Arc, Mutex, MutexGuard};
 use sylva::scene::{Camera, LineBatch, SceneSpec};
 use sylva::sim::Pose;
 use sylva_render::{Frame, RenderError, Renderer, SceneGpu, Targets, OFFSCREEN_SAMPLES};
@@ -26,13 +32,20 @@ struct Target {
     _unorm_view: wgpu::TextureView,
 }
 
-/// The 3D view's GPU state: renderer, target and the uploaded scene.
-pub struct Viewport {
+/// What drawing a frame needs, shared with the paint callback.
+struct Gpu {
     renderer: Renderer,
     target: Option<Target>,
-    texture_id: Option<egui::TextureId>,
     /// The scene's drawables on the GPU.
-    pub scene: Option<SceneGpu>,
+    scene: Option<SceneGpu>,
+    /// UI-thread CPU seconds spent recording frames since the last `take_draw_cpu`.
+    draw_cpu: f64,
+}
+
+/// The 3D view's GPU state: renderer, target and the uploaded scene.
+pub struct Viewport {
+    gpu: Arc<Mutex<Gpu>>,
+    texture_id: Option<egui::TextureId>,
     /// The joints of the uploaded tree (its first skeleton's nodes).
     pub joints: usize,
 }
@@ -41,12 +54,21 @@ impl Viewport {
     /// A renderer on eframe's device.
     pub fn new(rs: &RenderState) -> Viewport {
         Viewport {
-            renderer: Renderer::new(&rs.device, VIEW_FORMAT, OFFSCREEN_SAMPLES),
-            target: None,
+            gpu: Arc::new(Mutex::new(Gpu {
+                renderer: Renderer::new(&rs.device, VIEW_FORMAT, OFFSCREEN_SAMPLES),
+                target: None,
+                scene: None,
+                draw_cpu: 0.0,
+            })),
             texture_id: None,
-            scene: None,
             joints: 0,
         }
+    }
+
+    /// The shared state. Only the UI thread takes it (here, and in the paint
+    /// callback eframe runs on the same thread), so it is never contended.
+    fn gpu(&self) -> MutexGuard<'_, Gpu> {
+        self.gpu.lock().unwrap_or_else(|e| e.into_inner())
     }
 
     /// The egui texture showing the view, once drawn.
@@ -56,7 +78,7 @@ impl Viewport {
 
     /// Size of the target, pixels.
     pub fn size(&self) -> Option<(u32, u32)> {
-        self.target.as_ref().map(|t| (t.width, t.height))
+        self.gpu().target.as_ref().map(|t| (t.width, t.height))
     }
 
     /// Makes the target `width` x `height` pixels (clamped to the device's
@@ -64,7 +86,8 @@ impl Viewport {
     pub fn ensure_size(&mut self, rs: &RenderState, width: u32, height: u32) -> bool {
         let max = rs.device.limits().max_texture_dimension_2d;
         let (width, height) = (width.clamp(1, max), height.clamp(1, max));
-        if self
+        let mut gpu = self.gpu.lock().unwrap_or_else(|e| e.into_inner());
+        if gpu
             .target
             .as_ref()
             .is_some_and(|t| t.width == width && t.height == height)
@@ -110,7 +133,7 @@ impl Viewport {
                 }
             }
         }
-        self.target = Some(Target {
+        gpu.target = Some(Target {
             width,
             height,
             targets,
@@ -129,8 +152,10 @@ impl Viewport {
         joints: usize,
     ) -> Result<(), RenderError> {
         let joints = joints.max(1);
-        self.scene = Some(SceneGpu::new(
-            &self.renderer,
+        let mut guard = self.gpu.lock().unwrap_or_else(|e| e.into_inner());
+        let gpu = &mut *guard;
+        gpu.scene = Some(SceneGpu::new(
+            &gpu.renderer,
             &rs.device,
             &rs.queue,
             content,
@@ -142,46 +167,90 @@ impl Viewport {
 
     /// Replaces the lines (the skeleton in the wind).
     pub fn set_lines(&mut self, rs: &RenderState, lines: &[LineBatch]) {
-        if let Some(s) = &mut self.scene {
+        if let Some(s) = &mut self.gpu().scene {
             s.set_lines(&rs.device, &rs.queue, lines);
         }
     }
 
     /// Uploads the tree's pose: the only per-frame upload of a mesh in the wind.
     pub fn set_pose(&mut self, rs: &RenderState, pose: &Pose) -> Result<(), RenderError> {
-        match &mut self.scene {
+        match &mut self.gpu().scene {
             Some(s) => s.set_pose(&rs.queue, pose),
             None => Ok(()),
         }
     }
 
-    /// Draws the scene through `camera` into the target and submits it.
-    pub fn draw(&mut self, rs: &RenderState, spec: &SceneSpec, camera: Camera) {
-        let (Some(target), Some(scene)) = (&self.target, &self.scene) else {
-            return;
-        };
-        let trees: Vec<_> = scene.tree.iter().collect();
-        let frame = Frame {
+    /// UI-thread CPU seconds spent recording frames since the last call.
+    pub fn take_draw_cpu(&self) -> f64 {
+        std::mem::take(&mut self.gpu().draw_cpu)
+    }
+
+    /// Draws the scene through `camera` into the target during this egui
+    /// frame's paint: adds to `painter` a callback that records the frame
+    /// into eframe's encoder before egui's pass samples the texture.
+    pub fn draw(&self, painter: &egui::Painter, rect: egui::Rect, spec: SceneSpec, camera: Camera) {
+        let draw = Draw {
+            gpu: self.gpu.clone(),
+            spec,
             camera,
-            world: &spec.world,
-            materials: &spec.materials,
-            trees: &trees,
-            lines: &[&scene.lines],
-            points: &[&scene.points],
         };
-        let mut enc = rs
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("sylva view"),
-            });
-        self.renderer.render(
-            &rs.device,
-            &rs.queue,
-            &mut enc,
-            &target.targets,
-            &target.srgb_view,
-            &frame,
-        );
-        rs.queue.submit([enc.finish()]);
+        painter.add(egui_wgpu::Callback::new_paint_callback(rect, draw));
+    }
+}
+
+/// One frame of the 3D view, recorded in [`egui_wgpu::CallbackTrait::prepare`].
+struct Draw {
+    gpu: Arc<Mutex<Gpu>>,
+    spec: SceneSpec,
+    camera: Camera,
+}
+
+impl egui_wgpu::CallbackTrait for Draw {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        _screen: &egui_wgpu::ScreenDescriptor,
+        encoder: &mut wgpu::CommandEncoder,
+        _resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        let c0 = super::stats::thread_cpu_seconds();
+        let mut gpu = self.gpu.lock().unwrap_or_else(|e| e.into_inner());
+        let Gpu {
+            renderer,
+            target,
+            scene,
+            draw_cpu,
+        } = &mut *gpu;
+        if let (Some(target), Some(scene)) = (target, scene) {
+            let trees: Vec<_> = scene.tree.iter().collect();
+            let frame = Frame {
+                camera: self.camera,
+                world: &self.spec.world,
+                materials: &self.spec.materials,
+                trees: &trees,
+                lines: &[&scene.lines],
+                points: &[&scene.points],
+            };
+            renderer.render(
+                device,
+                queue,
+                encoder,
+                &target.targets,
+                &target.srgb_view,
+                &frame,
+            );
+        }
+        *draw_cpu += super::stats::thread_cpu_seconds() - c0;
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        _pass: &mut wgpu::RenderPass<'static>,
+        _resources: &egui_wgpu::CallbackResources,
+    ) {
+        // Everything was recorded in `prepare`; egui's image shows the result.
     }
 }
