@@ -18,14 +18,23 @@ fn grow(name: &str, iterations: u32, mode: Mode) -> (Skeleton, f32) {
 
 /// Every duplicate vertex is explained by the skeleton, not made by the
 /// mesher: it and its twin belong to two different branches that end at the
-/// same point (coinciding siblings, tips that meet), start at the same point
-/// along the same line (overlapping collinear branches, as in a 2D lattice),
-/// or are roots starting at the same point. Their rings coincide.
+/// same point (coinciding siblings, tips that meet), lie along the same line
+/// (overlapping collinear branches, as in a 2D lattice or with theta = 0,
+/// whose rings meet where both radii are clamped to the same f32 floor), or
+/// are roots starting at the same point. Their rings coincide.
 fn duplicates_explained(sk: &Skeleton, m: &mesh::Mesh) -> Result<(), String> {
     let dups = mesh::check::duplicate_vertex_list(&m.positions, mesh::check::DUPLICATE_DISTANCE);
     let near = |a: glam::Vec3, b: glam::Vec3| (a - b).length() <= 1e-5;
     let parallel =
         |a: glam::Vec3, b: glam::Vec3| a.cross(b).length() <= 1e-4 * a.length() * b.length();
+    // Is `q` on the line through `n`'s branch?
+    let on_line = |n: &sylva::Node, q: glam::Vec3| {
+        let a = n.axis();
+        match a.length() {
+            len if len > 0.0 => (q - n.p0).cross(a).length() / len <= 1e-5,
+            _ => near(n.p0, q),
+        }
+    };
     for &v in &dups {
         let p = m.positions[v as usize];
         let x = sk.node(sylva::NodeId(m.joints[v as usize][1]));
@@ -35,7 +44,7 @@ fn duplicates_explained(sk: &Skeleton, m: &mesh::Mesh) -> Result<(), String> {
                 && (m.positions[w as usize] - p).length() <= mesh::check::DUPLICATE_DISTANCE
                 && !std::ptr::eq(x, y)
                 && (near(x.p1, y.p1)
-                    || (near(x.p0, y.p0) && parallel(x.axis(), y.axis()))
+                    || (parallel(x.axis(), y.axis()) && on_line(x, y.p0))
                     || (x.parent.is_none() && y.parent.is_none() && near(x.p0, y.p0)))
         });
         if !explained {
