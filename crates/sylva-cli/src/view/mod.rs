@@ -5,7 +5,7 @@
 //! side panel ──Params──▶ worker thread: rewrite → turtle → simplify → mesh / drawables
 //!     ▲                                   │ Built (newest job only)
 //!     │                                   ▼
-//! settings (JSON)          viewport: SceneGpu upload ─▶ Renderer → sRGB texture → egui image
+//! settings (JSON)          viewport: SceneGpu upload ─▶ Renderer (paint callback) → sRGB texture → egui image
 //!                                         ▲
 //!                     motion: Sim per frame → Pose (GPU skinning) or lines
 //! ```
