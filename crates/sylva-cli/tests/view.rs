@@ -304,14 +304,13 @@ fn screenshot(d: &Display, dir: &Path, name: &str) -> image::RgbaImage {
     image::open(&path).unwrap().to_rgba8()
 }
 
-#[test]
-fn scripted_run_screenshots_the_panel_and_a_tree() {
-    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let d = Display::get();
+/// Runs `sylva view --scene d2` scripted through `cmd` (the display set),
+/// with `extra` arguments, and checks its screenshot for the panel and a
+/// tree; returns what it printed on stdout.
+fn scripted_d2_shot(mut cmd: Command, extra: &[&str]) -> String {
     let dir = tempfile::tempdir().unwrap();
     let shot = dir.path().join("shot.png");
-    let out = d
-        .command(env!("CARGO_BIN_EXE_sylva"))
+    let out = cmd
         .args([
             "view",
             "--scene",
@@ -320,6 +319,7 @@ fn scripted_run_screenshots_the_panel_and_a_tree() {
             "1024x640",
             "--no-settings",
         ])
+        .args(extra)
         .args(["--quit-after-frames", "30", "--screenshot"])
         .arg(&shot)
         .output()
@@ -335,6 +335,14 @@ fn scripted_run_screenshots_the_panel_and_a_tree() {
     assert_world_with_tree(&img, 460, 0.05);
     // Nothing but the screenshot in the folder: written atomically.
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn scripted_run_screenshots_the_panel_and_a_tree() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    scripted_d2_shot(d.command(env!("CARGO_BIN_EXE_sylva")), &[]);
 }
 
 /// The same scripted run as a native Wayland client, on a headless weston
@@ -381,35 +389,12 @@ fn scripted_run_on_wayland() {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
-    let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("shot.png");
-    let out = Command::new(env!("CARGO_BIN_EXE_sylva"))
-        .args([
-            "view",
-            "--scene",
-            "d2",
-            "--size",
-            "1024x640",
-            "--no-settings",
-        ])
-        .args(["--stats", "--quit-after-frames", "30", "--screenshot"])
-        .arg(&shot)
-        .env("XDG_RUNTIME_DIR", runtime.path())
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sylva"));
+    cmd.env("XDG_RUNTIME_DIR", runtime.path())
         .env("WAYLAND_DISPLAY", socket)
-        .env_remove("DISPLAY")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "sylva view on Wayland failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
+        .env_remove("DISPLAY");
+    let stdout = scripted_d2_shot(cmd, &["--stats"]);
     assert!(stdout.contains("UI thread CPU"), "{stdout}");
-    let img = image::open(&shot).unwrap().to_rgba8();
-    assert_eq!(img.dimensions(), (1024, 640));
-    assert_side_panel(&img);
-    assert_world_with_tree(&img, 460, 0.05);
 }
 
 #[test]

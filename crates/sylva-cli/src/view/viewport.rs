@@ -42,6 +42,13 @@ struct Gpu {
     draw_cpu: f64,
 }
 
+/// Takes the shared state. Only the UI thread takes it (in `Viewport`'s
+/// methods, and in the paint callback eframe runs on the same thread), so it
+/// is never contended.
+fn lock(gpu: &Mutex<Gpu>) -> MutexGuard<'_, Gpu> {
+    gpu.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The 3D view's GPU state: renderer, target and the uploaded scene.
 pub struct Viewport {
     gpu: Arc<Mutex<Gpu>>,
@@ -65,10 +72,8 @@ impl Viewport {
         }
     }
 
-    /// The shared state. Only the UI thread takes it (here, and in the paint
-    /// callback eframe runs on the same thread), so it is never contended.
     fn gpu(&self) -> MutexGuard<'_, Gpu> {
-        self.gpu.lock().unwrap_or_else(|e| e.into_inner())
+        lock(&self.gpu)
     }
 
     /// The egui texture showing the view, once drawn.
@@ -86,7 +91,7 @@ impl Viewport {
     pub fn ensure_size(&mut self, rs: &RenderState, width: u32, height: u32) -> bool {
         let max = rs.device.limits().max_texture_dimension_2d;
         let (width, height) = (width.clamp(1, max), height.clamp(1, max));
-        let mut gpu = self.gpu.lock().unwrap_or_else(|e| e.into_inner());
+        let mut gpu = lock(&self.gpu);
         if gpu
             .target
             .as_ref()
@@ -152,7 +157,7 @@ impl Viewport {
         joints: usize,
     ) -> Result<(), RenderError> {
         let joints = joints.max(1);
-        let mut guard = self.gpu.lock().unwrap_or_else(|e| e.into_inner());
+        let mut guard = lock(&self.gpu);
         let gpu = &mut *guard;
         gpu.scene = Some(SceneGpu::new(
             &gpu.renderer,
@@ -215,7 +220,7 @@ impl egui_wgpu::CallbackTrait for Draw {
         _resources: &mut egui_wgpu::CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
         let c0 = super::stats::thread_cpu_seconds();
-        let mut gpu = self.gpu.lock().unwrap_or_else(|e| e.into_inner());
+        let mut gpu = lock(&self.gpu);
         let Gpu {
             renderer,
             target,
