@@ -151,11 +151,11 @@ fn derive_deterministic(
         }
     }
     let mut lengths = vec![g.axiom.len() as u64];
-    for k in 1..=n {
+    for (k, lens_k) in lens.iter().enumerate().skip(1) {
         let total = g
             .axiom
             .iter()
-            .fold(0u64, |acc, &c| acc.saturating_add(lens[k][c as usize]));
+            .fold(0u64, |acc, &c| acc.saturating_add(lens_k[c as usize]));
         if total > opts.max_symbols {
             let limit = opts.max_symbols;
             return Err(RewriteError::TooManySymbols {
