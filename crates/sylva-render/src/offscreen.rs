@@ -105,14 +105,8 @@ impl Offscreen {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("sylva frame"),
             });
-        self.renderer.render(
-            &gpu.device,
-            &gpu.queue,
-            &mut enc,
-            &self.target.targets,
-            &self.target.view,
-            frame,
-        );
+        self.renderer
+            .render_to(&gpu.device, &gpu.queue, &mut enc, &self.target, frame);
         enc
     }
 

@@ -164,16 +164,21 @@ impl Targets {
 pub struct TextureTarget {
     /// The resolved colour texture (render attachment, sampled, copy source).
     pub texture: wgpu::Texture,
-    /// Its view.
+    /// The view the renderer draws into, in the target's format.
     pub view: wgpu::TextureView,
+    /// The view a window samples to show the frame: the same texels seen as
+    /// the sample format (see [`TextureTarget::with_sample_format`]).
+    pub sample_view: wgpu::TextureView,
     /// The multisampled colour and depth attachments.
     pub targets: Targets,
     format: wgpu::TextureFormat,
+    sample_format: wgpu::TextureFormat,
     sample_count: u32,
 }
 
 impl TextureTarget {
-    /// A `width` x `height` target of `format` at `sample_count` samples.
+    /// A `width` x `height` target of `format` at `sample_count` samples,
+    /// sampled in its own format.
     pub fn new(
         device: &wgpu::Device,
         format: wgpu::TextureFormat,
@@ -181,6 +186,23 @@ impl TextureTarget {
         width: u32,
         height: u32,
     ) -> TextureTarget {
+        TextureTarget::with_sample_format(device, format, format, sample_count, width, height)
+    }
+
+    /// A target drawn in `format` and sampled as `sample_format`, which may
+    /// differ from `format` only in being sRGB or not (wgpu's rule for view
+    /// formats). A UI whose shader takes texels as gamma-encoded, as egui's
+    /// does, draws in `Rgba8UnormSrgb` and samples as `Rgba8Unorm`: the bytes
+    /// the sRGB pass wrote are shown as they are.
+    pub fn with_sample_format(
+        device: &wgpu::Device,
+        format: wgpu::TextureFormat,
+        sample_format: wgpu::TextureFormat,
+        sample_count: u32,
+        width: u32,
+        height: u32,
+    ) -> TextureTarget {
+        let other = [sample_format];
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("sylva target"),
             size: wgpu::Extent3d {
@@ -195,14 +217,20 @@ impl TextureTarget {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
+            view_formats: if sample_format == format { &[] } else { &other },
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let sample_view = texture.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(sample_format),
+            ..Default::default()
+        });
         TextureTarget {
             texture,
             view,
+            sample_view,
             targets: Targets::new(device, format, sample_count, width, height),
             format,
+            sample_format,
             sample_count,
         }
     }
@@ -217,7 +245,14 @@ impl TextureTarget {
         if self.size() == (width, height) {
             return false;
         }
-        *self = TextureTarget::new(device, self.format, self.sample_count, width, height);
+        *self = TextureTarget::with_sample_format(
+            device,
+            self.format,
+            self.sample_format,
+            self.sample_count,
+            width,
+            height,
+        );
         true
     }
 }

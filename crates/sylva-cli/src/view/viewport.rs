@@ -1,7 +1,7 @@
 //! The 3D view inside the window: `sylva-render`'s [`Renderer`] drawing,
-//! with eframe's own wgpu device and queue, into an offscreen 4x MSAA sRGB
-//! texture that egui shows as an image. The texture is registered with egui
-//! through a plain `Rgba8Unorm` view of the same memory, since egui's shader
+//! with eframe's own wgpu device and queue, into a 4x MSAA sRGB
+//! [`TextureTarget`] that egui shows as an image. The texture is registered
+//! with egui through its plain `Rgba8Unorm` sample view, since egui's shader
 //! treats texels as gamma-encoded: the bytes the sRGB pass wrote are shown
 //! as they are, so the colours match `sylva render`'s PNGs exactly.
 //!
@@ -16,26 +16,17 @@ use eframe::wgpu;
 use std::sync::{Arc, Mutex, MutexGuard};
 use sylva::scene::{Camera, LineBatch, SceneSpec};
 use sylva::sim::Pose;
-use sylva_render::{Frame, RenderError, Renderer, SceneGpu, Targets, OFFSCREEN_SAMPLES};
+use sylva_render::{Frame, RenderError, Renderer, SceneGpu, TextureTarget, OFFSCREEN_SAMPLES};
 
 /// The colour format the 3D view renders in.
 pub const VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-
-struct Target {
-    width: u32,
-    height: u32,
-    targets: Targets,
-    // Kept alive while egui samples it.
-    _texture: wgpu::Texture,
-    srgb_view: wgpu::TextureView,
-    /// The view egui samples (registered with its renderer; kept alive here).
-    _unorm_view: wgpu::TextureView,
-}
+/// The format egui samples the 3D view's texture as.
+const SAMPLE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
 /// What drawing a frame needs, shared with the paint callback.
 struct Gpu {
     renderer: Renderer,
-    target: Option<Target>,
+    target: Option<TextureTarget>,
     /// The scene's drawables on the GPU.
     scene: Option<SceneGpu>,
     /// UI-thread CPU seconds spent recording frames since the last `take_draw_cpu`.
@@ -83,7 +74,7 @@ impl Viewport {
 
     /// Size of the target, pixels.
     pub fn size(&self) -> Option<(u32, u32)> {
-        self.gpu().target.as_ref().map(|t| (t.width, t.height))
+        self.gpu().target.as_ref().map(TextureTarget::size)
     }
 
     /// Makes the target `width` x `height` pixels (clamped to the device's
@@ -91,61 +82,36 @@ impl Viewport {
     pub fn ensure_size(&mut self, rs: &RenderState, width: u32, height: u32) -> bool {
         let max = rs.device.limits().max_texture_dimension_2d;
         let (width, height) = (width.clamp(1, max), height.clamp(1, max));
-        let mut gpu = lock(&self.gpu);
-        if gpu
-            .target
-            .as_ref()
-            .is_some_and(|t| t.width == width && t.height == height)
-        {
-            return false;
-        }
         let device = &rs.device;
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("sylva view"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: VIEW_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[wgpu::TextureFormat::Rgba8Unorm],
-        });
-        let srgb_view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let unorm_view = texture.create_view(&wgpu::TextureViewDescriptor {
-            format: Some(wgpu::TextureFormat::Rgba8Unorm),
-            ..Default::default()
-        });
-        let targets = Targets::new(device, VIEW_FORMAT, OFFSCREEN_SAMPLES, width, height);
-        {
-            let mut r = rs.renderer.write();
-            match self.texture_id {
-                Some(id) => r.update_egui_texture_from_wgpu_texture(
+        let mut gpu = lock(&self.gpu);
+        let made = match &mut gpu.target {
+            Some(t) => t.ensure_size(device, width, height),
+            None => {
+                gpu.target = Some(TextureTarget::with_sample_format(
                     device,
-                    &unorm_view,
-                    wgpu::FilterMode::Linear,
-                    id,
-                ),
-                None => {
-                    self.texture_id = Some(r.register_native_texture(
-                        device,
-                        &unorm_view,
-                        wgpu::FilterMode::Linear,
-                    ))
-                }
+                    VIEW_FORMAT,
+                    SAMPLE_FORMAT,
+                    OFFSCREEN_SAMPLES,
+                    width,
+                    height,
+                ));
+                true
+            }
+        };
+        let Some(target) = gpu.target.as_ref().filter(|_| made) else {
+            return false;
+        };
+        let view = &target.sample_view;
+        let mut r = rs.renderer.write();
+        match self.texture_id {
+            Some(id) => {
+                r.update_egui_texture_from_wgpu_texture(device, view, wgpu::FilterMode::Linear, id)
+            }
+            None => {
+                self.texture_id =
+                    Some(r.register_native_texture(device, view, wgpu::FilterMode::Linear))
             }
         }
-        gpu.target = Some(Target {
-            width,
-            height,
-            targets,
-            _texture: texture,
-            srgb_view,
-            _unorm_view: unorm_view,
-        });
         true
     }
 
@@ -237,14 +203,7 @@ impl egui_wgpu::CallbackTrait for Draw {
                 lines: &[&scene.lines],
                 points: &[&scene.points],
             };
-            renderer.render(
-                device,
-                queue,
-                encoder,
-                &target.targets,
-                &target.srgb_view,
-                &frame,
-            );
+            renderer.render_to(device, queue, encoder, target, &frame);
         }
         *draw_cpu += super::stats::thread_cpu_seconds() - c0;
         Vec::new()
