@@ -52,6 +52,14 @@ impl Browser {
     }
 }
 
+/// The keys and mouse gestures, under the panel's title.
+const KEYS_HINT: &str = "drag: orbit · right/shift-drag: pan · wheel: zoom · F: frame · \
+C: camera · space: new seed · P: play · S: step · R: rest · H: hide panel · Ctrl+E: editor";
+
+/// The hint of the 3D resolution slider.
+const RESOLUTION_HINT: &str = "fraction of the window's pixels the 3D view renders; \
+lower it for big trees on a slow adapter";
+
 /// A number row: label, then the widget, in a two-column grid.
 fn row(
     ui: &mut egui::Ui,
@@ -122,19 +130,16 @@ impl ViewerApp {
             .show(ui, |ui| {
                 ui.add_space(4.0);
                 ui.heading("Sylva");
-                ui.label(
-                    egui::RichText::new(
-                        "drag: orbit · right/shift-drag: pan · wheel: zoom · F: frame · C: camera · space: new seed · P: play · S: step · R: rest · H: hide panel · Ctrl+E: editor",
-                    )
-                    .small()
-                    .weak(),
-                );
+                ui.label(egui::RichText::new(KEYS_HINT).small().weak());
                 ui.separator();
                 self.scene_section(ui);
                 ui.horizontal(|ui| {
                     for tab in Tab::ALL {
                         if ui
-                            .selectable_label(self.tab == tab, egui::RichText::new(tab.label()).strong())
+                            .selectable_label(
+                                self.tab == tab,
+                                egui::RichText::new(tab.label()).strong(),
+                            )
                             .on_hover_text(tab.hint())
                             .clicked()
                         {
@@ -496,49 +501,47 @@ impl ViewerApp {
         let (s, _) = self.readout();
         let ms = |d: std::time::Duration| format!("{:.1} ms", d.as_secs_f64() * 1e3);
         egui::Grid::new("numbers")
-                    .num_columns(2)
-                    .striped(true)
-                    .show(ui, |ui| {
-                        if let Some(b) = &self.built {
-                            let kv = |ui: &mut egui::Ui, k: &str, v: String| {
-                                ui.label(k);
-                                ui.monospace(v);
-                                ui.end_row();
-                            };
-                            kv(ui, "symbols", b.symbols.to_string());
-                            kv(
-                                ui,
-                                "nodes",
-                                format!("{} (turtle: {})", b.nodes, b.raw_nodes),
-                            );
-                            kv(ui, "vertices", b.vertices.to_string());
-                            kv(ui, "triangles", b.triangles.to_string());
-                            kv(ui, "line segments", b.segments.to_string());
-                            kv(ui, "rewrite", ms(b.times.rewrite));
-                            kv(ui, "turtle", ms(b.times.turtle));
-                            kv(ui, "simplify", ms(b.times.simplify));
-                            kv(ui, "mesh", ms(b.times.mesh));
-                            kv(ui, "upload", ms(self.upload_time));
-                        }
-                        ui.label("frame");
-                        ui.monospace(format!("{:.2} ms, {:.0} fps", s.frame_ms, s.fps));
+            .num_columns(2)
+            .striped(true)
+            .show(ui, |ui| {
+                if let Some(b) = &self.built {
+                    let kv = |ui: &mut egui::Ui, k: &str, v: String| {
+                        ui.label(k);
+                        ui.monospace(v);
                         ui.end_row();
-                        ui.label("UI thread CPU");
-                        ui.monospace(format!("{:.2} ms/frame", s.thread_cpu_ms));
-                        ui.end_row();
-                        ui.label("adapter");
-                        ui.label(egui::RichText::new(&self.adapter).small());
-                        ui.end_row();
-                        ui.label("3D resolution").on_hover_text(
-                            "fraction of the window's pixels the 3D view renders; lower it for big trees on a slow adapter",
-                        );
-                        ui.add(
-                            egui::Slider::new(&mut self.resolution, 0.25..=1.0)
-                                .step_by(0.05)
-                                .custom_formatter(|v, _| format!("{:.0}%", v * 100.0)),
-                        );
-                        ui.end_row();
-                    });
+                    };
+                    kv(ui, "symbols", b.symbols.to_string());
+                    kv(
+                        ui,
+                        "nodes",
+                        format!("{} (turtle: {})", b.nodes, b.raw_nodes),
+                    );
+                    kv(ui, "vertices", b.vertices.to_string());
+                    kv(ui, "triangles", b.triangles.to_string());
+                    kv(ui, "line segments", b.segments.to_string());
+                    kv(ui, "rewrite", ms(b.times.rewrite));
+                    kv(ui, "turtle", ms(b.times.turtle));
+                    kv(ui, "simplify", ms(b.times.simplify));
+                    kv(ui, "mesh", ms(b.times.mesh));
+                    kv(ui, "upload", ms(self.upload_time));
+                }
+                ui.label("frame");
+                ui.monospace(format!("{:.2} ms, {:.0} fps", s.frame_ms, s.fps));
+                ui.end_row();
+                ui.label("UI thread CPU");
+                ui.monospace(format!("{:.2} ms/frame", s.thread_cpu_ms));
+                ui.end_row();
+                ui.label("adapter");
+                ui.label(egui::RichText::new(&self.adapter).small());
+                ui.end_row();
+                ui.label("3D resolution").on_hover_text(RESOLUTION_HINT);
+                ui.add(
+                    egui::Slider::new(&mut self.resolution, 0.25..=1.0)
+                        .step_by(0.05)
+                        .custom_formatter(|v, _| format!("{:.0}%", v * 100.0)),
+                );
+                ui.end_row();
+            });
     }
 
     fn export_section(&mut self, ui: &mut egui::Ui) {
