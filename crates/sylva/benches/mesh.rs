@@ -39,12 +39,10 @@ fn workload() -> (Skeleton, f32, MeshOptions) {
     let d = derive(&g, &RewriteOptions::new(14, Mode::Deterministic)).unwrap();
     let sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
     assert_eq!(sk.len(), 163_840);
-    let opts = MeshOptions {
-        model: Model::Hermite,
-        length_divisions: 4,
-        radial_divisions: 8,
-        ..MeshOptions::default()
-    };
+    let opts = MeshOptions::new()
+        .with_model(Model::Hermite)
+        .with_length_divisions(4)
+        .with_radial_divisions(8);
     (sk, g.alpha as f32, opts)
 }
 

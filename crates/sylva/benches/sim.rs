@@ -46,10 +46,7 @@ fn deform(c: &mut Criterion) {
     let g = sylva::preset::get("small-tree").unwrap();
     let sk = tree(14);
     // The mesh issue's large tree: L = 4, R = 8, leaves on.
-    let opts = sylva::mesh::MeshOptions {
-        radial_divisions: 8,
-        ..Default::default()
-    };
+    let opts = sylva::mesh::MeshOptions::new().with_radial_divisions(8);
     let mesh = sylva::mesh::build(&sk, g.alpha as f32, &opts).unwrap();
     let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
     sim.steps(100);

@@ -10,15 +10,7 @@ fn tree(model: Model) -> TreeMesh {
     let g = sylva::preset::get("small-tree").unwrap();
     let d = derive(&g, &RewriteOptions::new(5, Mode::Stochastic { seed: 4 })).unwrap();
     let sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
-    mesh::build(
-        &sk,
-        g.alpha as f32,
-        &MeshOptions {
-            model,
-            ..MeshOptions::default()
-        },
-    )
-    .unwrap()
+    mesh::build(&sk, g.alpha as f32, &MeshOptions::new().with_model(model)).unwrap()
 }
 
 #[test]

@@ -53,15 +53,8 @@ fn every_preset_and_model_passes_the_khronos_validator() {
         .unwrap();
         let sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
         for model in [Model::Rough, Model::Hermite] {
-            let t = mesh::build(
-                &sk,
-                g.alpha as f32,
-                &MeshOptions {
-                    model,
-                    ..MeshOptions::default()
-                },
-            )
-            .unwrap();
+            let t =
+                mesh::build(&sk, g.alpha as f32, &MeshOptions::new().with_model(model)).unwrap();
             let path = dir.join(format!("{name}-{}.glb", model.name()));
             std::fs::write(&path, glb_bytes(&t).unwrap()).unwrap();
             files.push(path);

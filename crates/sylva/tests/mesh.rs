@@ -172,12 +172,10 @@ fn counts_follow_the_formula_on_every_preset_and_model() {
         let topo = mesh::Topology::of(&sk);
         for model in [Model::Rough, Model::Hermite] {
             for (l, r) in [(1, 3), (4, 5), (3, 8)] {
-                let opts = MeshOptions {
-                    model,
-                    length_divisions: l,
-                    radial_divisions: r,
-                    ..MeshOptions::default()
-                };
+                let opts = MeshOptions::new()
+                    .with_model(model)
+                    .with_length_divisions(l)
+                    .with_radial_divisions(r);
                 let t = mesh::build(&sk, alpha, &opts).unwrap();
                 let c = Counts::of(&sk, alpha, &opts);
                 assert_eq!(
@@ -225,15 +223,8 @@ fn every_preset_gives_clean_meshes() {
             for sk in [sk.clone(), sk.simplified(1e-4)] {
                 assert_hermite_bark(&sk, 4, 5).unwrap_or_else(|e| panic!("{name}: {e}"));
                 // Rough: closed cylinders, consistently wound, non-degenerate.
-                let t = mesh::build(
-                    &sk,
-                    alpha,
-                    &MeshOptions {
-                        model: Model::Rough,
-                        ..MeshOptions::default()
-                    },
-                )
-                .unwrap();
+                let t =
+                    mesh::build(&sk, alpha, &MeshOptions::new().with_model(Model::Rough)).unwrap();
                 let r = check(&t.bark);
                 assert_eq!(
                     (r.boundary_edges, r.non_manifold_edges, r.inconsistent_edges),
@@ -271,7 +262,7 @@ fn leaves_are_seeded_sized_and_placed() {
     let a = mesh::build(&sk, alpha, &opts).unwrap();
     let b = mesh::build(&sk, alpha, &opts).unwrap();
     assert_eq!(a, b, "same seed, same tree");
-    let c = mesh::build(&sk, alpha, &MeshOptions { seed: 1, ..opts }).unwrap();
+    let c = mesh::build(&sk, alpha, &opts.with_seed(1)).unwrap();
     assert_eq!(a.bark, c.bark);
     assert_ne!(a.leaves, c.leaves, "another seed moves the leaves");
     // Same leaves on one thread as on many.
@@ -307,31 +298,14 @@ fn leaves_are_seeded_sized_and_placed() {
         assert!(n.a0 < alpha * opts.leaves_cutoff);
     }
     // Rough: squares of side alpha.
-    let r = mesh::build(
-        &sk,
-        alpha,
-        &MeshOptions {
-            model: Model::Rough,
-            ..opts
-        },
-    )
-    .unwrap();
+    let r = mesh::build(&sk, alpha, &opts.with_model(Model::Rough)).unwrap();
     assert_eq!(r.leaves.vertex_count(), leafy.len() * 10 * 4);
     for q in r.leaves.positions.chunks_exact(4) {
         assert!(((q[0] - q[1]).length() - alpha).abs() < 1e-4);
         assert!(((q[0] - q[2]).length() - alpha * 2f32.sqrt()).abs() < 1e-4);
     }
     // Cutoff 0: no leaves; density 0: none either.
-    for o in [
-        MeshOptions {
-            leaves_cutoff: 0.0,
-            ..opts
-        },
-        MeshOptions {
-            leaves_density: 0,
-            ..opts
-        },
-    ] {
+    for o in [opts.with_leaves_cutoff(0.0), opts.with_leaves_density(0)] {
         assert_eq!(
             mesh::build(&sk, alpha, &o).unwrap().leaves.vertex_count(),
             0
@@ -350,19 +324,13 @@ fn rebuilding_into_a_used_tree_gives_the_same_meshes() {
         (&big, Model::Rough),
         (&small, Model::Hermite),
     ] {
-        let o = MeshOptions {
-            model,
-            ..MeshOptions::default()
-        };
+        let o = MeshOptions::new().with_model(model);
         mesh::build_into(sk, alpha, &o, &mut t).unwrap();
         assert_eq!(t, mesh::build(sk, alpha, &o).unwrap());
     }
     // An error leaves the tree as it was.
     let before = t.clone();
-    let bad = MeshOptions {
-        radial_divisions: 1,
-        ..MeshOptions::default()
-    };
+    let bad = MeshOptions::new().with_radial_divisions(1);
     assert!(mesh::build_into(&big, alpha, &bad, &mut t).is_err());
     assert_eq!(t, before);
 }
@@ -371,15 +339,7 @@ fn rebuilding_into_a_used_tree_gives_the_same_meshes() {
 fn skinning_weights_sum_to_one_and_name_real_nodes() {
     let (sk, alpha) = grow("small-tree", 5, Mode::Stochastic { seed: 2 });
     for model in [Model::Rough, Model::Hermite] {
-        let t = mesh::build(
-            &sk,
-            alpha,
-            &MeshOptions {
-                model,
-                ..MeshOptions::default()
-            },
-        )
-        .unwrap();
+        let t = mesh::build(&sk, alpha, &MeshOptions::new().with_model(model)).unwrap();
         for m in [&t.bark, &t.leaves] {
             for (j, w) in m.joints.iter().zip(&m.weights) {
                 assert!((w[0] + w[1] - 1.0).abs() < 1e-6);
@@ -395,25 +355,11 @@ fn skinning_weights_sum_to_one_and_name_real_nodes() {
 #[test]
 fn bad_inputs_are_refused_with_the_option_named() {
     let (sk, alpha) = grow("tiny-tree", 0, Mode::Deterministic);
-    let e = mesh::build(
-        &sk,
-        alpha,
-        &MeshOptions {
-            radial_divisions: 2,
-            ..Default::default()
-        },
-    );
+    let e = mesh::build(&sk, alpha, &MeshOptions::new().with_radial_divisions(2));
     assert!(e.unwrap_err().to_string().contains("radial_divisions"));
     let e = mesh::build(&sk, f32::NAN, &MeshOptions::default()).unwrap_err();
     assert!(e.to_string().contains("alpha"));
-    let e = mesh::build(
-        &sk,
-        alpha,
-        &MeshOptions {
-            max_vertices: 10,
-            ..Default::default()
-        },
-    );
+    let e = mesh::build(&sk, alpha, &MeshOptions::new().with_max_vertices(10));
     assert!(e.unwrap_err().to_string().contains("max_vertices = 10"));
     let mut bad = sk.clone();
     bad.nodes[0].a1 = -1.0;
@@ -493,10 +439,10 @@ proptest! {
         if let Err(e) = assert_hermite_bark(&sk, l, r) {
             return Err(TestCaseError::fail(e));
         }
-        let o = MeshOptions { length_divisions: l, radial_divisions: r, seed, ..MeshOptions::default() };
+        let o = MeshOptions::new().with_length_divisions(l).with_radial_divisions(r).with_seed(seed);
         let t = mesh::build(&sk, g.alpha as f32, &o).unwrap();
         prop_assert_eq!(t.bark.vertex_count() as u64, Counts::of(&sk, g.alpha as f32, &o).bark_vertices);
-        let rough = mesh::build(&sk, g.alpha as f32, &MeshOptions { model: Model::Rough, ..o }).unwrap();
+        let rough = mesh::build(&sk, g.alpha as f32, &o.with_model(Model::Rough)).unwrap();
         let rep = check(&rough.bark);
         prop_assert_eq!((rep.boundary_edges, rep.inconsistent_edges, rep.degenerate_faces), (0, 0, 0));
     }

@@ -18,10 +18,7 @@ fn tree(iterations: u32, mode: Mode) -> (Skeleton, TreeMesh) {
     let sk = interpret(&d.symbols, &TurtleParams::of(&g))
         .unwrap()
         .simplified(1e-4);
-    let opts = MeshOptions {
-        leaves_density: 4,
-        ..MeshOptions::default()
-    };
+    let opts = MeshOptions::new().with_leaves_density(4);
     let m = mesh::build(&sk, g.alpha as f32, &opts).unwrap();
     (sk, m)
 }
@@ -48,10 +45,7 @@ fn scratch(name: &str) -> PathBuf {
 fn structure_one_joint_per_node_rotation_tracks_and_skin() {
     let (sk, m) = tree(4, Mode::Deterministic);
     let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
-    let opts = AnimationOptions {
-        seconds: 1.0,
-        fps: 30.0,
-    };
+    let opts = AnimationOptions::new(1.0, 30.0);
     let clip = animated::record(&mut sim, &opts).unwrap();
     assert_eq!(clip.times.len(), 31);
     assert_eq!(clip.times[0], 0.0);
@@ -100,7 +94,7 @@ fn limits_and_bad_options_are_errors_before_any_work() {
         (1.0, 0.5),
         (1.0, 101.0),
     ] {
-        let e = animated::record(&mut sim, &AnimationOptions { seconds, fps }).unwrap_err();
+        let e = animated::record(&mut sim, &AnimationOptions::new(seconds, fps)).unwrap_err();
         assert!(matches!(e, AnimatedError::Option { .. }), "{e}");
     }
     // A tiny step makes an hour of wind billions of steps: refused before stepping.
@@ -109,10 +103,7 @@ fn limits_and_bad_options_are_errors_before_any_work() {
         ..SimParams::default()
     };
     let mut fine_sim = Sim::new(&sk, fine).unwrap();
-    let opts = AnimationOptions {
-        seconds: 3600.0,
-        fps: 1.0,
-    };
+    let opts = AnimationOptions::new(3600.0, 1.0);
     let e = animated::record(&mut fine_sim, &opts).unwrap_err();
     assert!(e.to_string().contains("10000000 steps"), "{e}");
     assert_eq!(fine_sim.step_count(), 0);
@@ -138,14 +129,7 @@ fn limits_and_bad_options_are_errors_before_any_work() {
     );
     assert_eq!(big_sim.step_count(), 0);
     // A mesh that names a node the skeleton lacks.
-    let clip = animated::record(
-        &mut sim,
-        &AnimationOptions {
-            seconds: 0.1,
-            fps: 10.0,
-        },
-    )
-    .unwrap();
+    let clip = animated::record(&mut sim, &AnimationOptions::new(0.1, 10.0)).unwrap();
     let mut broken = m.clone();
     broken.bark.joints[0] = [999, 0];
     let e = animated::glb(&sk, &broken, &clip).unwrap_err();
@@ -159,10 +143,7 @@ fn validates_and_plays_in_three_js_like_the_simulation() {
     let (sk, m) = tree(6, Mode::Stochastic { seed: 1 });
     assert!(m.leaves.vertex_count() > 0);
     let params = SimParams::default();
-    let opts = AnimationOptions {
-        seconds: 2.0,
-        fps: 30.0,
-    };
+    let opts = AnimationOptions::new(2.0, 30.0);
     let mut sim = Sim::new(&sk, params).unwrap();
     let clip = animated::record(&mut sim, &opts).unwrap();
     let glb = animated::glb(&sk, &m, &clip).unwrap();

@@ -38,15 +38,14 @@ fn parse_model(s: &str) -> Result<Model, String> {
 impl MeshArgs {
     /// The library's options, with the leaves' seed.
     pub fn options(&self, seed: u64) -> MeshOptions {
-        MeshOptions {
-            model: self.model,
-            length_divisions: self.length_divisions,
-            radial_divisions: self.radial_divisions,
-            leaves_cutoff: self.leaves_cutoff,
-            leaves_density: self.leaves_density,
-            seed,
-            max_vertices: self.max_vertices,
-        }
+        MeshOptions::new()
+            .with_model(self.model)
+            .with_length_divisions(self.length_divisions)
+            .with_radial_divisions(self.radial_divisions)
+            .with_leaves_cutoff(self.leaves_cutoff)
+            .with_leaves_density(self.leaves_density)
+            .with_seed(seed)
+            .with_max_vertices(self.max_vertices)
     }
 }
 

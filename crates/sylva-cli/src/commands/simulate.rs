@@ -82,10 +82,7 @@ impl AnimateArgs {
             bail!("--animate needs a .glb output (OBJ has no animation)");
         }
         let params = self.wind.params()?;
-        let opts = AnimationOptions {
-            seconds,
-            fps: self.fps,
-        };
+        let opts = AnimationOptions::new(seconds, self.fps);
         if let Err(e) = opts.frames(params.dt) {
             match e {
                 animated::AnimatedError::Option {

@@ -43,14 +43,14 @@ pub fn mesh_of(b: &Built, seed: u64, cutoff: f32, density: u32) -> Result<TreeMe
         return Ok(m.clone());
     }
     let t = b.trees.first().context("no tree to export")?;
-    let opts = sylva::mesh::MeshOptions {
-        model: Model::Hermite,
-        leaves_cutoff: cutoff,
-        leaves_density: density,
-        seed,
-        max_vertices: super::worker::VIEW_MAX_VERTICES,
-        ..b.spec.mesh
-    };
+    let opts = b
+        .spec
+        .mesh
+        .with_model(Model::Hermite)
+        .with_leaves_cutoff(cutoff)
+        .with_leaves_density(density)
+        .with_seed(seed)
+        .with_max_vertices(super::worker::VIEW_MAX_VERTICES);
     Ok(t.tree.mesh(&opts)?)
 }
 
@@ -71,10 +71,7 @@ pub fn export(
         }
         ("glb", true) => {
             let t = b.trees.first().context("no tree to export")?;
-            let opts = AnimationOptions {
-                seconds: ANIMATION_SECONDS,
-                fps: ANIMATION_FPS,
-            };
+            let opts = AnimationOptions::new(ANIMATION_SECONDS, ANIMATION_FPS);
             let (_, clip) = t.tree.record(&params, &opts)?;
             t.tree.write_animated_glb(path, mesh, &clip)?;
             Ok(format!(

@@ -32,7 +32,15 @@ pub const MAX_ANIMATION_BYTES: u64 = 1 << 30;
 pub const MAX_SECONDS: f64 = 3600.0;
 
 /// How much of the wind to record, and how finely.
+///
+/// ```
+/// use sylva::export::animated::AnimationOptions;
+/// let opts = AnimationOptions::new(2.0, 24.0);
+/// assert_eq!(opts.frames(0.01).unwrap(), 49);
+/// assert_eq!(AnimationOptions::default().with_fps(10.0).frames(0.01).unwrap(), 101);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct AnimationOptions {
     /// Length of the clip, seconds of simulated time.
     pub seconds: f64,
@@ -41,6 +49,7 @@ pub struct AnimationOptions {
 }
 
 impl Default for AnimationOptions {
+    /// Ten seconds of wind at 30 frames per second.
     fn default() -> Self {
         AnimationOptions {
             seconds: 10.0,
@@ -114,6 +123,21 @@ pub struct Clip {
 }
 
 impl AnimationOptions {
+    /// `seconds` of simulated wind sampled `fps` times a second.
+    pub fn new(seconds: f64, fps: f64) -> Self {
+        AnimationOptions { seconds, fps }
+    }
+    /// These options with a clip of `seconds` of simulated time.
+    pub fn with_seconds(mut self, seconds: f64) -> Self {
+        self.seconds = seconds;
+        self
+    }
+    /// These options sampled `fps` times a second.
+    pub fn with_fps(mut self, fps: f64) -> Self {
+        self.fps = fps;
+        self
+    }
+
     /// Checks the options against a step of `dt` seconds and returns the
     /// number of frames (including the one at time 0).
     pub fn frames(&self, dt: f64) -> Result<usize, AnimatedError> {

@@ -46,7 +46,18 @@ pub const MAX_LEAVES_CUTOFF: f32 = 1e6;
 pub const DEFAULT_MAX_VERTICES: u64 = 100_000_000;
 
 /// How to dress a skeleton in meshes.
+///
+/// Built from [`MeshOptions::new`] (the assignment's settings) and adjusted
+/// with the `with_*` methods; the fields stay public to read and to set.
+///
+/// ```
+/// use sylva::mesh::{MeshOptions, Model};
+/// let opts = MeshOptions::new().with_model(Model::Rough).with_radial_divisions(8).with_seed(3);
+/// assert_eq!((opts.model, opts.radial_divisions, opts.length_divisions), (Model::Rough, 8, 4));
+/// opts.validate().unwrap();
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct MeshOptions {
     /// Bark model.
     pub model: Model,
@@ -126,6 +137,46 @@ fn invalid(option: &'static str, value: impl ToString, reason: impl Into<String>
 }
 
 impl MeshOptions {
+    /// The assignment's settings ([`MeshOptions::default`]).
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// These options with bark model `model`.
+    pub fn with_model(mut self, model: Model) -> Self {
+        self.model = model;
+        self
+    }
+    /// These options with `l` Hermite samples per branch after the first.
+    pub fn with_length_divisions(mut self, l: u32) -> Self {
+        self.length_divisions = l;
+        self
+    }
+    /// These options with `r` points per ring (sides per cylinder).
+    pub fn with_radial_divisions(mut self, r: u32) -> Self {
+        self.radial_divisions = r;
+        self
+    }
+    /// These options with leaves on branches thinner than `alpha * cutoff` at their start.
+    pub fn with_leaves_cutoff(mut self, cutoff: f32) -> Self {
+        self.leaves_cutoff = cutoff;
+        self
+    }
+    /// These options with `density` leaves per leafy branch (0: no leaves).
+    pub fn with_leaves_density(mut self, density: u32) -> Self {
+        self.leaves_density = density;
+        self
+    }
+    /// These options with the leaves placed by `seed`.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+    /// These options with a limit of `n` vertices (bark and leaves together).
+    pub fn with_max_vertices(mut self, n: u64) -> Self {
+        self.max_vertices = n;
+        self
+    }
+
     /// Checks every option against its range; errors name the option.
     pub fn validate(&self) -> Result<(), MeshError> {
         let l = self.length_divisions;
