@@ -190,7 +190,7 @@ fn bad_arguments_fail_clearly_and_write_nothing() {
                 "-o".into(),
                 s(&path("a.glb")),
             ],
-            "unknown mesh model `smooth`",
+            "invalid value 'smooth' for '--model <MODEL>'",
         ),
         (
             vec![

@@ -1,7 +1,8 @@
 //! `sylva check FILE`: reads a .glb or .obj back and reports the mesh checks
-//! of each mesh in it. Fails (exit 1) when a mesh has bad indices, non-finite
-//! values, degenerate or duplicate faces or inconsistent winding, or when a
-//! mesh named `bark` is not closed (has boundary edges).
+//! of each mesh in it. Finds defects ([`Defects`], exit 1) when a mesh has
+//! bad indices, non-finite values, degenerate or duplicate faces or
+//! inconsistent winding, or when a mesh named `bark` is not closed (has
+//! boundary edges); any other error (a file it cannot read or parse) exits 2.
 
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
@@ -15,6 +16,19 @@ pub struct Args {
     /// Print the reports as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The finding of a check that ran: some meshes have defects (exit 1, where
+/// every other error of `check` exits 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {failed} of {total} mesh(es) failed the checks")]
+pub struct Defects {
+    /// The file checked.
+    pub path: String,
+    /// Meshes with defects.
+    pub failed: usize,
+    /// Meshes in the file.
+    pub total: usize,
 }
 
 /// The largest file read.
@@ -126,11 +140,12 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     if failed > 0 {
-        bail!(
-            "{}: {failed} of {} mesh(es) failed the checks",
-            path.display(),
-            meshes.len()
-        );
+        return Err(Defects {
+            path: path.display().to_string(),
+            failed,
+            total: meshes.len(),
+        }
+        .into());
     }
     Ok(())
 }

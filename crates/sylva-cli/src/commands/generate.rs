@@ -1,53 +1,13 @@
 //! `sylva generate`: grammar -> skeleton -> meshes -> a .glb or .obj file,
 //! with the counts and the time of each stage.
 
+use crate::args::{parse_size, MeshArgs, MeshModel, Size};
 use crate::output::write_atomic;
 use crate::source::{flag_error, mesh_flag_error, SimplifyArg, TreeArgs};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use sylva::mesh::{self, MeshOptions, Model};
-
-/// The mesh model's options on the command line (shared by the commands that build meshes).
-#[derive(clap::Args, Clone, Debug)]
-pub struct MeshArgs {
-    /// Bark model: `hermite` (continuous, triangle leaves) or `rough` (cylinders, square leaves).
-    #[arg(long, default_value = "hermite", value_parser = parse_model)]
-    pub model: Model,
-    /// Hermite samples per branch (rings at t = 0, 1/L, ..., 1).
-    #[arg(long, default_value_t = 4, value_name = "L")]
-    pub length_divisions: u32,
-    /// Points per ring.
-    #[arg(long, default_value_t = 5, value_name = "R")]
-    pub radial_divisions: u32,
-    /// Branches thinner than alpha * CUTOFF at their start carry leaves.
-    #[arg(long, default_value_t = 0.1, value_name = "CUTOFF")]
-    pub leaves_cutoff: f32,
-    /// Leaves per leafy branch.
-    #[arg(long, default_value_t = 10, value_name = "N")]
-    pub leaves_density: u32,
-    /// Refuse meshes with more vertices than this (bark and leaves together).
-    #[arg(long, default_value_t = mesh::options::DEFAULT_MAX_VERTICES)]
-    pub max_vertices: u64,
-}
-
-fn parse_model(s: &str) -> Result<Model, String> {
-    s.parse::<Model>().map_err(|e| e.to_string())
-}
-
-impl MeshArgs {
-    /// The library's options, with the leaves' seed.
-    pub fn options(&self, seed: u64) -> MeshOptions {
-        MeshOptions::new()
-            .with_model(self.model)
-            .with_length_divisions(self.length_divisions)
-            .with_radial_divisions(self.radial_divisions)
-            .with_leaves_cutoff(self.leaves_cutoff)
-            .with_leaves_density(self.leaves_density)
-            .with_seed(seed)
-            .with_max_vertices(self.max_vertices)
-    }
-}
+use sylva::mesh::Model;
 
 /// Arguments of `sylva generate`.
 #[derive(clap::Args)]
@@ -56,6 +16,9 @@ pub struct Args {
     pub tree: TreeArgs,
     #[command(flatten)]
     pub simplify: SimplifyArg,
+    /// Bark model.
+    #[arg(long, value_enum, default_value_t = MeshModel::Hermite)]
+    pub model: MeshModel,
     #[command(flatten)]
     pub mesh: MeshArgs,
     #[command(flatten)]
@@ -67,8 +30,8 @@ pub struct Args {
     #[arg(long, value_name = "FILE.png")]
     pub png: Option<PathBuf>,
     /// Size of the preview, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1280x720", value_name = "WxH")]
-    pub png_size: String,
+    #[arg(long, default_value = "1280x720", value_name = "WxH", value_parser = parse_size)]
+    pub png_size: Size,
 }
 
 /// The output formats, chosen by extension.
@@ -106,21 +69,16 @@ fn ms(d: Duration) -> String {
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
     let format = format_of(&a.output)?;
-    let preview_size = match &a.png {
-        Some(p) => {
-            let is_png = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
-            if !is_png {
-                bail!(
-                    "--png {}: the preview is written as PNG (use a .png name)",
-                    p.display()
-                );
-            }
-            Some(super::render::parse_size_of("--png-size", &a.png_size)?)
+    if let Some(p) = &a.png {
+        if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+            bail!(
+                "--png {}: the preview is written as PNG (use a .png name)",
+                p.display()
+            );
         }
-        None => None,
-    };
+    }
     a.animate.options(format == Format::Glb)?;
-    let opts = a.mesh.options(a.tree.grow.seed);
+    let opts = a.mesh.options(a.model.into(), a.tree.grow.seed);
     opts.validate().map_err(|e| mesh_flag_error(&e))?;
 
     let grown = crate::source::grow(&a.tree.tree(a.simplify)?)?;
@@ -136,11 +94,12 @@ pub fn run(a: Args) -> Result<()> {
     // The preview is rendered before any file is written, so a failure
     // (no adapter, say) leaves nothing behind.
     let mut preview = None;
-    if let (Some(path), Some((w, h))) = (&a.png, preview_size) {
+    if let Some(path) = &a.png {
         let t = Instant::now();
         let gpu = sylva_render::Gpu::new().context("rendering the preview")?;
-        let img =
-            sylva_render::preview(&gpu, &tree, sk.len(), w, h).context("rendering the preview")?;
+        let Size { width, height } = a.png_size;
+        let img = sylva_render::preview(&gpu, &tree, sk.len(), width, height)
+            .context("rendering the preview")?;
         preview = Some((path, img, t.elapsed()));
     }
 

@@ -1,13 +1,21 @@
 //! `sylva presets`: the built-in grammars.
 
 use anyhow::Result;
+use clap::builder::{PossibleValue, PossibleValuesParser};
 
 /// Arguments of `sylva presets`.
 #[derive(clap::Args)]
 pub struct Args {
     /// Print one preset's grammar text instead of the list.
-    #[arg(long)]
+    #[arg(long, value_name = "PRESET", value_parser = preset_names())]
     pub show: Option<String>,
+}
+
+/// The built-in presets as the values of `--show`, each with its description.
+fn preset_names() -> PossibleValuesParser {
+    PossibleValuesParser::new(sylva::preset::names().map(|name| {
+        PossibleValue::new(name).help(sylva::preset::description(name).unwrap_or_default())
+    }))
 }
 
 /// Runs the command.

@@ -1,69 +1,98 @@
 //! `sylva render`: one of the assignment's scenes, or any tree, drawn by
 //! `sylva-render` into a PNG, or an animation (GIF or APNG) of the tree in the wind.
 
+use crate::args::{parse_size, MeshArgs, SceneArg, Size};
 use crate::output::write_atomic;
 use crate::progress::Progress;
-use crate::source::flag_error;
+use crate::source::{flag_error, mesh_flag_error, GrowArgs, SimplifyArg};
 use anyhow::{bail, Context, Result};
+use clap::ValueEnum;
+use std::fmt;
 use std::path::PathBuf;
 use std::time::Instant;
-use sylva::lsystem;
 use sylva::pipeline::Event;
 use sylva::scene::{self, Animated, Camera, GrownTree, SceneId, SceneSpec, View};
 use sylva::Tree;
 use sylva_render::animation::{self, AnimationEncoder, AnimationFormat};
 use sylva_render::{Gpu, Offscreen, SceneGpu};
 
+/// How `render` draws the tree of a source (each as the scene it names).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RenderModel {
+    /// The skeleton as white lines (as a1).
+    Skeleton,
+    /// End points before and after simplification over the simplified skeleton (as b1).
+    Simplification,
+    /// Hermite sections: centre lines, rings and frame ticks (as c1).
+    Segments,
+    /// Rough cylinders and square leaves in the world (as b2).
+    Rough,
+    /// Continuous Hermite bark and triangle leaves in the world (as c2).
+    Hermite,
+}
+
+impl RenderModel {
+    /// The scene whose view, look and mesh model this drawing takes.
+    fn template(self) -> SceneId {
+        match self {
+            RenderModel::Skeleton => SceneId::A1,
+            RenderModel::Simplification => SceneId::B1,
+            RenderModel::Segments => SceneId::C1,
+            RenderModel::Rough => SceneId::B2,
+            RenderModel::Hermite => SceneId::C2,
+        }
+    }
+}
+
+impl fmt::Display for RenderModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.to_possible_value() {
+            Some(v) => f.write_str(v.get_name()),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The tree and mesh flags, which a scene (`--scene`) sets itself.
+const TREE_FLAGS: [&str; 7] = [
+    "source",
+    "iterations",
+    "stochastic",
+    "max_symbols",
+    "simplify",
+    "model",
+    "mesh",
+];
+
 /// Arguments of `sylva render`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// One of the assignment's scenes: a1, a2, b1, b2, c1, c2, d1, d2.
-    #[arg(long, value_parser = parse_scene, conflicts_with = "source")]
-    pub scene: Option<SceneId>,
+    /// One of the assignment's scenes (its own grammar, growth, mesh and look).
+    #[arg(long, value_enum, ignore_case = true, conflicts_with_all = TREE_FLAGS)]
+    pub scene: Option<SceneArg>,
     /// Or a preset name (see `sylva presets`) or a grammar file (.lsys, .json, FILE.json:NAME).
     pub source: Option<String>,
     /// The same as the positional source: a preset name or a grammar file.
     #[arg(long, conflicts_with_all = ["source", "scene"])]
     pub preset: Option<String>,
-    /// Rewriting iterations of a source (default: the grammar's own).
-    #[arg(long, short = 'n', conflicts_with = "scene")]
-    pub iterations: Option<u32>,
-    /// Use the stochastic rules (with a source; the scenes say their own mode).
-    #[arg(long, conflicts_with = "scene")]
-    pub stochastic: bool,
-    /// Seed of the stochastic choices and of the leaves.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Merge straight runs; the optional value is the angle threshold in radians.
-    #[arg(long, num_args = 0..=1, default_missing_value = "1e-4", value_name = "THRESHOLD", conflicts_with = "scene")]
-    pub simplify: Option<f32>,
-    /// How a source's tree is drawn: skeleton, rough or hermite.
-    #[arg(long, default_value = "hermite", conflicts_with = "scene")]
-    pub model: String,
-    /// Hermite samples per branch.
-    #[arg(long, default_value_t = 4, conflicts_with = "scene")]
-    pub length_divisions: u32,
-    /// Points per ring / cylinder sides.
-    #[arg(long, default_value_t = 5, conflicts_with = "scene")]
-    pub radial_divisions: u32,
-    /// Leaves grow on branches with a0 < alpha * cutoff.
-    #[arg(long, default_value_t = 0.1, conflicts_with = "scene")]
-    pub leaves_cutoff: f32,
-    /// Leaves per leafy branch.
-    #[arg(long, default_value_t = 10, conflicts_with = "scene")]
-    pub leaves_density: u32,
-    /// Limit on the mesh's vertices (bark and leaves), checked before it is built.
-    #[arg(long, default_value_t = sylva::mesh::options::DEFAULT_MAX_VERTICES)]
-    pub max_vertices: u64,
+    /// How the grammar grows (with a source; `--seed` also seeds a scene).
+    #[command(flatten)]
+    pub grow: GrowArgs,
+    #[command(flatten)]
+    pub simplify: SimplifyArg,
+    /// How a source's tree is drawn.
+    #[arg(long, value_enum, default_value_t = RenderModel::Hermite)]
+    pub model: RenderModel,
+    /// The meshes of a source's tree (rough and hermite; the divisions also
+    /// shape the segments).
+    #[command(flatten)]
+    pub mesh: MeshArgs,
     /// Wind and gravity of the animation (defaults: the assignment's).
     #[command(flatten)]
     pub wind: super::simulate::WindArgs,
-    /// Growth limit: the most symbols one iteration may produce.
-    #[arg(long, default_value_t = lsystem::DEFAULT_MAX_SYMBOLS)]
-    pub max_symbols: u64,
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1920x1080")]
-    pub size: String,
+    /// Image size.
+    #[arg(long, default_value = "1920x1080", value_name = "WxH", value_parser = parse_size)]
+    pub size: Size,
     /// Output file: .png for a picture; .gif or .png (APNG) with --frames.
     #[arg(short = 'o', long)]
     pub output: PathBuf,
@@ -84,74 +113,29 @@ pub struct Args {
 /// The most simulated seconds `--time` may ask for (360,000 steps at the default dt).
 const MAX_TIME: f64 = 3600.0;
 
-fn parse_scene(s: &str) -> Result<SceneId, String> {
-    SceneId::parse(s).map_err(|e| e.to_string())
-}
-
-/// Parses `WIDTHxHEIGHT` given to `--size`.
-pub fn parse_size(s: &str) -> Result<(u32, u32)> {
-    parse_size_of("--size", s)
-}
-
-/// Parses `WIDTHxHEIGHT` given to `flag` (named in the errors).
-pub fn parse_size_of(flag: &str, s: &str) -> Result<(u32, u32)> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .with_context(|| format!("{flag} {s}: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
-    let parse = |v: &str, what| -> Result<u32> {
-        let n: u32 = v
-            .trim()
-            .parse()
-            .with_context(|| format!("{flag} {s}: the {what} `{v}` is not a whole number"))?;
-        if !(1..=16384).contains(&n) {
-            bail!("{flag} {s}: the {what} must be 1..=16384 pixels");
-        }
-        Ok(n)
-    };
-    Ok((parse(w, "width")?, parse(h, "height")?))
-}
-
 /// The scene to draw and its grown trees.
 fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
     if a.source.is_none() {
         a.source = a.preset.take();
     }
-    if let Some(id) = a.scene {
+    if let Some(SceneArg(id)) = a.scene {
         let spec = id.spec();
         let trees = spec
-            .grow(a.seed)
+            .grow(a.grow.seed)
             .with_context(|| format!("growing scene {}", id.name()))?;
         return Ok((spec, trees));
     }
     let Some(source) = &a.source else {
         bail!("say what to render: --scene a1..d2, or a preset name or grammar file");
     };
-    let template = match a.model.as_str() {
-        "skeleton" => SceneId::A1,
-        "rough" => SceneId::B2,
-        "hermite" => SceneId::C2,
-        m => bail!("--model {m}: expected skeleton, rough or hermite"),
-    };
-    let mut spec = template.spec();
-    let grow = &mut spec.grow;
-    grow.iterations = a.iterations;
-    grow.stochastic = a.stochastic;
-    grow.seed = a.seed;
-    grow.simplify = a.simplify;
-    grow.max_symbols = a.max_symbols;
-    grow.validate().map_err(flag_error)?;
-    let has_mesh = spec.has_mesh();
-    let mesh = &mut spec.mesh;
-    mesh.length_divisions = a.length_divisions;
-    mesh.radial_divisions = a.radial_divisions;
-    mesh.max_vertices = a.max_vertices;
-    if has_mesh {
-        mesh.leaves_cutoff = a.leaves_cutoff;
-        mesh.leaves_density = a.leaves_density;
-    }
+    let mut spec = a.model.template().spec();
+    spec.grow = a.grow.options(a.simplify);
+    spec.grow.validate().map_err(flag_error)?;
+    spec.mesh = a.mesh.options(spec.mesh.model, a.grow.seed);
+    spec.mesh.validate().map_err(|e| mesh_flag_error(&e))?;
     let tree = Tree::load(source)?;
     let mut progress = Progress::new();
-    let trees = spec.grow_grammar(tree.grammar(), a.seed, &mut |e: &Event| {
+    let trees = spec.grow_grammar(tree.grammar(), a.grow.seed, &mut |e: &Event| {
         progress.update(&e.to_string());
         true
     })?;
@@ -175,7 +159,10 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
 
 /// Runs the command.
 pub fn run(mut a: Args) -> Result<()> {
-    let (w, h) = parse_size(&a.size)?;
+    let Size {
+        width: w,
+        height: h,
+    } = a.size;
     if !(1..=1000).contains(&a.fps) {
         bail!("--fps {}: expected 1..=1000", a.fps);
     }
@@ -230,7 +217,8 @@ pub fn run(mut a: Args) -> Result<()> {
         }
     };
     let start = Instant::now();
-    let (spec, trees) = prepare(&mut a, w as f32 / h as f32)?;
+    let aspect = a.size.aspect();
+    let (spec, trees) = prepare(&mut a, aspect)?;
     let animated = a.time.is_some() || a.frames.is_some();
     if animated && !(spec.animated || a.source.is_some()) {
         bail!(
@@ -241,7 +229,7 @@ pub fn run(mut a: Args) -> Result<()> {
     if animated && matches!(spec.view, View::Simplification | View::Segments) {
         bail!("the {} view is not animated", spec.title);
     }
-    let content = spec.content(&trees, a.seed).map_err(flag_error)?;
+    let content = spec.content(&trees, a.grow.seed).map_err(flag_error)?;
     let grown_time = start.elapsed();
 
     let gpu = Gpu::new()?;
@@ -369,14 +357,60 @@ mod tests {
     }
 
     #[test]
-    fn sizes_parse_and_bad_ones_say_why() {
-        assert_eq!(parse_size("1920x1080").unwrap(), (1920, 1080));
-        assert_eq!(parse_size("320X180").unwrap(), (320, 180));
-        for bad in ["1920", "0x10", "10x0", "axb", "20000x10", "-1x5"] {
-            let e = parse_size(bad).unwrap_err().to_string();
-            assert!(e.contains(bad), "{bad}: {e}");
+    fn a_scene_refuses_the_tree_and_mesh_flags() {
+        let parse = |extra: &[&str]| {
+            let line = ["render", "--scene", "c2", "-o", "x.png"];
+            Cli::try_parse_from(line.iter().chain(extra))
+        };
+        for flags in [
+            &["small-tree"][..],
+            &["-n", "3"],
+            &["--stochastic"],
+            &["--max-symbols", "100"],
+            &["--simplify"],
+            &["--model", "rough"],
+            &["--length-divisions", "3"],
+            &["--radial-divisions", "6"],
+            &["--leaves-cutoff", "0.2"],
+            &["--leaves-density", "3"],
+            &["--max-vertices", "1000"],
+        ] {
+            let e = parse(flags).err().unwrap_or_else(|| panic!("{flags:?}"));
+            assert_eq!(e.kind(), clap::error::ErrorKind::ArgumentConflict, "{e}");
+            assert!(e.to_string().contains("'--scene <SCENE>'"), "{e}");
         }
-        let e = parse_size_of("--png-size", "0x0").unwrap_err().to_string();
-        assert!(e.starts_with("--png-size 0x0: the width"), "{e}");
+        let a = parse(&["--seed", "3", "--size", "64x36", "--dt", "0.02"])
+            .unwrap()
+            .args;
+        assert_eq!((a.scene, a.grow.seed), (Some(SceneArg(SceneId::C2)), 3));
+        assert_eq!(a.size.to_string(), "64x36");
+        let a = Cli::try_parse_from(["render", "--scene", "D1", "-o", "x.png"]).unwrap();
+        assert_eq!(a.args.scene, Some(SceneArg(SceneId::D1)));
+    }
+
+    #[test]
+    fn bad_values_are_usage_errors_naming_the_flag() {
+        use clap::error::ErrorKind::{InvalidValue, ValueValidation};
+        for (line, flag, kind) in [
+            (
+                &["render", "--scene", "e1", "-o", "x.png"][..],
+                "--scene",
+                InvalidValue,
+            ),
+            (
+                &["render", "t", "--model", "smooth", "-o", "x.png"],
+                "--model",
+                InvalidValue,
+            ),
+            (
+                &["render", "t", "--size", "0x10", "-o", "x.png"],
+                "--size",
+                ValueValidation,
+            ),
+        ] {
+            let e = Cli::try_parse_from(line).err().unwrap();
+            assert_eq!(e.kind(), kind, "{e}");
+            assert!(e.to_string().contains(flag), "{e}");
+        }
     }
 }
