@@ -46,6 +46,8 @@
 pub mod color;
 pub mod curve;
 pub mod export;
+// missing_docs: being documented by the lsystem change (the fields of ParseError's variants).
+#[allow(missing_docs)]
 pub mod lsystem;
 pub mod mesh;
 pub mod output;
