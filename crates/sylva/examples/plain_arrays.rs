@@ -38,9 +38,9 @@ impl From<&Mesh> for PlainMesh {
     }
 }
 
-/// Grows the FanTree (4 iterations) and returns its bark and its leaves as plain arrays.
+/// Grows the SmallTree (5 iterations) and returns its bark and its leaves as plain arrays.
 pub fn plain_arrays() -> Result<(PlainMesh, PlainMesh), sylva::Error> {
-    let tree = Tree::from_preset("fan-tree")?.iterations(4).grow()?;
+    let tree = Tree::from_preset("small-tree")?.iterations(5).grow()?;
     let mesh = tree.mesh(&MeshOptions::new())?;
     Ok((PlainMesh::from(&mesh.bark), PlainMesh::from(&mesh.leaves)))
 }

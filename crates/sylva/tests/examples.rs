@@ -93,9 +93,9 @@ fn custom_grammar_grows_both_ways_and_errors_say_where() {
 #[test]
 fn plain_arrays_hold_the_meshes_flat() {
     let (bark, leaves) = plain_arrays::plain_arrays().unwrap();
-    let tree = sylva::Tree::from_preset("fan-tree")
+    let tree = sylva::Tree::from_preset("small-tree")
         .unwrap()
-        .iterations(4)
+        .iterations(5)
         .grow()
         .unwrap();
     let mesh = tree.mesh(&sylva::MeshOptions::new()).unwrap();
