@@ -1,4 +1,6 @@
-//! Built-in grammars: text files in `presets/`, compiled into the binary.
+//! Built-in grammars: text files in `presets/`, compiled into the binary:
+//! the assignment's and ours in its dialect, and the textbook's figures
+//! (`turtle: abop`) named after them.
 
 use crate::lsystem::{parse, Grammar};
 
@@ -13,6 +15,39 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("conifer", include_str!("../presets/conifer.lsys")),
     ("willow", include_str!("../presets/willow.lsys")),
     ("weed", include_str!("../presets/weed.lsys")),
+    ("honda-2.6a", include_str!("../presets/honda-2.6a.lsys")),
+    ("honda-2.6b", include_str!("../presets/honda-2.6b.lsys")),
+    ("honda-2.6c", include_str!("../presets/honda-2.6c.lsys")),
+    ("honda-2.6d", include_str!("../presets/honda-2.6d.lsys")),
+    (
+        "sympodial-2.7",
+        include_str!("../presets/sympodial-2.7.lsys"),
+    ),
+    ("ternary-2.8a", include_str!("../presets/ternary-2.8a.lsys")),
+    ("ternary-2.8b", include_str!("../presets/ternary-2.8b.lsys")),
+    ("ternary-2.8c", include_str!("../presets/ternary-2.8c.lsys")),
+    ("ternary-2.8d", include_str!("../presets/ternary-2.8d.lsys")),
+    (
+        "hogeweg-1.31a",
+        include_str!("../presets/hogeweg-1.31a.lsys"),
+    ),
+    (
+        "hogeweg-1.31b",
+        include_str!("../presets/hogeweg-1.31b.lsys"),
+    ),
+    (
+        "hogeweg-1.31c",
+        include_str!("../presets/hogeweg-1.31c.lsys"),
+    ),
+    (
+        "hogeweg-1.31d",
+        include_str!("../presets/hogeweg-1.31d.lsys"),
+    ),
+    (
+        "hogeweg-1.31e",
+        include_str!("../presets/hogeweg-1.31e.lsys"),
+    ),
+    ("plant-1.26", include_str!("../presets/plant-1.26.lsys")),
 ];
 
 /// Names of the built-in presets.

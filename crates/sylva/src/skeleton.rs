@@ -47,6 +47,19 @@ impl Node {
     }
 }
 
+/// A flat leaf recorded by the ABOP turtle's `{ . }`: its vertices in order
+/// (at least three, no repeats, none on the line through its neighbours),
+/// the node it follows in the wind and its colour index.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Polygon {
+    /// The node current when it was opened (`None` before the first segment: it follows node 0).
+    pub node: Option<NodeId>,
+    /// Colour index (`'` and `;`).
+    pub color: u8,
+    /// Its corners.
+    pub vertices: Vec<Vec3>,
+}
+
 /// A forest of branches in an index arena. Parents always come before their
 /// children (`parent.index() < child.index()`), so a forward pass visits
 /// parents first.
@@ -54,6 +67,11 @@ impl Node {
 pub struct Skeleton {
     /// All nodes; a node's id is its index.
     pub nodes: Vec<Node>,
+    /// Leaf polygons (ABOP turtle's `{ . }`); empty otherwise.
+    pub polygons: Vec<Polygon>,
+    /// Each node's colour index (ABOP turtle's `'` and `;`); empty when the
+    /// string sets none.
+    pub colors: Vec<u8>,
 }
 
 /// Summary numbers of a skeleton.
@@ -168,6 +186,16 @@ impl Skeleton {
                 }
             }
         }
+        if !self.colors.is_empty() && self.colors.len() != n {
+            return Err(format!("{} colours for {n} nodes", self.colors.len()));
+        }
+        for (k, p) in self.polygons.iter().enumerate() {
+            if p.node.is_some_and(|id| id.index() >= n) || p.vertices.len() < 3 {
+                return Err(format!(
+                    "polygon {k}: no such node or fewer than 3 vertices"
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -175,9 +203,18 @@ impl Skeleton {
     /// direction (angle below `threshold` radians) absorbs that child, taking
     /// its `p1`, `a1` and children, repeatedly. Branch points and bends stay.
     /// Returns the new skeleton (ids renumbered, parents still first).
+    /// Polygons follow the node their node merged into; a merged node keeps
+    /// the colour of the first node of its run.
     pub fn simplified(&self, threshold: f32) -> Skeleton {
         let mut out = Skeleton {
             nodes: Vec::with_capacity(self.len()),
+            ..Skeleton::default()
+        };
+        let remap = !self.polygons.is_empty();
+        let mut new_id: Vec<u32> = if remap {
+            vec![0; self.len()]
+        } else {
+            Vec::new()
         };
         // (old node, new parent); old roots first, in order.
         let mut stack: Vec<(NodeId, Option<NodeId>)> = Vec::new();
@@ -187,20 +224,43 @@ impl Skeleton {
         while let Some((start, new_parent)) = stack.pop() {
             let first = self.node(start);
             let mut end = first;
+            let mut run = Vec::new();
+            if remap {
+                run.push(start);
+            }
             while let [only] = end.children[..] {
                 let child = self.node(only);
                 if angle_between(end.p1 - first.p0, child.axis()) >= threshold {
                     break;
                 }
                 end = child;
+                if remap {
+                    run.push(only);
+                }
             }
             let id = out.push(new_parent, first.p0, end.p1, first.a0, end.a1);
+            if remap {
+                for old in run {
+                    new_id[old.index()] = id.0;
+                }
+            }
+            if !self.colors.is_empty() {
+                out.colors.push(self.colors[start.index()]);
+            }
             for &c in end.children.iter().rev() {
                 stack.push((c, Some(id)));
             }
         }
         // The stack order gives a depth-first numbering; children were pushed
         // reversed so each node's children keep their creation order.
+        out.polygons = self
+            .polygons
+            .iter()
+            .map(|p| Polygon {
+                node: p.node.map(|n| NodeId(new_id[n.index()])),
+                ..p.clone()
+            })
+            .collect();
         out
     }
 }

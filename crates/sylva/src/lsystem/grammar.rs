@@ -1,6 +1,8 @@
 //! The grammar model: axiom, rules and the turtle's parameters.
 
+use super::abop::Abop;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// The most iterations a grammar may ask for; the growth limit bounds the rest.
 pub const MAX_ITERATIONS: u32 = 64;
@@ -39,8 +41,12 @@ pub struct Grammar {
     pub decay: f64,
     /// Default number of rewriting iterations.
     pub iterations: u32,
-    /// Rules by predecessor symbol.
+    /// Rules by predecessor symbol (the assignment's dialect).
     pub rules: BTreeMap<u8, Rule>,
+    /// The textbook dialect's rules, parameters and turtle (`turtle: abop`);
+    /// `None` for the assignment's dialect. With it, `axiom` holds the
+    /// axiom's symbols and `rules` is empty.
+    pub abop: Option<Arc<Abop>>,
 }
 
 impl Default for Grammar {
@@ -53,6 +59,7 @@ impl Default for Grammar {
             decay: 0.88,
             iterations: 5,
             rules: BTreeMap::new(),
+            abop: None,
         }
     }
 }
@@ -62,8 +69,20 @@ pub fn is_symbol(b: u8) -> bool {
     b.is_ascii_graphic() && b != b'#'
 }
 
-/// Tolerance on the sum of a symbol's stochastic probabilities.
+/// Tolerance on the sum of a symbol's stochastic probabilities, either way
+/// (a sum in `[1 - 1e-6, 1 + 1e-6]` passes, bounds included).
 pub const PROBABILITY_SUM_TOLERANCE: f64 = 1e-6;
+
+/// The range of `alpha` (and of the ABOP `length` and `width_scale`): wide
+/// enough for any tree, narrow enough that positions and their squares stay
+/// normal f32 numbers for every tree within the node limit.
+pub const SIZE_RANGE: (f64, f64) = (1e-12, 1e10);
+
+/// The range of `decay`: one segment's radius stays a normal f32 number.
+pub const DECAY_RANGE: (f64, f64) = (1e-12, 1e10);
+
+/// The largest `theta`, radians (a thousand and more turns).
+pub const MAX_THETA: f64 = 1e4;
 
 impl Grammar {
     /// Checks everything the parsers check, for grammars built in code (the
@@ -85,6 +104,18 @@ impl Grammar {
                 "iterations = {} is over the limit of {MAX_ITERATIONS}",
                 self.iterations
             ));
+        }
+        if let Some(a) = &self.abop {
+            if a.axiom.arities.len() != self.axiom.len() {
+                return Err(format!(
+                    "the axiom has {} symbols but {} parameter lists",
+                    self.axiom.len(),
+                    a.axiom.arities.len()
+                ));
+            }
+            if !self.rules.is_empty() {
+                return Err("a `turtle: abop` grammar has its rules in `abop`".into());
+            }
         }
         if let Some(&b) = self.axiom.iter().find(|&&b| !is_symbol(b)) {
             return Err(format!(
@@ -113,13 +144,17 @@ impl Grammar {
         Ok(())
     }
 
-    /// Does any symbol have stochastic successors?
+    /// Does any symbol have stochastic successors (or, in `turtle: abop`,
+    /// does any rule draw: `->(p)` or `rand()`)?
     pub fn is_stochastic(&self) -> bool {
         self.rules.values().any(|r| !r.stochastic.is_empty())
+            || self.abop.as_ref().is_some_and(|a| a.is_stochastic())
     }
 }
 
-/// A turtle parameter must be finite and not negative; alpha and decay must be positive.
+/// A turtle parameter must be finite and not negative; alpha and decay must
+/// be positive; none may be subnormal or so large (or, for alpha and decay,
+/// so small) that the tree's f32 numbers stop being normal.
 pub(crate) fn check_parameter(key: &str, v: f64) -> Result<(), String> {
     if !v.is_finite() {
         return Err(format!("{key} = {v} is not a finite number"));
@@ -129,6 +164,16 @@ pub(crate) fn check_parameter(key: &str, v: f64) -> Result<(), String> {
     }
     if v == 0.0 && key != "theta" {
         return Err(format!("{key} must be greater than 0"));
+    }
+    let (lo, hi) = match key {
+        "theta" => (f64::MIN_POSITIVE, MAX_THETA),
+        "decay" => DECAY_RANGE,
+        _ => SIZE_RANGE,
+    };
+    if v != 0.0 && !(lo..=hi).contains(&v) {
+        return Err(format!(
+            "{key} = {v:e} is outside {lo:e}..={hi:e} (the tree would leave the range of f32)"
+        ));
     }
     Ok(())
 }
@@ -141,13 +186,21 @@ pub(crate) fn check_probability(p: f64) -> Result<(), String> {
 }
 
 pub(crate) fn check_probability_sum(alts: &[StochasticSuccessor]) -> Result<(), String> {
-    if alts.is_empty() {
+    let p: Vec<f64> = alts.iter().map(|a| a.probability).collect();
+    check_sum(&p)
+}
+
+/// Probabilities (when any) must sum to 1 within [`PROBABILITY_SUM_TOLERANCE`]
+/// either way. The sum is exact to a few ulps of 1, so the test allows 8 ulps
+/// beyond the tolerance: 0.999999 and 1.000001 pass alike, 0.9999989 fails.
+pub(crate) fn check_sum(p: &[f64]) -> Result<(), String> {
+    if p.is_empty() {
         return Ok(());
     }
-    let sum: f64 = alts.iter().map(|a| a.probability).sum();
-    if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE {
+    let sum: f64 = p.iter().sum();
+    if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE + 8.0 * f64::EPSILON {
         return Err(format!(
-            "probabilities sum to {sum}, not 1 (tolerance 1e-6)"
+            "probabilities sum to {sum}, not 1 (tolerance 1e-6 either way)"
         ));
     }
     Ok(())

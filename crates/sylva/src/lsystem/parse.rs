@@ -1,5 +1,6 @@
 //! The hand-written grammar format (`.lsys`): `key: value` lines and rules
-//! `X -> successor` or `X (p) -> successor`; `#` starts a comment.
+//! `X -> successor` or `X (p) -> successor`; `#` starts a comment. A file
+//! with `turtle: abop` is the textbook dialect, read by `parse_abop`.
 
 use super::grammar::{
     check_parameter, check_probability, check_probability_sum, is_symbol, Grammar,
@@ -39,8 +40,25 @@ impl fmt::Display for ParseError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParseErrorKind {
     /// A `key:` that the format does not know.
-    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations)")]
+    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations, turtle)")]
     UnknownKey(String),
+    /// A `key:` that the textbook dialect does not know.
+    #[error("unknown key `{key}` (known: {known})")]
+    UnknownKeyIn {
+        /// The key (a short excerpt).
+        key: String,
+        /// The keys of the dialect.
+        known: &'static str,
+    },
+    /// `turtle:` names no known turtle.
+    #[error("unknown turtle `{0}` (known: tp3, abop)")]
+    UnknownTurtle(String),
+    /// A syntax or meaning error of the textbook dialect.
+    #[error("{0}")]
+    Syntax(String),
+    /// Brackets that cannot balance, found at parse time.
+    #[error("{0}")]
+    Unbalanced(String),
     /// The same key twice.
     #[error("`{key}` is given twice (first on line {first_line})")]
     DuplicateKey { key: String, first_line: usize },
@@ -79,14 +97,16 @@ pub enum ParseErrorKind {
     Json(String),
 }
 
-struct Cursor<'a> {
-    source: &'a str,
-    line: usize,
-    text: &'a str,
+/// One line being parsed: where it comes from and its text.
+pub(super) struct Cursor<'a> {
+    pub(super) source: &'a str,
+    pub(super) line: usize,
+    pub(super) text: &'a str,
 }
 
 impl Cursor<'_> {
-    fn err_at(&self, byte: usize, kind: ParseErrorKind) -> ParseError {
+    /// An error at byte `byte` of the line (its column counted in characters).
+    pub(super) fn err_at(&self, byte: usize, kind: ParseErrorKind) -> ParseError {
         let column = self.text[..byte.min(self.text.len())].chars().count() + 1;
         ParseError {
             source_name: self.source.to_string(),
@@ -101,7 +121,54 @@ impl Cursor<'_> {
 }
 
 /// Parses the text format. `source_name` (a file name) is used in errors.
+/// A UTF-8 byte-order mark at the start is skipped; `turtle: abop` anywhere
+/// in the file selects the textbook dialect.
 pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    if dialect(text, source_name)? == Dialect::Abop {
+        return super::parse_abop::parse_abop(text, source_name);
+    }
+    parse_tp3(text, source_name)
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Dialect {
+    Tp3,
+    Abop,
+}
+
+/// The dialect a file's `turtle:` line asks for (tp3 without one).
+fn dialect(text: &str, source_name: &str) -> Result<Dialect, ParseError> {
+    for (i, raw) in text.lines().enumerate() {
+        let content = raw.find('#').map_or(raw, |k| &raw[..k]);
+        if content.contains("->") {
+            continue;
+        }
+        let Some((key, value)) = content.split_once(':') else {
+            continue;
+        };
+        if key.trim() != "turtle" {
+            continue;
+        }
+        return match value.trim() {
+            "tp3" => Ok(Dialect::Tp3),
+            "abop" => Ok(Dialect::Abop),
+            other => {
+                let cur = Cursor {
+                    source: source_name,
+                    line: i + 1,
+                    text: raw,
+                };
+                let at = key.len() + 1 + (value.len() - value.trim_start().len());
+                let kind = ParseErrorKind::UnknownTurtle(super::expr::excerpt(other));
+                Err(cur.err_at(at, kind))
+            }
+        };
+    }
+    Ok(Dialect::Tp3)
+}
+
+fn parse_tp3(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
     let mut g = Grammar {
         name: source_name.to_string(),
         ..Grammar::default()
@@ -148,7 +215,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
             cur.offset_of(value_part) + (value_part.len() - value_part.trim_start().len());
         if let Some((_, first)) = seen_keys.iter().find(|(k, _)| k == key) {
             let kind = ParseErrorKind::DuplicateKey {
-                key: key.to_string(),
+                key: super::expr::excerpt(key),
                 first_line: *first,
             };
             return Err(cur.err_at(key_at, kind));
@@ -156,6 +223,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
         seen_keys.push((key.to_string(), cur.line));
         match key {
             "name" => g.name = value.to_string(),
+            "turtle" => {} // `tp3`: checked by `dialect`
             "axiom" => {
                 g.axiom = symbols(&cur, value, value_at)?;
                 if g.axiom.is_empty() {
@@ -163,13 +231,14 @@ pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
                 }
                 axiom_seen = true;
             }
-            "theta" => g.theta = number(&cur, key, value, value_at, true)?,
+            "theta" => g.theta = angle_value(&cur, key, value, value_at)?,
             "alpha" => g.alpha = number(&cur, key, value, value_at, false)?,
             "decay" => g.decay = number(&cur, key, value, value_at, false)?,
             "iterations" => {
                 let n: u64 = value.parse().map_err(|_| {
                     let kind = ParseErrorKind::BadValue(format!(
-                        "`iterations`: `{value}` is not a whole number >= 0"
+                        "`iterations`: `{}` is not a whole number >= 0",
+                        super::expr::excerpt(value)
                     ));
                     cur.err_at(value_at, kind)
                 })?;
@@ -178,7 +247,10 @@ pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
                 }
                 g.iterations = n as u32;
             }
-            _ => return Err(cur.err_at(key_at, ParseErrorKind::UnknownKey(key.to_string()))),
+            _ => {
+                let kind = ParseErrorKind::UnknownKey(super::expr::excerpt(key));
+                return Err(cur.err_at(key_at, kind));
+            }
         }
     }
     if !axiom_seen {
@@ -227,7 +299,7 @@ fn parse_rule(
             let p: f64 = inner.trim().parse().map_err(|_| {
                 let kind = ParseErrorKind::BadNumber {
                     key: "probability".into(),
-                    text: inner.into(),
+                    text: super::expr::excerpt(inner),
                 };
                 cur.err_at(at, kind)
             })?;
@@ -238,7 +310,12 @@ fn parse_rule(
     let pred = match pred_text.as_bytes() {
         [b] if is_symbol(*b) => *b,
         [] => return Err(cur.err_at(lhs_at, ParseErrorKind::BadPredecessor(String::new()))),
-        _ => return Err(cur.err_at(lhs_at, ParseErrorKind::BadPredecessor(pred_text.into()))),
+        _ => {
+            return Err(cur.err_at(
+                lhs_at,
+                ParseErrorKind::BadPredecessor(super::expr::excerpt(pred_text)),
+            ))
+        }
     };
     let successor = symbols(cur, succ_part, succ_at)?;
     let rule = g.rules.entry(pred).or_default();
@@ -290,6 +367,16 @@ fn symbols(cur: &Cursor<'_>, text: &str, at: usize) -> Result<Vec<u8>, ParseErro
     Ok(out)
 }
 
+/// An angle: radians, or degrees written `18deg` / `18°`.
+pub(super) fn angle_value(
+    cur: &Cursor<'_>,
+    key: &str,
+    value: &str,
+    at: usize,
+) -> Result<f64, ParseError> {
+    number(cur, key, value, at, true)
+}
+
 /// A number: plain (radians for theta) or, for angles, `18deg` / `18°`.
 fn number(
     cur: &Cursor<'_>,
@@ -310,7 +397,7 @@ fn number(
             at,
             ParseErrorKind::BadNumber {
                 key: key.into(),
-                text: value.into(),
+                text: super::expr::excerpt(value),
             },
         )
     })?;

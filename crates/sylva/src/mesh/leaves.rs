@@ -10,6 +10,9 @@
 //! (`seed`, node id), so the leaves do not depend on the order of work: the
 //! same seed gives the same leaves on any number of threads. Every leaf
 //! vertex follows its branch's node with weight 1.
+//!
+//! The ABOP turtle's polygons ([`crate::skeleton::Polygon`]) are appended by
+//! [`append_polygons`]: each a fan of triangles with its plane's normal.
 
 use super::fill::{fill, prefix};
 use super::Mesh;
@@ -185,4 +188,85 @@ pub fn leaves_into(
             debug_assert_eq!(v, (voff[k + 1] - vblock) as usize);
         }
     });
+}
+
+/// Vertices and triangles the skeleton's polygons add to the leaves mesh.
+pub fn polygon_counts(sk: &Skeleton) -> (u64, u64) {
+    sk.polygons.iter().fold((0, 0), |(v, t), p| {
+        let n = p.vertices.len() as u64;
+        (v + n, t + n.saturating_sub(2))
+    })
+}
+
+/// Appends the skeleton's polygons to `mesh`: each a fan from its first
+/// vertex (exact for convex polygons and those star-shaped from it), one
+/// normal (Newell's) for all its vertices, uvs from its plane scaled to its
+/// bounds, following its node (node 0 for a polygon made before any segment).
+pub fn append_polygons(sk: &Skeleton, mesh: &mut Mesh) {
+    let (nv, nt) = polygon_counts(sk);
+    mesh.positions.reserve(nv as usize);
+    mesh.normals.reserve(nv as usize);
+    mesh.uvs.reserve(nv as usize);
+    mesh.joints.reserve(nv as usize);
+    mesh.weights.reserve(nv as usize);
+    mesh.indices.reserve(3 * nt as usize);
+    for p in &sk.polygons {
+        let v = &p.vertices;
+        let mut normal = Vec3::ZERO;
+        for (k, a) in v.iter().enumerate() {
+            let b = v[(k + 1) % v.len()];
+            normal += Vec3::new(
+                (a.y - b.y) * (a.z + b.z),
+                (a.z - b.z) * (a.x + b.x),
+                (a.x - b.x) * (a.y + b.y),
+            );
+        }
+        let normal = normal.try_normalize().unwrap_or(Vec3::Z);
+        let e1 = (v[1] - v[0])
+            .try_normalize()
+            .unwrap_or_else(|| any_perpendicular(normal));
+        let e2 = normal.cross(e1);
+        let flat: Vec<Vec2> = v
+            .iter()
+            .map(|&q| Vec2::new((q - v[0]).dot(e1), (q - v[0]).dot(e2)))
+            .collect();
+        let (lo, hi) = flat.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), &q| {
+            (lo.min(q), hi.max(q))
+        });
+        let span = (hi - lo).max(Vec2::splat(1e-12));
+        let node = p.node.map_or(0, |n| n.0);
+        let first = mesh.positions.len() as u32;
+        for (q, f) in v.iter().zip(&flat) {
+            mesh.push_vertex(*q, normal, (*f - lo) / span, [node, node], [1.0, 0.0]);
+        }
+        for k in 1..v.len() as u32 - 1 {
+            mesh.indices
+                .extend_from_slice(&[first, first + k, first + k + 1]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::{NodeId, Polygon};
+
+    #[test]
+    fn polygons_become_fans_with_their_plane_normal() {
+        let mut sk = Skeleton::default();
+        sk.push(None, Vec3::ZERO, Vec3::Y, 0.1, 0.1);
+        sk.polygons.push(Polygon {
+            node: Some(NodeId(0)),
+            color: 2,
+            vertices: vec![Vec3::ZERO, Vec3::X, Vec3::X + Vec3::Y, Vec3::Y],
+        });
+        let mut m = Mesh::default();
+        append_polygons(&sk, &mut m);
+        assert_eq!(polygon_counts(&sk), (4, 2));
+        assert_eq!((m.vertex_count(), m.triangle_count()), (4, 2));
+        assert_eq!(m.indices, vec![0, 1, 2, 0, 2, 3]);
+        assert!(m.normals.iter().all(|n| (*n - Vec3::Z).length() < 1e-6));
+        assert_eq!(m.uvs[2], Vec2::ONE);
+        assert!(m.joints.iter().all(|j| *j == [0, 0]));
+    }
 }

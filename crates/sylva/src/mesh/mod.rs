@@ -94,11 +94,25 @@ pub fn build_into(
         opts.seed,
         &mut tree.leaves,
     );
+    if !sk.polygons.is_empty() {
+        leaves::append_polygons(sk, &mut tree.leaves);
+    }
     Ok(())
 }
 
-/// Refuses non-finite points and non-finite or negative radii.
+/// Refuses non-finite points and non-finite or negative radii (of nodes and
+/// of polygon vertices).
 fn check_nodes(sk: &Skeleton) -> Result<(), MeshError> {
+    for p in &sk.polygons {
+        if let Some(q) = p.vertices.iter().find(|q| !q.is_finite()) {
+            return Err(MeshError::BadNode {
+                node: p.node.map_or(0, |n| n.0),
+                what: "polygon vertex",
+                value: format!("{q}"),
+                negative: false,
+            });
+        }
+    }
     for (i, n) in sk.nodes.iter().enumerate() {
         let bad = |what: &'static str, value: String, negative: bool| MeshError::BadNode {
             node: i as u32,

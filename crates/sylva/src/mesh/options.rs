@@ -249,13 +249,18 @@ impl Counts {
         }
     }
 
-    /// The counts of `sk` dressed with `opts` (leaf size and cutoff scale `alpha`).
+    /// The counts of `sk` dressed with `opts` (leaf size and cutoff scale
+    /// `alpha`), its polygons (ABOP `{ . }`) included in the leaves.
     pub fn of(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Counts {
-        Counts::formula(
+        let mut c = Counts::formula(
             Topology::of(sk),
             opts,
             leafy_branches(sk, alpha, opts.leaves_cutoff),
-        )
+        );
+        let (v, t) = super::leaves::polygon_counts(sk);
+        c.leaf_vertices += v;
+        c.leaf_triangles += t;
+        c
     }
 }
 

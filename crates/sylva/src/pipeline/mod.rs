@@ -261,6 +261,7 @@ impl Tree {
         })?;
         Ok(Derived {
             symbols: d.symbols,
+            params: d.params,
             lengths: d.lengths,
             iterations,
             time: start.elapsed(),
@@ -286,17 +287,30 @@ impl Tree {
         };
         let symbols = derived.symbols.len() as u64;
         go(observer, Event::Turtle { symbols })?;
-        let params = TurtleParams {
-            max_nodes: self.options.max_nodes,
-            ..TurtleParams::of(&self.grammar)
-        };
         let t = Instant::now();
-        let raw = turtle::interpret(&derived.symbols, &params).map_err(|source| Error::Turtle {
+        let read = match &derived.params {
+            None => {
+                let params = TurtleParams {
+                    max_nodes: self.options.max_nodes,
+                    ..TurtleParams::of(&self.grammar)
+                };
+                turtle::interpret(&derived.symbols, &params)
+            }
+            Some(values) => {
+                let params = turtle::abop::AbopParams {
+                    max_nodes: self.options.max_nodes,
+                    ..turtle::abop::AbopParams::of(&self.grammar)
+                };
+                turtle::abop::interpret(&derived.symbols, values, &params)
+            }
+        };
+        let raw = read.map_err(|source| Error::Turtle {
             grammar: self.grammar.name.clone(),
             source,
         })?;
         let turtle_time = t.elapsed();
         drop(derived.symbols);
+        drop(derived.params);
         let mut times = StageTimes {
             rewrite: derived.time,
             turtle: turtle_time,
@@ -331,8 +345,10 @@ impl Tree {
 /// A derived string: the grammar rewritten, before the turtle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Derived {
-    /// The symbols.
+    /// The symbols (in `turtle: abop`, each module's symbol).
     pub symbols: Vec<u8>,
+    /// The modules' parameters (`turtle: abop`); `None` for the assignment's dialect.
+    pub params: Option<lsystem::Params>,
     /// `lengths[i]`: the length after `i` iterations (`lengths[0]`: the axiom).
     pub lengths: Vec<u64>,
     /// Iterations rewritten.
@@ -342,6 +358,21 @@ pub struct Derived {
 }
 
 impl Derived {
+    /// Writes the string as text: the symbols, or for `turtle: abop` the
+    /// modules with their parameters (`F(1,0.5)`).
+    pub fn write_text(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        match &self.params {
+            None => w.write_all(&self.symbols),
+            Some(params) => {
+                let text = lsystem::Text {
+                    symbols: &self.symbols,
+                    params,
+                };
+                write!(w, "{text}")
+            }
+        }
+    }
+
     /// How many times each symbol occurs.
     pub fn counts(&self) -> [u64; 256] {
         let mut counts = [0u64; 256];

@@ -68,6 +68,7 @@ pub(super) fn derive_deterministic(
     debug_assert_eq!(ex.at, out.len());
     Ok(Derivation {
         symbols: out,
+        params: None,
         lengths,
     })
 }

@@ -33,9 +33,14 @@
 //! - `classify.rs`: the 64-byte classifiers of special bytes (SSE2, table).
 //! - `stream.rs`: the random streams (SplitMix64 keys, wyrand on a Weyl
 //!   sequence).
+//! - `parametric.rs`: rewriting of `turtle: abop` grammars (parameters,
+//!   conditions, context, stochastic groups, `rand()`), with `context.rs`,
+//!   the branch-aware context matching of ABOP section 1.8.
 
 mod classify;
+mod context;
 mod deterministic;
+mod parametric;
 mod stochastic;
 mod stream;
 mod table;
@@ -43,7 +48,9 @@ mod table;
 mod testing;
 
 use super::grammar::Grammar;
+use super::modules::Params;
 use deterministic::derive_deterministic;
+pub use parametric::BYTES_PER_SYMBOL;
 use stochastic::derive_stochastic;
 
 /// The default growth limit: the most symbols one iteration may produce.
@@ -98,16 +105,49 @@ pub enum RewriteError {
         /// The limit in force.
         limit: u64,
     },
+    /// The next iteration's parametric string would take more bytes than
+    /// the growth limit allows ([`BYTES_PER_SYMBOL`] per symbol).
+    #[error(
+        "iteration {iteration} would take {needed} bytes, over the growth limit of {limit} bytes ({BYTES_PER_SYMBOL} per symbol of max_symbols)"
+    )]
+    TooManyBytes {
+        /// The iteration (1-based) that would exceed it.
+        iteration: u32,
+        /// Its size in bytes.
+        needed: u64,
+        /// The limit in force.
+        limit: u64,
+    },
+    /// An expression failed while rewriting (`turtle: abop`).
+    #[error("{}: {} at iteration {}, module {} (position {})", .0.place, .0.what, .0.iteration, .0.module, .0.position)]
+    Eval(Box<EvalFailure>),
     /// The progress callback asked to stop.
     #[error("cancelled")]
     Cancelled,
 }
 
+/// An expression that failed at rewrite time: where, on what, and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EvalFailure {
+    /// The iteration (1-based) being written.
+    pub iteration: u32,
+    /// The module's index in that iteration's input.
+    pub position: u64,
+    /// The module, as text (a short excerpt).
+    pub module: String,
+    /// `file:line:column` of the failing expression.
+    pub place: String,
+    /// What went wrong (division by zero, a value that is not finite).
+    pub what: String,
+}
+
 /// A derived string and the length after each iteration.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Derivation {
-    /// The final string.
+    /// The final string (in `turtle: abop`, each module's symbol).
     pub symbols: Vec<u8>,
+    /// The modules' parameters (`turtle: abop`); `None` for the assignment's dialect.
+    pub params: Option<Params>,
     /// `lengths[i]` is the length after `i` iterations (`lengths[0]`: the axiom).
     pub lengths: Vec<u64>,
 }
@@ -131,6 +171,9 @@ pub fn derive_with(
             needed,
             limit,
         });
+    }
+    if let Some(sys) = &g.abop {
+        return parametric::derive_parametric(g, sys, opts, progress);
     }
     match opts.mode {
         Mode::Deterministic => derive_deterministic(g, opts, progress),

@@ -97,6 +97,7 @@ fn derive_stochastic_in(
     }
     Ok(Derivation {
         symbols: current,
+        params: None,
         lengths,
     })
 }

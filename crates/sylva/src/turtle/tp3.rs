@@ -1,4 +1,5 @@
-//! The turtle: reads a derived string into a [`Skeleton`], as the assignment says.
+//! The assignment's turtle (`turtle: tp3`): reads a derived string into a
+//! [`Skeleton`], as the assignment says.
 //!
 //! The turtle starts at the identity. A letter `A`-`Z` creates a node, child of
 //! the current one, from the turtle's position along its local +Y for `alpha`,
@@ -8,14 +9,9 @@
 //! about local z, composed in the turtle's frame (T <- T * R). Other bytes are
 //! ignored. Orientation and position are kept in f64.
 
+use super::{TurtleError, DEFAULT_MAX_NODES, MAX_DEPTH};
 use crate::skeleton::{NodeId, Skeleton};
 use glam::{DMat3, DVec3};
-
-/// The default most nodes one skeleton may have (about 1.5 GB of nodes).
-pub const DEFAULT_MAX_NODES: usize = 20_000_000;
-
-/// The most `[` open at once (each saved turtle takes about 100 bytes).
-pub const MAX_DEPTH: usize = 1 << 20;
 
 /// Turtle parameters, usually taken from the grammar.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,37 +36,6 @@ impl TurtleParams {
             max_nodes: DEFAULT_MAX_NODES,
         }
     }
-}
-
-/// Why the turtle could not read a string.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum TurtleError {
-    /// A `]` with nothing pushed.
-    #[error("`]` at symbol {position} (0-based) has no matching `[`")]
-    UnmatchedPop {
-        /// Its index in the string.
-        position: usize,
-    },
-    /// More nodes than the limit.
-    #[error("the skeleton would have more than max_nodes = {limit} nodes")]
-    TooManyNodes {
-        /// The limit in force.
-        limit: usize,
-    },
-    /// More nested `[` than [`MAX_DEPTH`].
-    #[error("`[` at symbol {position} (0-based) nests deeper than the limit of {limit}")]
-    TooDeep {
-        /// Its index in the string.
-        position: usize,
-        /// The limit in force.
-        limit: usize,
-    },
-    /// A node whose position or radius does not fit in an f32 (alpha or decay too large).
-    #[error("the node of symbol {position} (0-based) has a non-finite position or radius (alpha or decay too large)")]
-    NonFinite {
-        /// Its index in the string.
-        position: usize,
-    },
 }
 
 #[derive(Clone, Copy)]
@@ -104,6 +69,7 @@ pub fn interpret(symbols: &[u8], p: &TurtleParams) -> Result<Skeleton, TurtleErr
     }
     let mut sk = Skeleton {
         nodes: Vec::with_capacity(letters),
+        ..Skeleton::default()
     };
     let mut t = State {
         rot: DMat3::IDENTITY,
