@@ -46,12 +46,14 @@ fn every_preset_and_model_passes_the_khronos_validator() {
     let mut files = Vec::new();
     for name in sylva::preset::names() {
         let g = sylva::preset::get(name).unwrap();
-        let d = derive(
-            &g,
-            &RewriteOptions::new(g.iterations.min(5), Mode::Stochastic { seed: 1 }),
-        )
-        .unwrap();
-        let sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
+        let sk = sylva::Tree::from_preset(name)
+            .unwrap()
+            .iterations(g.iterations.min(5))
+            .stochastic(true)
+            .seed(1)
+            .grow()
+            .unwrap()
+            .raw;
         for model in [Model::Rough, Model::Hermite] {
             let t = mesh::build(
                 &sk,

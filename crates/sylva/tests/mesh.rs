@@ -7,13 +7,20 @@ use sylva::mesh::{self, check::check, hermite, Counts, MeshOptions, Model};
 use sylva::turtle::{interpret, TurtleParams};
 use sylva::{preset, Skeleton};
 
+/// A preset's skeleton through the pipeline (either dialect) and its alpha.
 fn grow(name: &str, iterations: u32, mode: Mode) -> (Skeleton, f32) {
-    let g = preset::get(name).unwrap();
-    let d = derive(&g, &RewriteOptions::new(iterations, mode)).unwrap();
-    (
-        interpret(&d.symbols, &TurtleParams::of(&g)).unwrap(),
-        g.alpha as f32,
-    )
+    let (stochastic, seed) = match mode {
+        Mode::Deterministic => (false, 0),
+        Mode::Stochastic { seed } => (true, seed),
+    };
+    let t = sylva::Tree::from_preset(name)
+        .unwrap()
+        .iterations(iterations)
+        .stochastic(stochastic)
+        .seed(seed)
+        .grow()
+        .unwrap();
+    (t.raw.clone(), t.alpha())
 }
 
 /// Every duplicate vertex is explained by the skeleton, not made by the

@@ -6,13 +6,20 @@ use sylva::lsystem::{derive, parse, Mode, RewriteOptions};
 use sylva::turtle::{interpret, TurtleParams};
 use sylva::{preset, Skeleton};
 
+/// A preset's string length and skeleton through the pipeline (either dialect).
 fn skeleton(name: &str, iterations: u32, mode: Mode) -> (usize, Skeleton) {
-    let g = preset::get(name).unwrap();
-    let d = derive(&g, &RewriteOptions::new(iterations, mode)).unwrap();
-    (
-        d.symbols.len(),
-        interpret(&d.symbols, &TurtleParams::of(&g)).unwrap(),
-    )
+    let (stochastic, seed) = match mode {
+        Mode::Deterministic => (false, 0),
+        Mode::Stochastic { seed } => (true, seed),
+    };
+    let t = sylva::Tree::from_preset(name)
+        .unwrap()
+        .iterations(iterations)
+        .stochastic(stochastic)
+        .seed(seed)
+        .grow()
+        .unwrap();
+    (t.string.symbols as usize, t.raw)
 }
 
 #[test]

@@ -19,7 +19,7 @@ pub fn run(a: Args) -> Result<()> {
     let (tree, derived) = a.tree.derive()?;
     let mut out = std::io::stdout().lock();
     if a.print {
-        out.write_all(&derived.symbols)?;
+        derived.write_text(&mut out)?;
         writeln!(out)?;
         return Ok(());
     }

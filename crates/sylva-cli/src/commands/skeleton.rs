@@ -51,8 +51,9 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// The skeleton as `{"nodes": [{"id", "parent", "p0", "p1", "a0", "a1"}, ...]}`,
-/// serialized node by node as it is written (no document tree in memory:
+/// The skeleton as `{"nodes": [{"id", "parent", "p0", "p1", "a0", "a1"}, ...]}`
+/// (each node's `color` too, and `"polygons": [{"node", "color", "vertices"}]`,
+/// when an ABOP grammar made them), serialized node by node as it is written (no document tree in memory:
 /// a 20 M-node skeleton would otherwise need tens of GB).
 struct NodesJson<'a>(&'a Skeleton);
 
@@ -64,13 +65,36 @@ struct NodeJson {
     p1: [f32; 3],
     a0: f32,
     a1: f32,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    color: Option<u8>,
+}
+
+#[derive(serde::Serialize)]
+struct PolygonJson {
+    node: Option<u32>,
+    color: u8,
+    vertices: Vec<[f32; 3]>,
 }
 
 impl serde::Serialize for NodesJson<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeMap;
-        let mut m = s.serialize_map(Some(1))?;
+        let polygons = !self.0.polygons.is_empty();
+        let mut m = s.serialize_map(Some(1 + polygons as usize))?;
         m.serialize_entry("nodes", &Nodes(self.0))?;
+        if polygons {
+            let list: Vec<PolygonJson> = self
+                .0
+                .polygons
+                .iter()
+                .map(|p| PolygonJson {
+                    node: p.node.map(|n| n.0),
+                    color: p.color,
+                    vertices: p.vertices.iter().map(|v| v.to_array()).collect(),
+                })
+                .collect();
+            m.serialize_entry("polygons", &list)?;
+        }
         m.end()
     }
 }
@@ -87,6 +111,7 @@ impl serde::Serialize for Nodes<'_> {
             p1: n.p1.to_array(),
             a0: n.a0,
             a1: n.a1,
+            color: self.0.colors.get(id).copied(),
         }))
     }
 }
