@@ -1,7 +1,8 @@
 // Grammars of the textbook dialect written once for lindenmayer.js (its
 // productions are JavaScript functions), for crates/sylva/tests/lindenmayer_js.rs.
 // Usage: node lindenmayer.mjs NAME ITERATIONS; prints the derived string as
-// the book writes it (`A(1,10)[+F(0.5)]`).
+// the book writes it (`A(1,10)[+F(0.5)]`). With a third argument `--time`,
+// prints instead the module count and the rewriting time, the best of 5 runs.
 import LSystem from 'lindenmayer';
 
 const m = (symbol, ...params) => ({ symbol, params });
@@ -63,10 +64,23 @@ const grammars = {
   }),
 };
 
-const [name, n] = process.argv.slice(2);
+const [name, n, time] = process.argv.slice(2);
 if (!grammars[name]) {
   console.error(`unknown grammar ${name}; known: ${Object.keys(grammars).join(', ')}`);
   process.exit(2);
+}
+if (time === '--time') {
+  let best = Infinity;
+  let modules = 0;
+  for (let run = 0; run < 5; run++) {
+    const l = grammars[name]();
+    const t0 = performance.now();
+    l.iterate(Number(n));
+    best = Math.min(best, performance.now() - t0);
+    modules = l.getRaw().length;
+  }
+  console.log(`${modules} modules in ${best.toFixed(1)} ms: ${(modules / best / 1e3).toFixed(2)} M modules/s`);
+  process.exit(0);
 }
 const l = grammars[name]();
 l.iterate(Number(n));

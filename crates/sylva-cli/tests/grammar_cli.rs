@@ -129,7 +129,7 @@ fn bad_input_is_a_clear_error() {
     std::fs::write(&unbalanced, "axiom: A]B\n").unwrap();
     fails_with(
         &["skeleton", unbalanced.to_str().unwrap()],
-        "`]` at symbol 1",
+        "u.lsys:1:9: this `]` of the axiom closes no `[`",
     );
     fails_with(
         &["skeleton", "small-tree", "--simplify", "NaN"],
@@ -166,4 +166,47 @@ fn no_partial_file_on_failure() {
     let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
     assert!(!Path::new(&missing).exists());
+}
+
+#[test]
+fn textbook_grammars_print_their_parameters_and_export_polygons() {
+    let o = sylva(&["grammar", "honda-2.6a", "-n", "1", "--print"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o).trim(),
+        "!(10)F(1)[&(45)B(0.6,7.069999999999999)]/(137.5)A(0.9,7.069999999999999)"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("plant.json");
+    let o = sylva(&[
+        "skeleton",
+        "plant-1.26",
+        "-n",
+        "3",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let polygons = v["polygons"].as_array().unwrap();
+    assert!(!polygons.is_empty());
+    assert!(polygons[0]["vertices"].as_array().unwrap().len() >= 3);
+    assert!(v["nodes"][0]["color"].is_u64());
+    // Errors of the textbook dialect: file:line:column.
+    let bad = dir.path().join("bad.lsys");
+    std::fs::write(&bad, "turtle: abop\naxiom: A(1)\nA(x) -> F(x * y)\n").unwrap();
+    fails_with(
+        &["grammar", bad.to_str().unwrap()],
+        "bad.lsys:3:15: undefined name `y`",
+    );
+    std::fs::write(
+        &bad,
+        "turtle: abop\naxiom: A(1)\nA(x) -> A(x - 1)F(1 / x)\n",
+    )
+    .unwrap();
+    fails_with(
+        &["skeleton", bad.to_str().unwrap(), "-n", "3"],
+        "bad.lsys:3:21: division by zero at iteration 2, module A(0)",
+    );
 }

@@ -48,6 +48,11 @@ pub const PRESETS: &[(&str, &str)] = &[
         include_str!("../presets/hogeweg-1.31e.lsys"),
     ),
     ("plant-1.26", include_str!("../presets/plant-1.26.lsys")),
+    (
+        "norway-spruce",
+        include_str!("../presets/norway-spruce.lsys"),
+    ),
+    ("silver-birch", include_str!("../presets/silver-birch.lsys")),
 ];
 
 /// Names of the built-in presets.

@@ -29,8 +29,11 @@ pub struct Rule {
 /// An L-system with the turtle parameters of the assignment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grammar {
-    /// Display name (preset name or file stem).
+    /// Display name (preset name, file name, or its `name:` key).
     pub name: String,
+    /// The file or preset it was read from (empty for grammars built in
+    /// code): what errors name.
+    pub source: String,
     /// The initial string.
     pub axiom: Vec<u8>,
     /// Turtle rotation angle, radians.
@@ -53,6 +56,7 @@ impl Default for Grammar {
     fn default() -> Self {
         Grammar {
             name: String::new(),
+            source: String::new(),
             axiom: Vec::new(),
             theta: 0.3142,
             alpha: 0.2,
@@ -144,12 +148,105 @@ impl Grammar {
         Ok(())
     }
 
+    /// What errors call the grammar: its file or preset, else its name.
+    pub fn label(&self) -> &str {
+        if self.source.is_empty() {
+            &self.name
+        } else {
+            &self.source
+        }
+    }
+
+    /// The successors that close more branches than they open (or leave
+    /// some open), as `X -> successor` excerpts: with no rule for `[` or
+    /// `]`, only they (or the axiom) can unbalance the string.
+    pub fn unbalanced_successors(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (&sym, rule) in &self.rules {
+            for succ in rule
+                .default
+                .iter()
+                .chain(rule.stochastic.iter().map(|a| &a.successor))
+            {
+                if !balanced(succ) {
+                    let text = String::from_utf8_lossy(succ);
+                    out.push(format!(
+                        "{} -> {}",
+                        sym as char,
+                        super::expr::excerpt(&text)
+                    ));
+                }
+            }
+        }
+        if let Some(a) = &self.abop {
+            for r in &a.rules {
+                for succ in &r.successors {
+                    if !balanced(&succ.symbols) {
+                        out.push(format!(
+                            "the rule for `{}` on line {}",
+                            r.symbol as char, succ.line
+                        ));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Is the bracket structure of every derived string the axiom's? True
+    /// when no rule rewrites `[` or `]` and every successor is balanced.
+    pub fn brackets_conserved(&self) -> bool {
+        let rewritten = |b: u8| {
+            self.rules.contains_key(&b)
+                || self
+                    .abop
+                    .as_ref()
+                    .is_some_and(|a| a.rules.iter().any(|r| r.symbol == b))
+        };
+        !rewritten(b'[') && !rewritten(b']') && self.unbalanced_successors().is_empty()
+    }
+
     /// Does any symbol have stochastic successors (or, in `turtle: abop`,
     /// does any rule draw: `->(p)` or `rand()`)?
     pub fn is_stochastic(&self) -> bool {
         self.rules.values().any(|r| !r.stochastic.is_empty())
             || self.abop.as_ref().is_some_and(|a| a.is_stochastic())
     }
+}
+
+/// Does `s` close every `[` it opens, and no other?
+fn balanced(s: &[u8]) -> bool {
+    let mut depth = 0i64;
+    for &b in s {
+        match b {
+            b'[' => depth += 1,
+            b']' => {
+                depth -= 1;
+                if depth < 0 {
+                    return false;
+                }
+            }
+            _ => {}
+        }
+    }
+    depth == 0
+}
+
+/// The first bracket of `s` that has no partner: its index and whether it is a `]`.
+pub(crate) fn unmatched_bracket(s: &[u8]) -> Option<(usize, bool)> {
+    let mut open = Vec::new();
+    for (k, &b) in s.iter().enumerate() {
+        match b {
+            b'[' => open.push(k),
+            b']' => {
+                if open.pop().is_none() {
+                    return Some((k, true));
+                }
+            }
+            _ => {}
+        }
+    }
+    open.first().map(|&k| (k, false))
 }
 
 /// A turtle parameter must be finite and not negative; alpha and decay must

@@ -22,6 +22,7 @@ pub fn parse_json(
         column,
         kind: ParseErrorKind::Json(msg),
     };
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let root: Value =
         serde_json::from_str(text).map_err(|e| fail(e.line(), e.column(), e.to_string()))?;
     let Value::Object(obj) = root else {
@@ -75,12 +76,14 @@ fn preset(obj: &Map<String, Value>, source: &str, name: &str) -> Result<Grammar,
             "theta" | "alpha" | "decay" | "iters" | "str" | "dict"
         ) {
             return Err(fail(format!(
-                "unknown key `{key}` (known: theta, alpha, decay, iters, str, dict)"
+                "unknown key `{}` (known: theta, alpha, decay, iters, str, dict)",
+                super::expr::excerpt(key)
             )));
         }
     }
     let mut g = Grammar {
         name: name.to_string(),
+        source: source.to_string(),
         ..Grammar::default()
     };
     for (key, slot) in [
@@ -126,7 +129,12 @@ fn preset(obj: &Map<String, Value>, source: &str, name: &str) -> Result<Grammar,
     for (sym_text, entry) in dict {
         let sym = match sym_text.as_bytes() {
             [b] if is_symbol(*b) => *b,
-            _ => return Err(fail(format!("dict key `{sym_text}` is not one symbol"))),
+            _ => {
+                return Err(fail(format!(
+                    "dict key `{}` is not one symbol",
+                    super::expr::excerpt(sym_text)
+                )))
+            }
         };
         let at = |m: String| fail(format!("dict.{sym_text}: {m}"));
         let Value::Object(entry) = entry else {
@@ -136,7 +144,8 @@ fn preset(obj: &Map<String, Value>, source: &str, name: &str) -> Result<Grammar,
         for key in entry.keys() {
             if !matches!(key.as_str(), "default" | "prob" | "val") {
                 return Err(at(format!(
-                    "unknown key `{key}` (known: default, prob, val)"
+                    "unknown key `{}` (known: default, prob, val)",
+                    super::expr::excerpt(key)
                 )));
             }
         }
@@ -229,5 +238,23 @@ mod tests {
         assert!(e.to_string().contains("empty"), "{e}");
         let e = parse_json(r#"{"str":"A","alpha":-1}"#, "x.json", None).unwrap_err();
         assert!(e.to_string().contains("negative"), "{e}");
+        // A byte-order mark; the same symmetric tolerance on sums as the text format.
+        assert!(parse_json("\u{feff}{\"str\": \"A\"}", "x.json", None).is_ok());
+        for (p, ok) in [
+            (0.499999, true),
+            (0.500001, true),
+            (0.4999989, false),
+            (0.5000011, false),
+        ] {
+            let text =
+                format!(r#"{{"str":"A","dict":{{"A":{{"prob":[0.5,{p}],"val":["A","B"]}}}}}}"#);
+            assert_eq!(parse_json(&text, "x.json", None).is_ok(), ok, "0.5 + {p}");
+        }
+        let e = parse_json(
+            &format!(r#"{{"str":"A","{}":1}}"#, "k".repeat(1 << 20)),
+            "x.json",
+            None,
+        );
+        assert!(e.unwrap_err().to_string().len() < 200);
     }
 }

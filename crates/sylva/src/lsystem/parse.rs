@@ -171,12 +171,14 @@ fn dialect(text: &str, source_name: &str) -> Result<Dialect, ParseError> {
 fn parse_tp3(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
     let mut g = Grammar {
         name: source_name.to_string(),
+        source: source_name.to_string(),
         ..Grammar::default()
     };
     let mut seen_keys: Vec<(String, usize)> = Vec::new();
     let mut default_line = [0usize; 256];
     let mut stochastic_line = [0usize; 256];
     let mut axiom_seen = false;
+    let mut axiom_place = (0usize, "", 0usize);
 
     for (i, raw) in text.lines().enumerate() {
         let cur = Cursor {
@@ -230,6 +232,7 @@ fn parse_tp3(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
                     return Err(cur.err_at(value_at, ParseErrorKind::EmptyAxiom));
                 }
                 axiom_seen = true;
+                axiom_place = (cur.line, raw, value_at);
             }
             "theta" => g.theta = angle_value(&cur, key, value, value_at)?,
             "alpha" => g.alpha = number(&cur, key, value, value_at, false)?,
@@ -262,6 +265,16 @@ fn parse_tp3(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
             kind: ParseErrorKind::MissingAxiom,
         });
     }
+    let (line, raw, at) = axiom_place;
+    check_axiom_brackets(
+        &g,
+        &Cursor {
+            source: source_name,
+            line,
+            text: raw,
+        },
+        at,
+    )?;
     for (&sym, rule) in &g.rules {
         if let Err(message) = check_probability_sum(&rule.stochastic) {
             return Err(ParseError {
@@ -365,6 +378,35 @@ fn symbols(cur: &Cursor<'_>, text: &str, at: usize) -> Result<Vec<u8>, ParseErro
         out.push(ch as u8);
     }
     Ok(out)
+}
+
+/// When rewriting keeps the axiom's bracket structure, an unmatched `]` or
+/// `[` in the axiom (which starts at byte `at` of its line) is an error here,
+/// at its column, rather than later in the turtle.
+pub(super) fn check_axiom_brackets(
+    g: &Grammar,
+    cur: &Cursor<'_>,
+    at: usize,
+) -> Result<(), ParseError> {
+    let Some((k, close)) = super::grammar::unmatched_bracket(&g.axiom) else {
+        return Ok(());
+    };
+    if !g.brackets_conserved() {
+        return Ok(());
+    }
+    let want = if close { b']' } else { b'[' };
+    let nth = g.axiom[..k].iter().filter(|&&b| b == want).count();
+    let byte = cur.text[at..]
+        .char_indices()
+        .filter(|&(_, c)| c == want as char)
+        .nth(nth)
+        .map_or(at, |(q, _)| at + q);
+    let message = if close {
+        "this `]` of the axiom closes no `[` (no rule can open one before it)"
+    } else {
+        "this `[` of the axiom is never closed (no rule can close it)"
+    };
+    Err(cur.err_at(byte, ParseErrorKind::Unbalanced(message.into())))
 }
 
 /// An angle: radians, or degrees written `18deg` / `18°`.
@@ -535,5 +577,48 @@ C ->
     fn sum_within_tolerance_is_accepted() {
         let g = parse("axiom: A\nA (0.3333333) -> B\nA (0.6666667) -> C\n", "t");
         assert!(g.is_ok());
+        // One tolerance either way, its bounds included.
+        for (p, ok) in [
+            (0.499999, true),
+            (0.500001, true),
+            (0.4999989, false),
+            (0.5000011, false),
+        ] {
+            let text = format!("axiom: A\nA (0.5) -> B\nA ({p}) -> C\n");
+            assert_eq!(parse(&text, "t").is_ok(), ok, "0.5 + {p}");
+        }
+    }
+
+    #[test]
+    fn errors_of_issue_12_are_at_their_place() {
+        // A byte-order mark is accepted.
+        assert!(parse("\u{feff}axiom: A\n", "t").is_ok());
+        // An unmatched bracket of the axiom, when no rule can balance it.
+        let e = err("axiom: AB]C\nA -> AB\n");
+        assert_eq!((e.line, e.column), (1, 10), "{e}");
+        assert!(e.to_string().contains("closes no `[`"), "{e}");
+        let e = err("iterations: 2\naxiom: [A][B\n");
+        assert_eq!((e.line, e.column), (2, 11), "{e}");
+        assert!(e.to_string().contains("never closed"), "{e}");
+        // When successors can open or close branches, the turtle decides.
+        assert!(parse("axiom: A]\nA -> [A\n", "t").is_ok());
+        assert!(parse("axiom: A]\n] -> \n", "t").is_ok());
+        // Numbers that would take the tree out of f32.
+        for bad in [
+            "alpha: 3.4e38",
+            "alpha: 1e-320",
+            "decay: 1e-320",
+            "theta: 1e-310",
+            "theta: 1e300",
+        ] {
+            let e = err(&format!("axiom: A\n{bad}\n"));
+            assert_eq!(e.line, 2, "{bad}");
+            assert!(e.to_string().contains("outside"), "{bad}: {e}");
+        }
+        // Messages quote a short excerpt.
+        let e = err(&format!("axiom: A\n{}: 1\n", "k".repeat(1 << 20)));
+        assert!(e.to_string().len() < 200, "{}", e.to_string().len());
+        let e = err(&format!("axiom: A\ntheta: {}\n", "9".repeat(1 << 16) + "x"));
+        assert!(e.to_string().len() < 200);
     }
 }

@@ -218,6 +218,7 @@ impl State {
 pub(super) fn parse_abop(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
     let mut g = Grammar {
         name: source_name.to_string(),
+        source: source_name.to_string(),
         ..Grammar::default()
     };
     let mut st = State {
@@ -502,6 +503,8 @@ pub(super) fn parse_abop(text: &str, source_name: &str) -> Result<Grammar, Parse
         defines: st.defines,
         turtle,
     }));
+    let at = trim(raw, colon + 1, end).0;
+    super::parse::check_axiom_brackets(&g, &line.cur, at)?;
     Ok(g)
 }
 

@@ -65,10 +65,12 @@ pub enum Error {
         source: crate::lsystem::RewriteError,
     },
     /// The turtle could not read the string.
-    #[error("reading {grammar} with the turtle")]
+    #[error("reading {grammar} with the turtle{origin}")]
     Turtle {
-        /// The grammar's name.
+        /// The grammar's file or name.
         grammar: String,
+        /// Where the faulty symbol came from, when that is known (else empty).
+        origin: String,
         /// Why.
         #[source]
         source: crate::turtle::TurtleError,

@@ -255,7 +255,7 @@ impl Tree {
         .map_err(|source| match source {
             lsystem::RewriteError::Cancelled => Error::Cancelled,
             source => Error::Rewrite {
-                grammar: self.grammar.name.clone(),
+                grammar: self.grammar.label().to_string(),
                 source,
             },
         })?;
@@ -304,9 +304,22 @@ impl Tree {
                 turtle::abop::interpret(&derived.symbols, values, &params)
             }
         };
-        let raw = read.map_err(|source| Error::Turtle {
-            grammar: self.grammar.name.clone(),
-            source,
+        let raw = read.map_err(|source| {
+            // With no rule for `[` or `]`, only successors that close more
+            // than they open (or the axiom, checked when parsed) unbalance the string.
+            let unbalanced = self.grammar.unbalanced_successors();
+            let origin = match source {
+                turtle::TurtleError::UnmatchedPop { .. } if !unbalanced.is_empty() => format!(
+                    " (the `]` comes from a successor that closes more than it opens: {})",
+                    unbalanced.join("; ")
+                ),
+                _ => String::new(),
+            };
+            Error::Turtle {
+                grammar: self.grammar.label().to_string(),
+                origin,
+                source,
+            }
         })?;
         let turtle_time = t.elapsed();
         drop(derived.symbols);
@@ -666,7 +679,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert_eq!(e, "iterations = 65: is over the limit of 64");
-        let e = Tree::parse("axiom: [\n", "x.lsys")
+        let e = Tree::parse("axiom: +\n", "x.lsys")
             .unwrap()
             .max_nodes(10)
             .grow()
@@ -675,6 +688,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("x.lsys: the tree has no branch"), "{e}");
+    }
+
+    #[test]
+    fn turtle_errors_name_the_file_and_the_unbalanced_successor() {
+        let text = "name: pretty\naxiom: A\nA -> B]\nB -> [B\n";
+        let e = Tree::parse(text, "u.lsys")
+            .unwrap()
+            .iterations(1)
+            .grow()
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "reading u.lsys with the turtle (the `]` comes from a successor that closes more than it opens: A -> B]; B -> [B)"
+        );
     }
 
     #[test]
