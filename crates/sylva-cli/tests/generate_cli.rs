@@ -384,3 +384,31 @@ fn a_tree_without_branches_is_refused_and_nothing_written() {
     assert!(text(&o).1.contains("no branch to mesh"), "{}", text(&o).1);
     assert!(!glb.exists());
 }
+
+#[test]
+fn textbook_presets_generate_a_glb_and_a_picture() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["honda-2.6a", "plant-1.26"] {
+        let glb = dir.path().join(format!("{name}.glb"));
+        let png = dir.path().join(format!("{name}.png"));
+        let o = sylva(&[
+            "generate",
+            name,
+            "-n",
+            "5",
+            "-o",
+            glb.to_str().unwrap(),
+            "--png",
+            png.to_str().unwrap(),
+            "--png-size",
+            "160x120",
+        ]);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{name}: {err}");
+        assert!(field(&out, "leaves:").contains("vertices"), "{out}");
+        assert!(glb.metadata().unwrap().len() > 1000, "{name}");
+        assert!(png.metadata().unwrap().len() > 1000, "{name}");
+        let o = sylva(&["check", glb.to_str().unwrap()]);
+        assert!(o.status.success(), "{name}: {}", text(&o).1);
+    }
+}
