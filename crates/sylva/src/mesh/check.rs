@@ -212,6 +212,141 @@ pub fn duplicate_vertex_list(positions: &[Vec3], eps: f32) -> Vec<u32> {
         .collect()
 }
 
+/// What a closed solid needs beyond [`CheckReport`]: the surface's topology,
+/// its volume and whether it passes through itself.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct SolidReport {
+    /// `V - E + F` over the vertices and edges that faces use (2 per closed
+    /// sphere-like component).
+    pub euler_characteristic: i64,
+    /// Connected components (faces joined by shared vertices).
+    pub components: usize,
+    /// Vertices whose faces do not form one fan closed around them.
+    pub non_manifold_vertices: usize,
+    /// Pairs of faces that intersect without sharing a vertex
+    /// ([`super::intersect`]).
+    pub self_intersecting_pairs: usize,
+    /// Signed volume enclosed (positive when faces wind outward).
+    pub volume: f64,
+    /// True when the mesh is a closed, consistently oriented 2-manifold: every
+    /// edge in exactly two faces running it both ways, every vertex a single
+    /// closed fan, and no bad index.
+    pub closed_manifold: bool,
+}
+
+/// Topology, volume and self-intersections of `positions` / `indices`;
+/// `base` is their [`check_triangles`] report (its edge counts are reused).
+pub fn solid(positions: &[Vec3], indices: &[u32], base: &CheckReport) -> SolidReport {
+    let nv = positions.len();
+    let tris: Vec<[u32; 3]> = indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .filter(|t| t.iter().all(|&i| (i as usize) < nv))
+        .collect();
+    // Union-find over vertices joined by faces.
+    let mut parent: Vec<u32> = (0..nv as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    let mut used = vec![false; nv];
+    for t in &tris {
+        for &v in t {
+            used[v as usize] = true;
+        }
+        let r0 = find(&mut parent, t[0]);
+        for &v in &t[1..] {
+            let r = find(&mut parent, v);
+            if r != r0 {
+                parent[r as usize] = r0;
+            }
+        }
+    }
+    let mut components = 0;
+    for v in 0..nv as u32 {
+        if used[v as usize] && find(&mut parent, v) == v {
+            components += 1;
+        }
+    }
+    let used_vertices = used.iter().filter(|&&u| u).count() as i64;
+    // Edges: each used edge once.
+    let mut edges: Vec<u64> = tris
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .filter(|(a, b)| a != b)
+        .map(|(a, b)| (a.min(b) as u64) << 32 | a.max(b) as u64)
+        .collect();
+    edges.par_sort_unstable();
+    edges.dedup();
+    let euler_characteristic = used_vertices - edges.len() as i64 + tris.len() as i64;
+    drop(edges);
+    let non_manifold_vertices = non_manifold_vertices(&tris);
+    let volume = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
+            a.dot(b.cross(c))
+        })
+        .sum::<f64>()
+        / 6.0;
+    let self_intersecting_pairs = super::intersect::count_self_intersections(positions, indices);
+    SolidReport {
+        euler_characteristic,
+        components,
+        non_manifold_vertices,
+        self_intersecting_pairs,
+        volume,
+        closed_manifold: base.bad_indices == 0
+            && base.boundary_edges == 0
+            && base.non_manifold_edges == 0
+            && base.inconsistent_edges == 0
+            && non_manifold_vertices == 0
+            && !tris.is_empty(),
+    }
+}
+
+/// Vertices whose faces are not one closed fan: around each vertex `v`, the
+/// faces `(v, b, c)` give link edges `b -> c`; they must chain into a single
+/// cycle through every link vertex.
+fn non_manifold_vertices(tris: &[[u32; 3]]) -> usize {
+    let mut corners: Vec<(u32, u32, u32)> = tris
+        .iter()
+        .flat_map(|&[a, b, c]| [(a, b, c), (b, c, a), (c, a, b)])
+        .collect();
+    corners.par_sort_unstable();
+    corners
+        .par_chunk_by(|x, y| x.0 == y.0)
+        .filter(|fan| {
+            // Link edges sorted by their start: follow next links from the first.
+            let n = fan.len();
+            let starts_unique = fan.windows(2).all(|w| w[0].1 != w[1].1);
+            if !starts_unique {
+                return true;
+            }
+            let next = |b: u32| {
+                fan.binary_search_by_key(&b, |c| c.1)
+                    .ok()
+                    .map(|k| fan[k].2)
+            };
+            let first = fan[0].1;
+            let mut at = first;
+            for step in 1..=n {
+                match next(at) {
+                    Some(c) => at = c,
+                    None => return true,
+                }
+                if at == first {
+                    return step != n;
+                }
+            }
+            true
+        })
+        .count()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -263,5 +398,30 @@ mod tests {
         // Collinear points: zero area.
         let q = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
         assert_eq!(check_triangles(&q, &[0, 1, 2]).degenerate_faces, 1);
+    }
+
+    #[test]
+    fn solids_report_topology_volume_and_intersections() {
+        let (p, i) = tetra();
+        let base = check_triangles(&p, &i);
+        let s = solid(&p, &i, &base);
+        assert_eq!((s.euler_characteristic, s.components), (2, 1));
+        assert!(s.closed_manifold && s.non_manifold_vertices == 0 && s.self_intersecting_pairs == 0);
+        assert!((s.volume - 1.0 / 6.0).abs() < 1e-12);
+        // Two tetrahedra sharing one vertex: edges fine, that vertex pinched.
+        let mut q = p.clone();
+        q.extend([Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, -1.0, 0.0), Vec3::new(0.0, 0.0, -1.0)]);
+        let mut j = i.clone();
+        // Vertex 0 shared; the mirrored tetrahedron (0, 4, 5, 6) wound outward.
+        j.extend_from_slice(&[0, 4, 5, 0, 5, 6, 0, 6, 4, 4, 6, 5]);
+        let base = check_triangles(&q, &j);
+        let s = solid(&q, &j, &base);
+        assert_eq!(s.non_manifold_vertices, 1, "{s:?}");
+        assert!(!s.closed_manifold);
+        assert_eq!(s.components, 1);
+        // Inverted winding: negative volume.
+        let flipped: Vec<u32> = i.chunks(3).flat_map(|t| [t[0], t[2], t[1]]).collect();
+        let s = solid(&p, &flipped, &check_triangles(&p, &flipped));
+        assert!(s.volume < 0.0);
     }
 }

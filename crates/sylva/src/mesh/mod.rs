@@ -7,8 +7,9 @@
 //! GPU skinning and glTF skins.
 //!
 //! Skeleton -> [`build`] (options in [`MeshOptions`]) -> [`TreeMesh`]: the
-//! bark from [`rough`] or [`hermite`], the leaves from [`leaves`]; [`check`]
-//! counts defects; [`crate::export`] writes files.
+//! bark from [`rough`], [`hermite`] or [`welded`], the leaves from [`leaves`];
+//! [`check`] counts defects ([`intersect`] finds faces that cross, with the
+//! exact [`predicates`]); [`crate::export`] writes files.
 //!
 //! ```
 //! use sylva::{lsystem, mesh, preset, turtle};
@@ -23,6 +24,9 @@
 //! ```
 
 pub mod check;
+pub mod intersect;
+pub mod predicates;
+pub mod welded;
 pub(crate) mod fill;
 pub mod hermite;
 pub mod leaves;
@@ -30,7 +34,7 @@ pub mod options;
 pub mod rough;
 
 pub use leaves::LeafShape;
-pub use options::{Counts, MeshError, MeshOptions, Model, Topology};
+pub use options::{Counts, Junctions, MeshError, MeshOptions, Model, Topology};
 
 use crate::skeleton::Skeleton;
 use glam::{Vec2, Vec3};
@@ -62,6 +66,13 @@ pub fn build_into(
         });
     }
     check_nodes(sk)?;
+    let thickened;
+    let sk = if opts.min_radius > 0.0 {
+        thickened = with_min_radius(sk, opts.min_radius);
+        &thickened
+    } else {
+        sk
+    };
     let counts = Counts::of(sk, alpha, opts);
     let total = counts.bark_vertices + counts.leaf_vertices;
     if total > opts.max_vertices {
@@ -74,6 +85,15 @@ pub fn build_into(
         Model::Rough => {
             rough::bark_into(sk, opts.radial_divisions, &mut tree.bark);
             LeafShape::Square
+        }
+        Model::Hermite if opts.junctions == Junctions::Welded => {
+            welded::bark_into(
+                sk,
+                opts.length_divisions,
+                opts.radial_divisions,
+                &mut tree.bark,
+            );
+            LeafShape::Triangle
         }
         Model::Hermite => {
             hermite::bark_into(
@@ -95,6 +115,16 @@ pub fn build_into(
         &mut tree.leaves,
     );
     Ok(())
+}
+
+/// `sk` with every radius at least `min` (branches too thin to print thickened).
+pub fn with_min_radius(sk: &Skeleton, min: f32) -> Skeleton {
+    let mut out = sk.clone();
+    for n in &mut out.nodes {
+        n.a0 = n.a0.max(min);
+        n.a1 = n.a1.max(min);
+    }
+    out
 }
 
 /// Refuses non-finite points and non-finite or negative radii.

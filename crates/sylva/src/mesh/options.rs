@@ -34,6 +34,28 @@ impl std::str::FromStr for Model {
     }
 }
 
+/// How the continuous model joins a branch point's tubes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Junctions {
+    /// Children start from their parent's last ring (the assignment's; closed,
+    /// not a manifold at forks: siblings pass through each other).
+    #[default]
+    Shared,
+    /// One hub per branch point welds parent and children into a closed,
+    /// consistently oriented 2-manifold ([`super::welded`]).
+    Welded,
+}
+
+impl Junctions {
+    /// The name as the CLI spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Junctions::Shared => "shared",
+            Junctions::Welded => "welded",
+        }
+    }
+}
+
 /// The most `length_divisions`.
 pub const MAX_LENGTH_DIVISIONS: u32 = 256;
 /// The most `radial_divisions`.
@@ -62,10 +84,15 @@ pub struct MeshOptions {
     pub seed: u64,
     /// Limit on the vertices of bark and leaves together, checked before the work.
     pub max_vertices: u64,
+    /// How the Hermite model joins branch points (the rough model ignores it).
+    pub junctions: Junctions,
+    /// Radii below this are raised to it before meshing (0: radii as grown).
+    pub min_radius: f32,
 }
 
 impl Default for MeshOptions {
-    /// The assignment's settings: Hermite, L = 4, R = 5, cutoff 0.1, density 10, seed 0.
+    /// The assignment's settings: Hermite, L = 4, R = 5, cutoff 0.1, density 10,
+    /// seed 0, shared junctions, radii as grown.
     fn default() -> Self {
         MeshOptions {
             model: Model::Hermite,
@@ -75,6 +102,8 @@ impl Default for MeshOptions {
             leaves_density: 10,
             seed: 0,
             max_vertices: DEFAULT_MAX_VERTICES,
+            junctions: Junctions::Shared,
+            min_radius: 0.0,
         }
     }
 }
@@ -160,6 +189,10 @@ impl MeshOptions {
                 format!("must be in 0..={MAX_LEAVES_DENSITY}"),
             ));
         }
+        let m = self.min_radius;
+        if !(m.is_finite() && m >= 0.0) {
+            return Err(invalid("min_radius", m, "must be a finite number >= 0"));
+        }
         if self.max_vertices > u32::MAX as u64 {
             return Err(invalid(
                 "max_vertices",
@@ -222,7 +255,7 @@ impl Counts {
     /// The counting formula. With `n` nodes, `r` roots, `c` terminal nodes,
     /// `R` radial and `L` length divisions, `f` leafy branches and density `d`:
     ///
-    /// - Hermite bark: `R (r + n L) + (r + c)` vertices (the rings, one centre
+    /// - Hermite bark (shared junctions): `R (r + n L) + (r + c)` vertices (the rings, one centre
     ///   per cap), `2 R L n + R (r + c)` triangles (quads, one fan per cap).
     /// - Rough bark: `(2 R + 2) n` vertices, `4 R n` triangles.
     /// - Leaves: `f d` leaves; Hermite triangles 3 vertices / 1 triangle each,
@@ -249,13 +282,20 @@ impl Counts {
         }
     }
 
-    /// The counts of `sk` dressed with `opts` (leaf size and cutoff scale `alpha`).
+    /// The counts of `sk` dressed with `opts` (leaf size and cutoff scale
+    /// `alpha`). Welded bark is counted from its plan ([`super::welded::counts`]),
+    /// which depends on the skeleton's shape, not only on its topology.
     pub fn of(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Counts {
-        Counts::formula(
+        let mut c = Counts::formula(
             Topology::of(sk),
             opts,
             leafy_branches(sk, alpha, opts.leaves_cutoff),
-        )
+        );
+        if opts.model == Model::Hermite && opts.junctions == Junctions::Welded {
+            let (v, t, _) = super::welded::counts(sk, opts.length_divisions, opts.radial_divisions);
+            (c.bark_vertices, c.bark_triangles) = (v, t);
+        }
+        c
     }
 }
 

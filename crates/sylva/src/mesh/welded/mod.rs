@@ -1,0 +1,348 @@
+//! The welded model: the continuous model's tubes joined at every branch
+//! point by one hub, so the whole bark of a tree is one closed, consistently
+//! oriented 2-manifold (every edge in two faces, one sphere-like component
+//! per root).
+//!
+//! Skeleton -> [`plan`] (tubes, hubs, ports, collars; zero-length branches
+//! skipped, branches equal to a sibling welded into it, coincident ports
+//! pulled apart) -> [`hull`] (each hub's triangles) -> [`Mesh`], filled in
+//! parallel. A node with one child continues into it through a shared ring,
+//! as in [`crate::mesh::hermite`]; a node with several children ends in a
+//! collar ring short of its end, each child starts from a collar ring of its
+//! own, straight along its axis, and the hub's triangles join those rings.
+//!
+//! Vertex layout, node by node in id order: the tube's first ring (unless it
+//! continues its parent's last ring), its rings `1..=L` (with a hub, ring `L`
+//! is the parent's collar), the collar rings of its hub's children, a root's
+//! start-cap centre, a terminal's end-cap centre. Triangles: the tube's
+//! quads, the caps, the hub. Skinning: tube rings follow (parent, own node)
+//! with weights `(1 - s, s)`, `s` the fraction along the node (a root's rings
+//! and every `s = 1` ring their own node alone); a child's collar ring
+//! follows (parent, child) by its own fraction, so the hub blends from the
+//! parent into each child.
+
+pub(crate) mod hull;
+pub(crate) mod plan;
+
+pub use plan::WeldReport;
+
+use super::fill::{fill, prefix, Slices};
+use super::Mesh;
+use crate::curve::rmf_step;
+use crate::skeleton::Skeleton;
+use glam::{DVec3, Vec2, Vec3};
+use plan::{hub_rings_offset, node_counts, ring_radius, ring_sample, Plan, Start};
+
+/// Vertex and triangle counts of the welded bark of `sk` (what
+/// [`bark_into`] makes), with the plan's report.
+pub fn counts(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> (u64, u64, WeldReport) {
+    let plan = Plan::new(sk, length_divisions.max(1), radial_divisions.max(3));
+    let (mut v, mut t) = (0u64, 0u64);
+    for i in 0..sk.len() {
+        let (a, b) = node_counts(&plan, i);
+        v += a as u64;
+        t += b as u64;
+    }
+    (v, t, plan.report)
+}
+
+/// The welded bark mesh (`L` length and `R` radial divisions) and what was
+/// done with the skeleton's hard parts.
+pub fn bark(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> (Mesh, WeldReport) {
+    let mut mesh = Mesh::default();
+    let report = bark_into(sk, length_divisions, radial_divisions, &mut mesh);
+    (mesh, report)
+}
+
+/// [`bark`] into `mesh`, reusing its allocations when they are large enough.
+pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, mesh: &mut Mesh) -> WeldReport {
+    let (l, rd) = (length_divisions.max(1), radial_divisions.max(3));
+    let plan = Plan::new(sk, l, rd);
+    let (voff, toff) = prefix(sk.len(), |i| node_counts(&plan, i));
+    mesh.reset(voff[sk.len()] as usize, toff[sk.len()] as usize);
+    let table = super::hermite::ring_table(rd);
+    let failed = std::sync::atomic::AtomicUsize::new(0);
+    let ctx = Ctx {
+        sk,
+        plan: &plan,
+        voff: &voff,
+        toff: &toff,
+        table: &table,
+    };
+    fill(mesh, &voff, &toff, |items, mut out, vblock, tblock| {
+        for i in items {
+            if !ctx.node(i, &mut out, vblock, tblock) {
+                failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+    });
+    let mut report = plan.report;
+    report.failed_hubs = failed.into_inner();
+    report
+}
+
+/// What every node's filling reads.
+struct Ctx<'a> {
+    sk: &'a Skeleton,
+    plan: &'a Plan,
+    voff: &'a [u32],
+    toff: &'a [u32],
+    table: &'a [(f32, f32)],
+}
+
+impl Ctx<'_> {
+    /// First vertex of ring `k` of node `i`'s tube.
+    fn ring_index(&self, i: usize, k: u32) -> u32 {
+        let (l, r) = (self.plan.l, self.plan.r);
+        let tube = self.plan.tubes[i].as_ref().expect("a tube");
+        if k == 0 {
+            match tube.start {
+                Start::Shared(p) => return self.ring_index(p as usize, l),
+                Start::Hub { owner, port } => {
+                    let h = &self.plan.hubs[self.plan.hub_of[owner as usize].unwrap() as usize];
+                    let nth = port - h.first - h.has_parent as u32;
+                    return self.voff[owner as usize] + hub_rings_offset(self.plan, owner as usize) + r * nth;
+                }
+                Start::Cap => return self.voff[i],
+            }
+        }
+        let own_first = (tube.start == Start::Cap) as u32;
+        self.voff[i] + r * (k - 1 + own_first)
+    }
+
+    /// Fills node `i` (its tube, caps and hub); false if its hub failed.
+    fn node(&self, i: usize, out: &mut Slices<'_>, vblock: u32, tblock: u32) -> bool {
+        let (l, rd) = (self.plan.l, self.plan.r);
+        let ru = rd as usize;
+        let sk = self.sk;
+        let node = &sk.nodes[i];
+        let id = i as u32;
+        let mut v = (self.voff[i] - vblock) as usize;
+        let mut ti = 3 * (self.toff[i] - tblock) as usize;
+        let inv_r = 1.0 / rd as f32;
+        if let Some(tube) = &self.plan.tubes[i] {
+            let len = node.length();
+            let axis = node.axis();
+            let slope = if len > 0.0 { (node.a1 - node.a0) / len } else { 0.0 };
+            let inv_norm = (1.0 + slope * slope).sqrt().recip();
+            let root_like = tube.start == Start::Cap && node.parent.is_none();
+            let parent = node.parent.map_or(id, |p| p.0);
+            let (mut x, mut t) = ring_sample(tube, node.p1, axis, 0, l);
+            let mut r = tube.n0;
+            let mut prev = self.ring_index(i, 0);
+            let first_ring = prev;
+            let k_first = if matches!(tube.start, Start::Cap) { 0 } else { 1 };
+            for k in 0..=l {
+                if k > 0 {
+                    let (x1, t1) = ring_sample(tube, node.p1, axis, k, l);
+                    r = rmf_step(x, t, r, x1, t1);
+                    (x, t) = (x1, t1);
+                }
+                if k < k_first {
+                    continue;
+                }
+                let s = tube.s0 + (tube.s1 - tube.s0) * k as f32 / l as f32;
+                let radius = ring_radius(sk, i, tube, k, l, x, rd);
+                let b = t.cross(r);
+                let along = t * slope;
+                let (j2, w2) = if root_like || s >= 1.0 {
+                    ([id, id], [1.0, 0.0])
+                } else {
+                    ([parent, id], [1.0 - s, s])
+                };
+                let vcoord = tube.v_start + len * s;
+                for (j, &(c, sn)) in self.table.iter().enumerate() {
+                    let dir = r * c + b * sn;
+                    out.vertex(
+                        v + j,
+                        x + dir * radius,
+                        (dir - along) * inv_norm,
+                        Vec2::new(j as f32 * inv_r, vcoord),
+                        j2,
+                        w2,
+                    );
+                }
+                let cur = vblock + v as u32;
+                if k > 0 {
+                    quads(&mut out.indices[ti..ti + 6 * ru], prev, cur, rd);
+                    ti += 6 * ru;
+                }
+                prev = cur;
+                v += ru;
+            }
+            let last = prev;
+            if let Some(h) = self.plan.hub_of[i] {
+                // The children's collar rings come right after the tube's rings.
+                v = self.hub_rings(h as usize, v, out);
+            }
+            if tube.start == Start::Cap {
+                let (x0, t0) = ring_sample(tube, node.p1, axis, 0, l);
+                cap(out, &mut v, &mut ti, vblock, first_ring, x0, -t0, tube.v_start, id, rd, true);
+            }
+            if tube.end_cap {
+                let (x1, t1) = ring_sample(tube, node.p1, axis, l, l);
+                cap(out, &mut v, &mut ti, vblock, last, x1, t1, tube.v_start + len, id, rd, false);
+            }
+        } else if let Some(h) = self.plan.hub_of[i] {
+            v = self.hub_rings(h as usize, v, out);
+        }
+        let _ = v;
+        match self.plan.hub_of[i] {
+            Some(h) => self.hub_faces(i, h as usize, out, vblock, &mut ti),
+            None => true,
+        }
+    }
+
+    /// Writes the collar rings of hub `h`'s child ports from slice vertex `v` on.
+    fn hub_rings(&self, h: usize, mut v: usize, out: &mut Slices<'_>) -> usize {
+        let hub = &self.plan.hubs[h];
+        let inv_r = 1.0 / self.plan.r as f32;
+        for k in hub.has_parent as u32..hub.count {
+            let p = self.plan.ports[(hub.first + k) as usize];
+            let c = p.node as usize;
+            let cn = &self.sk.nodes[c];
+            let tube = self.plan.tubes[c].as_ref().expect("a port's tube");
+            let len = cn.length();
+            let slope = if len > 0.0 { (cn.a1 - cn.a0) / len } else { 0.0 };
+            let inv_norm = (1.0 + slope * slope).sqrt().recip();
+            let centre = p.centre_of(hub.centre);
+            let (_, t) = ring_sample(tube, cn.p1, cn.axis(), 0, self.plan.l);
+            let b = t.cross(p.normal);
+            let s = tube.s0;
+            let j2 = [cn.parent.map_or(p.node, |q| q.0), p.node];
+            for (j, &(co, si)) in self.table.iter().enumerate() {
+                let dir = p.normal * co + b * si;
+                out.vertex(
+                    v + j,
+                    centre + dir * p.radius,
+                    (dir - t * slope) * inv_norm,
+                    Vec2::new(j as f32 * inv_r, tube.v_start + len * s),
+                    j2,
+                    [1.0 - s, s],
+                );
+            }
+            v += self.plan.r as usize;
+        }
+        v
+    }
+
+    /// Triangulates hub `h` of node `i` and smooths its rings' normals.
+    fn hub_faces(&self, i: usize, h: usize, out: &mut Slices<'_>, vblock: u32, ti: &mut usize) -> bool {
+        let hub = &self.plan.hubs[h];
+        let r = self.plan.r;
+        let ru = r as usize;
+        // Mesh vertices of every port's ring, counter-clockwise around its outward direction.
+        let mut verts: Vec<u32> = Vec::with_capacity(hub.count as usize * ru);
+        if hub.has_parent {
+            let ring = self.ring_index(i, self.plan.l);
+            verts.extend((0..r).map(|j| ring + (r - j) % r));
+        }
+        let mut ring = self.voff[i] + hub_rings_offset(self.plan, i);
+        for _ in hub.has_parent as u32..hub.count {
+            verts.extend(ring..ring + r);
+            ring += r;
+        }
+        let local = |g: u32| (g - vblock) as usize;
+        let c = hub.centre.as_dvec3();
+        let mut tris = Vec::with_capacity(hub.count as usize * (ru + 2));
+        let mut ok = false;
+        for attempt in 0..3 {
+            // A tiny radial jitter breaks exact symmetric ties between rings.
+            let amp = [1e-9, 1e-6, 1e-4][attempt];
+            let pts: Vec<DVec3> = verts
+                .iter()
+                .enumerate()
+                .map(|(k, &g)| {
+                    let d = (out.positions[local(g)].as_dvec3() - c).normalize();
+                    d * (1.0 + amp * jitter(k as u64 + 977 * i as u64))
+                })
+                .collect();
+            tris.clear();
+            if hull::hub(&pts, ru, &mut tris).is_some() {
+                ok = true;
+                break;
+            }
+        }
+        let want = hub.count as usize * (ru + 2) - 4;
+        if !ok {
+            // Left degenerate (reported): every slot one vertex repeated.
+            for k in 0..want {
+                out.indices[*ti + 3 * k..*ti + 3 * k + 3].fill(verts[0]);
+            }
+            *ti += 3 * want;
+            return false;
+        }
+        let mut acc = vec![Vec3::ZERO; verts.len()];
+        for (k, t) in tris.iter().enumerate() {
+            let g = t.map(|p| verts[p as usize]);
+            out.indices[*ti + 3 * k..*ti + 3 * k + 3].copy_from_slice(&g);
+            let [a, b, cc] = g.map(|x| out.positions[local(x)]);
+            let n = (b - a).cross(cc - a);
+            for &p in t {
+                acc[p as usize] += n;
+            }
+        }
+        *ti += 3 * want;
+        for (k, &g) in verts.iter().enumerate() {
+            let tube_n = out.normals[local(g)];
+            let hub_n = acc[k].normalize_or_zero();
+            out.normals[local(g)] = (tube_n + hub_n).normalize_or(tube_n);
+        }
+        true
+    }
+}
+
+/// A deterministic value in [0, 1) from `k` (SplitMix64's finaliser).
+fn jitter(k: u64) -> f64 {
+    let mut z = k.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    (z ^ (z >> 31)) as f64 / u64::MAX as f64
+}
+
+/// The quads between ring `prev` and ring `cur` (both counter-clockwise
+/// seen from the tube's tangent).
+#[inline]
+fn quads(out: &mut [u32], prev: u32, cur: u32, rd: u32) {
+    for j in 0..rd {
+        let j1 = if j + 1 == rd { 0 } else { j + 1 };
+        out[6 * j as usize..6 * j as usize + 6].copy_from_slice(&[
+            prev + j,
+            prev + j1,
+            cur + j,
+            prev + j1,
+            cur + j1,
+            cur + j,
+        ]);
+    }
+}
+
+/// A cap: one centre vertex at `at` and a fan over `ring`.
+#[allow(clippy::too_many_arguments)]
+fn cap(
+    out: &mut Slices<'_>,
+    v: &mut usize,
+    ti: &mut usize,
+    vblock: u32,
+    ring: u32,
+    at: Vec3,
+    normal: Vec3,
+    vcoord: f32,
+    id: u32,
+    rd: u32,
+    start: bool,
+) {
+    let c = vblock + *v as u32;
+    out.vertex(*v, at, normal, Vec2::new(0.5, vcoord), [id, id], [1.0, 0.0]);
+    *v += 1;
+    for j in 0..rd {
+        let j1 = if j + 1 == rd { 0 } else { j + 1 };
+        let tri = if start {
+            [c, ring + j1, ring + j]
+        } else {
+            [c, ring + j, ring + j1]
+        };
+        out.indices[*ti..*ti + 3].copy_from_slice(&tri);
+        *ti += 3;
+    }
+}

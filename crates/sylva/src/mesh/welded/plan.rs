@@ -1,0 +1,470 @@
+//! The welded model's plan: which branches get a tube, where each tube
+//! starts and ends, the hubs at branch points with their ports (direction,
+//! collar distance and radius, frame), and every node's share of the mesh.
+//! One pass over the nodes, parents first; the mesh is filled from it in
+//! parallel.
+
+use crate::curve::{any_perpendicular, bezier, hermite_to_bezier, orthonormal_to, rmf_step};
+use crate::mesh::hermite::radius_floor;
+use crate::skeleton::Skeleton;
+use glam::Vec3;
+
+/// Largest angular radius of a ring seen from its hub's centre (radians).
+const ALPHA_MAX: f32 = 0.9;
+/// Share of the angle between two ports that their two caps may take.
+const GAP_SHARE: f32 = 0.8;
+/// Ports whose directions are closer than this are pulled apart (radians).
+const THETA_MIN: f32 = 0.02;
+/// Most of a tube's length that one collar may take.
+const COLLAR_SHARE: f32 = 0.45;
+
+/// Where a tube starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Start {
+    /// A cap closes its first ring (a root).
+    Cap,
+    /// It continues its only-child parent's last ring (that node's id).
+    Shared(u32),
+    /// From ring `port` of the hub owned by node `owner`.
+    Hub { owner: u32, port: u32 },
+}
+
+/// One tube: a Hermite curve from `h0` to the node's `p1` with tangents
+/// `v0`, `v1`, sampled at `t = t_end k / L`, the frame starting at `n0`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Tube {
+    pub start: Start,
+    pub h0: Vec3,
+    pub v0: Vec3,
+    pub v1: Vec3,
+    /// Frame normal of the first ring.
+    pub n0: Vec3,
+    /// Curve parameter of the last ring.
+    pub t_end: f32,
+    /// Fractions along the node (for radius and skin weights) of the first
+    /// and last rings.
+    pub s0: f32,
+    pub s1: f32,
+    /// Radius of the first ring when it differs from the node's (a collar).
+    pub r0: Option<f32>,
+    /// The last ring's centre and radius when it is a hub's collar.
+    pub collar: Option<(Vec3, f32)>,
+    /// Distance from the root along the tree at the node's `p0` (uv v).
+    pub v_start: f32,
+    /// Whether a cap closes the last ring.
+    pub end_cap: bool,
+}
+
+/// A port of a hub: a ring around `centre + dir * dist`, perpendicular to
+/// `dir`, of radius `radius`, its first point along `normal`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Port {
+    /// The node whose tube meets the hub here.
+    pub node: u32,
+    pub dir: Vec3,
+    pub dist: f32,
+    pub radius: f32,
+    pub normal: Vec3,
+}
+
+/// A branch point meshed as one hub.
+#[derive(Clone, Debug)]
+pub(crate) struct Hub {
+    pub centre: Vec3,
+    /// Whether `ports[first]` is the owner's own (parent) port.
+    pub has_parent: bool,
+    /// This hub's ports: `ports[first..first + count]` of [`Plan::ports`].
+    pub first: u32,
+    pub count: u32,
+}
+
+/// What the welded mesher did with the hard parts of a skeleton.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct WeldReport {
+    /// Branch points meshed as hubs.
+    pub hubs: usize,
+    /// Zero-length branches (no tube; their children start where they are).
+    pub zero_length: usize,
+    /// Branches equal to a sibling (same end and radii), welded into it.
+    pub merged: usize,
+    /// Ports whose direction had to be turned (coincident branches) or whose
+    /// collar had to be thinner than the branch to fit: their tubes may meet.
+    pub separated_ports: usize,
+    /// Hubs the construction could not close (their triangles are left degenerate).
+    pub failed_hubs: usize,
+}
+
+/// The plan of a whole skeleton.
+pub(crate) struct Plan {
+    pub l: u32,
+    pub r: u32,
+    /// Per node: its tube (None: no geometry).
+    pub tubes: Vec<Option<Tube>>,
+    /// Per node: the hub it owns (at its end, or at its point for a zero-length root).
+    pub hub_of: Vec<Option<u32>>,
+    pub hubs: Vec<Hub>,
+    pub ports: Vec<Port>,
+    pub report: WeldReport,
+}
+
+/// Vertices and triangles of node `i` in the layout of [`super`].
+pub(crate) fn node_counts(plan: &Plan, i: usize) -> (u32, u32) {
+    let (l, r) = (plan.l, plan.r);
+    let mut v = 0;
+    let mut t = 0;
+    if let Some(tube) = &plan.tubes[i] {
+        let own_first = tube.start == Start::Cap;
+        v += r * (l + own_first as u32);
+        t += 2 * r * l;
+        if tube.start == Start::Cap {
+            v += 1;
+            t += r;
+        }
+        if tube.end_cap {
+            v += 1;
+            t += r;
+        }
+    }
+    if let Some(h) = plan.hub_of[i] {
+        let h = &plan.hubs[h as usize];
+        let children = h.count - h.has_parent as u32;
+        v += r * children;
+        t += h.count * (r + 2) - 4;
+    }
+    (v, t)
+}
+
+/// Vertex offset, within its owner's range, of the first ring of the hub's
+/// child ports.
+pub(crate) fn hub_rings_offset(plan: &Plan, owner: usize) -> u32 {
+    match &plan.tubes[owner] {
+        Some(t) => plan.r * (plan.l + (t.start == Start::Cap) as u32),
+        None => 0,
+    }
+}
+
+/// Point and unit tangent of ring `k` of `tube` (node end `p1`, axis `axis`).
+#[inline]
+pub(crate) fn ring_sample(tube: &Tube, p1: Vec3, axis: Vec3, k: u32, l: u32) -> (Vec3, Vec3) {
+    if k == l {
+        let dir = axis.normalize_or(tube.v1.normalize_or(Vec3::Y));
+        return match tube.collar {
+            Some((c, _)) => (c, dir),
+            None => (p1, bezier(&hermite_to_bezier(tube.h0, p1, tube.v0, tube.v1), 1.0).1),
+        };
+    }
+    if k == 0 {
+        return (tube.h0, bezier(&hermite_to_bezier(tube.h0, p1, tube.v0, tube.v1), 0.0).1);
+    }
+    let b = hermite_to_bezier(tube.h0, p1, tube.v0, tube.v1);
+    bezier(&b, tube.t_end * k as f32 / l as f32)
+}
+
+/// The frame normal at the last ring of `tube`.
+fn end_normal(tube: &Tube, p1: Vec3, axis: Vec3, l: u32) -> Vec3 {
+    let (mut x, mut t) = ring_sample(tube, p1, axis, 0, l);
+    let mut r = tube.n0;
+    for k in 1..=l {
+        let (x1, t1) = ring_sample(tube, p1, axis, k, l);
+        r = rmf_step(x, t, r, x1, t1);
+        (x, t) = (x1, t1);
+    }
+    r
+}
+
+/// Radius of ring `k` of node `i`'s tube (floored like the continuous model's).
+#[inline]
+pub(crate) fn ring_radius(sk: &Skeleton, i: usize, tube: &Tube, k: u32, l: u32, x: Vec3, r: u32) -> f32 {
+    let n = &sk.nodes[i];
+    if k == 0 {
+        if let Some(r0) = tube.r0 {
+            return r0;
+        }
+    }
+    if k == l {
+        if let Some((_, rc)) = tube.collar {
+            return rc;
+        }
+    }
+    let s = tube.s0 + (tube.s1 - tube.s0) * k as f32 / l as f32;
+    let step = n.length() * (tube.s1 - tube.s0) / l as f32;
+    (n.a0 + (n.a1 - n.a0) * s).max(radius_floor(x, step, r))
+}
+
+/// Whether node `i` has no length to speak of.
+fn zero_length(sk: &Skeleton, i: usize) -> bool {
+    let n = &sk.nodes[i];
+    let scale = n.p0.abs().max_element().max(n.p1.abs().max_element());
+    n.length() <= 8.0 * f32::EPSILON * scale || n.length() == 0.0
+}
+
+/// Whether siblings `a` and `b` (same start point) are the same branch.
+fn same_branch(sk: &Skeleton, a: usize, b: usize) -> bool {
+    let (x, y) = (&sk.nodes[a], &sk.nodes[b]);
+    let scale = x.p1.abs().max_element().max(1e-30);
+    (x.p1 - y.p1).length() <= 4.0 * f32::EPSILON * scale
+        && (x.a0 - y.a0).abs() <= 1e-6 * x.a0.max(y.a0)
+        && (x.a1 - y.a1).abs() <= 1e-6 * x.a1.max(y.a1)
+}
+
+impl Plan {
+    /// Plans the welded bark of `sk` with `l` length and `r` radial divisions.
+    pub(crate) fn new(sk: &Skeleton, l: u32, r: u32) -> Plan {
+        let n = sk.len();
+        let mut plan = Plan {
+            l,
+            r,
+            tubes: vec![None; n],
+            hub_of: vec![None; n],
+            hubs: Vec::new(),
+            ports: Vec::new(),
+            report: WeldReport::default(),
+        };
+        // Nodes welded into an equal sibling, by the sibling kept.
+        let mut absorbed: Vec<Vec<u32>> = vec![Vec::new(); n];
+        let mut merged = vec![false; n];
+        // Start of each node (set by its parent's pass) and distance from the root.
+        let mut start: Vec<Option<(Start, f32)>> = vec![None; n];
+        let mut end_normals = vec![Vec3::ZERO; n];
+        let mut outs = Vec::new();
+        for i in 0..n {
+            let node = &sk.nodes[i];
+            if merged[i] {
+                continue;
+            }
+            let zero = zero_length(sk, i);
+            if zero {
+                plan.report.zero_length += 1;
+            }
+            if node.parent.is_none() && !zero {
+                start[i] = Some((Start::Cap, 0.0));
+            }
+            // The branches leaving this node's end (or its point, when zero-length).
+            outs.clear();
+            let mut stack: Vec<u32> = node.children.iter().rev().map(|c| c.0).collect();
+            for &a in absorbed[i].iter().rev() {
+                stack.extend(sk.nodes[a as usize].children.iter().rev().map(|c| c.0));
+            }
+            while let Some(c) = stack.pop() {
+                if zero_length(sk, c as usize) {
+                    plan.report.zero_length += 1;
+                    merged[c as usize] = true; // no geometry of its own
+                    stack.extend(sk.nodes[c as usize].children.iter().rev().map(|g| g.0));
+                    continue;
+                }
+                if let Some(&keep) = outs.iter().find(|&&o| same_branch(sk, o as usize, c as usize)) {
+                    absorbed[keep as usize].push(c);
+                    merged[c as usize] = true;
+                    plan.report.merged += 1;
+                    continue;
+                }
+                outs.push(c);
+            }
+            if zero {
+                // A zero-length root: its branches start at its point; a
+                // zero-length non-root was expanded into its parent's outs.
+                if node.parent.is_none() {
+                    match outs.len() {
+                        0 => {}
+                        1 => start[outs[0] as usize] = Some((Start::Cap, 0.0)),
+                        _ => plan.add_hub(sk, i, None, &outs, &mut start, 0.0),
+                    }
+                }
+                continue;
+            }
+            let (st, v_start) = start[i].expect("parents come first");
+            let len = node.length();
+            let axis = node.axis();
+            let dir = axis / len;
+            let (h0, v0, v1, n0, s0, r0) = match st {
+                Start::Cap => {
+                    let t0 = bezier(&hermite_to_bezier(node.p0, node.p1, axis, axis), 0.0).1;
+                    (node.p0, axis, axis, any_perpendicular(t0), 0.0, None)
+                }
+                Start::Shared(p) => {
+                    let pa = sk.nodes[p as usize].axis();
+                    (node.p0, pa, axis, end_normals[p as usize], 0.0, None)
+                }
+                Start::Hub { port, .. } => {
+                    let pt = plan.ports[port as usize];
+                    let h0 = pt.centre_of(node.p0);
+                    let chord = (node.p1 - h0).length();
+                    (h0, pt.dir * chord, dir * chord, pt.normal, pt.dist / len, Some(pt.radius))
+                }
+            };
+            let mut tube = Tube {
+                start: st,
+                h0,
+                v0,
+                v1,
+                n0,
+                t_end: 1.0,
+                s0,
+                s1: 1.0,
+                r0,
+                collar: None,
+                v_start,
+                end_cap: outs.is_empty(),
+            };
+            let v_next = v_start + len;
+            match outs.len() {
+                0 => {
+                    plan.tubes[i] = Some(tube);
+                }
+                1 => {
+                    end_normals[i] = end_normal(&tube, node.p1, axis, l);
+                    plan.tubes[i] = Some(tube);
+                    start[outs[0] as usize] = Some((Start::Shared(i as u32), v_next));
+                }
+                _ => {
+                    // The parent port's collar distance is decided with the hub;
+                    // its frame is the tube's own, carried to the collar.
+                    let chord = (node.p1 - h0).length();
+                    let hub_at = plan.hubs.len();
+                    plan.add_hub(sk, i, Some((dir, chord * COLLAR_SHARE, node.a1)), &outs, &mut start, v_next);
+                    let h = &plan.hubs[hub_at];
+                    let pp = plan.ports[h.first as usize];
+                    tube.collar = Some((node.p1 - dir * pp.dist, pp.radius));
+                    tube.t_end = (1.0 - pp.dist / chord).clamp(0.0, 1.0);
+                    tube.s1 = (1.0 - pp.dist / len).max(s0);
+                    let nrm = end_normal(&tube, node.p1, axis, l);
+                    plan.tubes[i] = Some(tube);
+                    plan.set_hub_frames(hub_at, nrm);
+                }
+            }
+        }
+        plan
+    }
+
+    /// Adds the hub owned by `owner` at its end (or point), with its parent
+    /// port `(tube direction at the end, longest collar, radius)` if any and
+    /// one port per branch in `outs`; sets their starts. Frames come later
+    /// ([`Plan::set_hub_frames`]) for a hub with a parent port.
+    fn add_hub(
+        &mut self,
+        sk: &Skeleton,
+        owner: usize,
+        parent: Option<(Vec3, f32, f32)>,
+        outs: &[u32],
+        start: &mut [Option<(Start, f32)>],
+        v_next: f32,
+    ) {
+        let node = &sk.nodes[owner];
+        let centre = node.p1;
+        let r = self.r;
+        let floor = |x: Vec3, step: f32| radius_floor(x, step, r);
+        // (node, direction, radius, longest collar distance)
+        let mut cand: Vec<(u32, Vec3, f32, f32)> = Vec::with_capacity(outs.len() + 1);
+        if let Some((dir, maxd, a)) = parent {
+            cand.push((owner as u32, -dir, a.max(floor(centre, maxd)), maxd));
+        }
+        for &c in outs {
+            let cn = &sk.nodes[c as usize];
+            let len = cn.length();
+            cand.push((c, cn.axis() / len, cn.a0.max(floor(centre, len)), len * COLLAR_SHARE));
+        }
+        // Pull coincident directions apart.
+        let mut separated = vec![false; cand.len()];
+        for i in 1..cand.len() {
+            let clash = |u: Vec3, cand: &[(u32, Vec3, f32, f32)]| {
+                cand[..i].iter().any(|c| c.1.dot(u).clamp(-1.0, 1.0).acos() < THETA_MIN)
+            };
+            if !clash(cand[i].1, &cand) {
+                continue;
+            }
+            let u = cand[i].1;
+            let a = any_perpendicular(u);
+            let b = u.cross(a);
+            let mut turned = u;
+            'tries: for step in 1..=4 {
+                for k in 0..8 {
+                    let phi = std::f32::consts::TAU * (k as f32 + 0.5 * step as f32) / 8.0;
+                    let ang = THETA_MIN * 1.5 * step as f32;
+                    let w = (u * ang.cos() + (a * phi.cos() + b * phi.sin()) * ang.sin()).normalize();
+                    if !clash(w, &cand) {
+                        turned = w;
+                        break 'tries;
+                    }
+                }
+            }
+            cand[i].1 = turned;
+            separated[i] = true;
+        }
+        // Angular radius each ring may take, then the collar distances.
+        let rho = cand.iter().map(|c| c.2).fold(0.0f32, f32::max);
+        let first = self.ports.len() as u32;
+        for (i, &(nd, dir, a, maxd)) in cand.iter().enumerate() {
+            let mut alpha = ALPHA_MAX;
+            for (j, o) in cand.iter().enumerate() {
+                if j != i {
+                    let theta = dir.dot(o.1).clamp(-1.0, 1.0).acos();
+                    alpha = alpha.min(theta * GAP_SHARE * a / (a + o.2));
+                }
+            }
+            let mut dist = (a / alpha.tan()).max(rho);
+            let mut radius = a;
+            if dist > maxd {
+                dist = maxd;
+                radius = a.min(dist * alpha.tan());
+                if radius < a * 0.999 {
+                    separated[i] = true;
+                }
+            }
+            self.ports.push(Port {
+                node: nd,
+                dir,
+                dist,
+                radius,
+                normal: Vec3::ZERO,
+            });
+        }
+        self.report.separated_ports += separated.iter().filter(|&&s| s).count();
+        let hub = self.hubs.len() as u32;
+        self.hubs.push(Hub {
+            centre,
+            has_parent: parent.is_some(),
+            first,
+            count: cand.len() as u32,
+        });
+        self.hub_of[owner] = Some(hub);
+        self.report.hubs += 1;
+        for (k, &c) in outs.iter().enumerate() {
+            let port = first + k as u32 + parent.is_some() as u32;
+            start[c as usize] = Some((
+                Start::Hub {
+                    owner: owner as u32,
+                    port,
+                },
+                v_next,
+            ));
+        }
+        if parent.is_none() {
+            self.set_hub_frames(hub as usize, Vec3::ZERO);
+        }
+    }
+
+    /// Frames of hub `h`'s ports: the parent port's is `parent_normal`, the
+    /// others carry it onto their rings (or start fresh without a parent);
+    /// each child tube starts its frame from its port's.
+    fn set_hub_frames(&mut self, h: usize, parent_normal: Vec3) {
+        let hub = self.hubs[h].clone();
+        for k in 0..hub.count {
+            let p = &mut self.ports[(hub.first + k) as usize];
+            p.normal = if hub.has_parent && k == 0 {
+                parent_normal
+            } else if hub.has_parent {
+                orthonormal_to(parent_normal, p.dir)
+            } else {
+                any_perpendicular(p.dir)
+            };
+        }
+    }
+}
+
+impl Port {
+    /// The centre of the port's ring, on a hub at `centre`.
+    #[inline]
+    pub(crate) fn centre_of(&self, centre: Vec3) -> Vec3 {
+        centre + self.dir * self.dist
+    }
+}
