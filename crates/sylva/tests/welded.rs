@@ -21,11 +21,20 @@ fn assert_welded(sk: &Skeleton, l: u32, r: u32) -> Result<(usize, welded::WeldRe
     let (m, rep) = welded::bark(sk, l, r);
     let (v, t, _) = welded::counts(sk, l, r);
     if (m.vertex_count() as u64, m.triangle_count() as u64) != (v, t) {
-        return Err(format!("counts {v} {t} vs mesh {} {}", m.vertex_count(), m.triangle_count()));
+        return Err(format!(
+            "counts {v} {t} vs mesh {} {}",
+            m.vertex_count(),
+            m.triangle_count()
+        ));
     }
     let base = check::check(&m);
     let solid = check::solid(&m.positions, &m.indices, &base);
-    let ctx = || format!("L {l} R {r}, {} nodes: {rep:?} {base:?} {solid:?}", sk.len());
+    let ctx = || {
+        format!(
+            "L {l} R {r}, {} nodes: {rep:?} {base:?} {solid:?}",
+            sk.len()
+        )
+    };
     if rep.failed_hubs != 0 || m.triangle_count() == 0 && sk.len() > 0 {
         return Err(format!("failed hubs: {}", ctx()));
     }
@@ -48,8 +57,20 @@ fn assert_welded(sk: &Skeleton, l: u32, r: u32) -> Result<(usize, welded::WeldRe
 fn a_fork_is_one_closed_manifold() {
     let mut sk = Skeleton::default();
     let a = sk.push(None, glam::Vec3::ZERO, glam::Vec3::Y, 0.2, 0.15);
-    sk.push(Some(a), glam::Vec3::Y, glam::Vec3::new(0.5, 1.8, 0.0), 0.15, 0.1);
-    sk.push(Some(a), glam::Vec3::Y, glam::Vec3::new(-0.5, 1.8, 0.2), 0.15, 0.1);
+    sk.push(
+        Some(a),
+        glam::Vec3::Y,
+        glam::Vec3::new(0.5, 1.8, 0.0),
+        0.15,
+        0.1,
+    );
+    sk.push(
+        Some(a),
+        glam::Vec3::Y,
+        glam::Vec3::new(-0.5, 1.8, 0.2),
+        0.15,
+        0.1,
+    );
     for (l, r) in [(1, 3), (4, 5), (4, 8), (3, 16)] {
         let (x, rep) = assert_welded(&sk, l, r).unwrap();
         assert_eq!((x, rep.hubs, rep.separated_ports), (0, 1, 0), "L {l} R {r}");
@@ -64,8 +85,12 @@ fn every_preset_is_welded() {
             let sk = grow(name, g.iterations.min(5), mode);
             for sk in [sk.clone(), sk.simplified(1e-4)] {
                 for (l, r) in [(1, 3), (4, 5), (4, 8)] {
-                    let (x, rep) = assert_welded(&sk, l, r).unwrap_or_else(|e| panic!("{name}: {e}"));
-                    eprintln!("{name} {mode:?} L{l} R{r}: {} nodes, {x} crossing pairs, {rep:?}", sk.len());
+                    let (x, rep) =
+                        assert_welded(&sk, l, r).unwrap_or_else(|e| panic!("{name}: {e}"));
+                    eprintln!(
+                        "{name} {mode:?} L{l} R{r}: {} nodes, {x} crossing pairs, {rep:?}",
+                        sk.len()
+                    );
                 }
             }
         }

@@ -326,11 +326,7 @@ fn non_manifold_vertices(tris: &[[u32; 3]]) -> usize {
             if !starts_unique {
                 return true;
             }
-            let next = |b: u32| {
-                fan.binary_search_by_key(&b, |c| c.1)
-                    .ok()
-                    .map(|k| fan[k].2)
-            };
+            let next = |b: u32| fan.binary_search_by_key(&b, |c| c.1).ok().map(|k| fan[k].2);
             let first = fan[0].1;
             let mut at = first;
             for step in 1..=n {
@@ -406,11 +402,17 @@ mod tests {
         let base = check_triangles(&p, &i);
         let s = solid(&p, &i, &base);
         assert_eq!((s.euler_characteristic, s.components), (2, 1));
-        assert!(s.closed_manifold && s.non_manifold_vertices == 0 && s.self_intersecting_pairs == 0);
+        assert!(
+            s.closed_manifold && s.non_manifold_vertices == 0 && s.self_intersecting_pairs == 0
+        );
         assert!((s.volume - 1.0 / 6.0).abs() < 1e-12);
         // Two tetrahedra sharing one vertex: edges fine, that vertex pinched.
         let mut q = p.clone();
-        q.extend([Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, -1.0, 0.0), Vec3::new(0.0, 0.0, -1.0)]);
+        q.extend([
+            Vec3::new(-1.0, 0.0, 0.0),
+            Vec3::new(0.0, -1.0, 0.0),
+            Vec3::new(0.0, 0.0, -1.0),
+        ]);
         let mut j = i.clone();
         // Vertex 0 shared; the mirrored tetrahedron (0, 4, 5, 6) wound outward.
         j.extend_from_slice(&[0, 4, 5, 0, 5, 6, 0, 6, 4, 4, 6, 5]);

@@ -105,7 +105,13 @@ impl Bvh {
 
 /// Builds the subtree of `order[start..end]` and returns its root; the
 /// children of an inner node are stored as a pair at `first`, `first + 1`.
-fn build(boxes: &[Aabb], order: &mut [u32], start: usize, end: usize, nodes: &mut Vec<Node>) -> Node {
+fn build(
+    boxes: &[Aabb],
+    order: &mut [u32],
+    start: usize,
+    end: usize,
+    nodes: &mut Vec<Node>,
+) -> Node {
     let bounds = order[start..end]
         .iter()
         .fold(Aabb::EMPTY, |a, &i| a.union(boxes[i as usize]));
@@ -159,10 +165,17 @@ fn triangle_points(positions: &[Vec3], indices: &[u32]) -> Vec<[Vec3; 3]> {
 
 /// The pairs `(i, j)`, `i < j`, of triangles that intersect without sharing
 /// a vertex, in order; at most `limit` of them are returned, all are counted.
-pub fn self_intersections(positions: &[Vec3], indices: &[u32], limit: usize) -> (usize, Vec<(u32, u32)>) {
+pub fn self_intersections(
+    positions: &[Vec3],
+    indices: &[u32],
+    limit: usize,
+) -> (usize, Vec<(u32, u32)>) {
     let tris = triangle_points(positions, indices);
     let bvh = Bvh::new(&tris);
-    let idx: Vec<[u32; 3]> = indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+    let idx: Vec<[u32; 3]> = indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .collect();
     let per: Vec<Vec<(u32, u32)>> = bvh
         .order
         .par_chunks(1024)
@@ -263,9 +276,8 @@ fn coplanar_segment_triangle(p: DVec3, q: DVec3, t: &[DVec3; 3]) -> bool {
         // A collapsed triangle: compare with its edges as segments.
         let drop = (q - p).abs().min_position();
         let (a, b) = (project(p, drop), project(q, drop));
-        return (0..3).any(|k| {
-            segments_meet(a, b, project(t[k], drop), project(t[(k + 1) % 3], drop))
-        });
+        return (0..3)
+            .any(|k| segments_meet(a, b, project(t[k], drop), project(t[(k + 1) % 3], drop)));
     }
     let drop = n.max_position();
     let (a, b) = (project(p, drop), project(q, drop));
@@ -290,7 +302,10 @@ fn segments_meet(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
         return true;
     }
     let within = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
-        r[0] >= p[0].min(q[0]) && r[0] <= p[0].max(q[0]) && r[1] >= p[1].min(q[1]) && r[1] <= p[1].max(q[1])
+        r[0] >= p[0].min(q[0])
+            && r[0] <= p[0].max(q[0])
+            && r[1] >= p[1].min(q[1])
+            && r[1] <= p[1].max(q[1])
     };
     (d1 == 0.0 && within(a, b, c))
         || (d2 == 0.0 && within(a, b, d))
@@ -310,28 +325,54 @@ mod tests {
     fn triangle_pairs_are_decided_exactly() {
         let base = t([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
         // Piercing.
-        assert!(triangles_intersect(&base, &t([0.2, 0.2, -1.0], [0.2, 0.2, 1.0], [0.3, 0.9, 0.0])));
+        assert!(triangles_intersect(
+            &base,
+            &t([0.2, 0.2, -1.0], [0.2, 0.2, 1.0], [0.3, 0.9, 0.0])
+        ));
         // Above, apart.
-        assert!(!triangles_intersect(&base, &t([0.0, 0.0, 0.1], [1.0, 0.0, 0.1], [0.0, 1.0, 0.1])));
+        assert!(!triangles_intersect(
+            &base,
+            &t([0.0, 0.0, 0.1], [1.0, 0.0, 0.1], [0.0, 1.0, 0.1])
+        ));
         // Touching at one point (a vertex on the other's face).
-        assert!(triangles_intersect(&base, &t([0.2, 0.2, 0.0], [0.2, 0.2, 1.0], [0.3, 0.9, 1.0])));
+        assert!(triangles_intersect(
+            &base,
+            &t([0.2, 0.2, 0.0], [0.2, 0.2, 1.0], [0.3, 0.9, 1.0])
+        ));
         // Coplanar overlapping and coplanar apart.
-        assert!(triangles_intersect(&base, &t([0.5, 0.5, 0.0], [-1.0, 0.2, 0.0], [0.2, -1.0, 0.0])));
-        assert!(!triangles_intersect(&base, &t([2.0, 2.0, 0.0], [3.0, 2.0, 0.0], [2.0, 3.0, 0.0])));
+        assert!(triangles_intersect(
+            &base,
+            &t([0.5, 0.5, 0.0], [-1.0, 0.2, 0.0], [0.2, -1.0, 0.0])
+        ));
+        assert!(!triangles_intersect(
+            &base,
+            &t([2.0, 2.0, 0.0], [3.0, 2.0, 0.0], [2.0, 3.0, 0.0])
+        ));
         // Coplanar, one inside the other.
-        assert!(triangles_intersect(&base, &t([0.1, 0.1, 0.0], [0.2, 0.1, 0.0], [0.1, 0.2, 0.0])));
+        assert!(triangles_intersect(
+            &base,
+            &t([0.1, 0.1, 0.0], [0.2, 0.1, 0.0], [0.1, 0.2, 0.0])
+        ));
         // Just missing the edge by one ulp in the plane (f32).
         let e = 1.0 + f32::EPSILON;
-        assert!(!triangles_intersect(&base, &t([0.5 * e, 0.5 * e, -1.0], [0.5 * e, 0.5 * e, 1.0], [2.0, 2.0, 0.0])));
-        assert!(triangles_intersect(&base, &t([0.5, 0.5, -1.0], [0.5, 0.5, 1.0], [2.0, 2.0, 0.0])));
+        assert!(!triangles_intersect(
+            &base,
+            &t(
+                [0.5 * e, 0.5 * e, -1.0],
+                [0.5 * e, 0.5 * e, 1.0],
+                [2.0, 2.0, 0.0]
+            )
+        ));
+        assert!(triangles_intersect(
+            &base,
+            &t([0.5, 0.5, -1.0], [0.5, 0.5, 1.0], [2.0, 2.0, 0.0])
+        ));
     }
 
     #[test]
     fn a_closed_box_has_none_and_a_pierced_one_is_counted() {
         // Two tetrahedra: apart, then one moved through the other.
-        let tet = |o: Vec3| {
-            vec![o, o + Vec3::X, o + Vec3::Y, o + Vec3::Z]
-        };
+        let tet = |o: Vec3| vec![o, o + Vec3::X, o + Vec3::Y, o + Vec3::Z];
         let idx: Vec<u32> = vec![0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3];
         let both = |o: Vec3| {
             let mut p = tet(Vec3::ZERO);

@@ -24,14 +24,14 @@
 //! ```
 
 pub mod check;
-pub mod intersect;
-pub mod predicates;
-pub mod welded;
 pub(crate) mod fill;
 pub mod hermite;
+pub mod intersect;
 pub mod leaves;
 pub mod options;
+pub mod predicates;
 pub mod rough;
+pub mod welded;
 
 pub use leaves::LeafShape;
 pub use options::{Counts, Junctions, MeshError, MeshOptions, Model, Topology};

@@ -96,8 +96,25 @@ mod tests {
     fn hubs_have_the_counted_triangles_and_close_up() {
         for (dirs, r) in [
             (vec![DVec3::NEG_Y, DVec3::Y], 5),
-            (vec![DVec3::NEG_Y, DVec3::new(1.0, 1.0, 0.0), DVec3::new(-1.0, 1.0, 0.0)], 8),
-            (vec![DVec3::NEG_Y, DVec3::X, DVec3::NEG_X, DVec3::Z, DVec3::NEG_Z, DVec3::Y], 3),
+            (
+                vec![
+                    DVec3::NEG_Y,
+                    DVec3::new(1.0, 1.0, 0.0),
+                    DVec3::new(-1.0, 1.0, 0.0),
+                ],
+                8,
+            ),
+            (
+                vec![
+                    DVec3::NEG_Y,
+                    DVec3::X,
+                    DVec3::NEG_X,
+                    DVec3::Z,
+                    DVec3::NEG_Z,
+                    DVec3::Y,
+                ],
+                3,
+            ),
         ] {
             let pts = rings(&dirs, r, 0.3);
             let mut t = Vec::new();

@@ -35,7 +35,11 @@ use plan::{hub_rings_offset, node_counts, ring_radius, ring_sample, Plan, Start}
 
 /// Vertex and triangle counts of the welded bark of `sk` (what
 /// [`bark_into`] makes), with the plan's report.
-pub fn counts(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> (u64, u64, WeldReport) {
+pub fn counts(
+    sk: &Skeleton,
+    length_divisions: u32,
+    radial_divisions: u32,
+) -> (u64, u64, WeldReport) {
     let plan = Plan::new(sk, length_divisions.max(1), radial_divisions.max(3));
     let (mut v, mut t) = (0u64, 0u64);
     for i in 0..sk.len() {
@@ -55,7 +59,12 @@ pub fn bark(sk: &Skeleton, length_divisions: u32, radial_divisions: u32) -> (Mes
 }
 
 /// [`bark`] into `mesh`, reusing its allocations when they are large enough.
-pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, mesh: &mut Mesh) -> WeldReport {
+pub fn bark_into(
+    sk: &Skeleton,
+    length_divisions: u32,
+    radial_divisions: u32,
+    mesh: &mut Mesh,
+) -> WeldReport {
     let (l, rd) = (length_divisions.max(1), radial_divisions.max(3));
     let plan = Plan::new(sk, l, rd);
     let (voff, toff) = prefix(sk.len(), |i| node_counts(&plan, i));
@@ -101,7 +110,9 @@ impl Ctx<'_> {
                 Start::Hub { owner, port } => {
                     let h = &self.plan.hubs[self.plan.hub_of[owner as usize].unwrap() as usize];
                     let nth = port - h.first - h.has_parent as u32;
-                    return self.voff[owner as usize] + hub_rings_offset(self.plan, owner as usize) + r * nth;
+                    return self.voff[owner as usize]
+                        + hub_rings_offset(self.plan, owner as usize)
+                        + r * nth;
                 }
                 Start::Cap => return self.voff[i],
             }
@@ -123,7 +134,11 @@ impl Ctx<'_> {
         if let Some(tube) = &self.plan.tubes[i] {
             let len = node.length();
             let axis = node.axis();
-            let slope = if len > 0.0 { (node.a1 - node.a0) / len } else { 0.0 };
+            let slope = if len > 0.0 {
+                (node.a1 - node.a0) / len
+            } else {
+                0.0
+            };
             let inv_norm = (1.0 + slope * slope).sqrt().recip();
             let root_like = tube.start == Start::Cap && node.parent.is_none();
             let parent = node.parent.map_or(id, |p| p.0);
@@ -131,7 +146,11 @@ impl Ctx<'_> {
             let mut r = tube.n0;
             let mut prev = self.ring_index(i, 0);
             let first_ring = prev;
-            let k_first = if matches!(tube.start, Start::Cap) { 0 } else { 1 };
+            let k_first = if matches!(tube.start, Start::Cap) {
+                0
+            } else {
+                1
+            };
             for k in 0..=l {
                 if k > 0 {
                     let (x1, t1) = ring_sample(tube, node.p1, axis, k, l);
@@ -177,11 +196,35 @@ impl Ctx<'_> {
             }
             if tube.start == Start::Cap {
                 let (x0, t0) = ring_sample(tube, node.p1, axis, 0, l);
-                cap(out, &mut v, &mut ti, vblock, first_ring, x0, -t0, tube.v_start, id, rd, true);
+                cap(
+                    out,
+                    &mut v,
+                    &mut ti,
+                    vblock,
+                    first_ring,
+                    x0,
+                    -t0,
+                    tube.v_start,
+                    id,
+                    rd,
+                    true,
+                );
             }
             if tube.end_cap {
                 let (x1, t1) = ring_sample(tube, node.p1, axis, l, l);
-                cap(out, &mut v, &mut ti, vblock, last, x1, t1, tube.v_start + len, id, rd, false);
+                cap(
+                    out,
+                    &mut v,
+                    &mut ti,
+                    vblock,
+                    last,
+                    x1,
+                    t1,
+                    tube.v_start + len,
+                    id,
+                    rd,
+                    false,
+                );
             }
         } else if let Some(h) = self.plan.hub_of[i] {
             v = self.hub_rings(h as usize, v, out);
@@ -203,7 +246,11 @@ impl Ctx<'_> {
             let cn = &self.sk.nodes[c];
             let tube = self.plan.tubes[c].as_ref().expect("a port's tube");
             let len = cn.length();
-            let slope = if len > 0.0 { (cn.a1 - cn.a0) / len } else { 0.0 };
+            let slope = if len > 0.0 {
+                (cn.a1 - cn.a0) / len
+            } else {
+                0.0
+            };
             let inv_norm = (1.0 + slope * slope).sqrt().recip();
             let centre = p.centre_of(hub.centre);
             let (_, t) = ring_sample(tube, cn.p1, cn.axis(), 0, self.plan.l);
@@ -227,7 +274,14 @@ impl Ctx<'_> {
     }
 
     /// Triangulates hub `h` of node `i` and smooths its rings' normals.
-    fn hub_faces(&self, i: usize, h: usize, out: &mut Slices<'_>, vblock: u32, ti: &mut usize) -> bool {
+    fn hub_faces(
+        &self,
+        i: usize,
+        h: usize,
+        out: &mut Slices<'_>,
+        vblock: u32,
+        ti: &mut usize,
+    ) -> bool {
         let hub = &self.plan.hubs[h];
         let r = self.plan.r;
         let ru = r as usize;

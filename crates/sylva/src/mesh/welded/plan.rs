@@ -150,11 +150,17 @@ pub(crate) fn ring_sample(tube: &Tube, p1: Vec3, axis: Vec3, k: u32, l: u32) -> 
         let dir = axis.normalize_or(tube.v1.normalize_or(Vec3::Y));
         return match tube.collar {
             Some((c, _)) => (c, dir),
-            None => (p1, bezier(&hermite_to_bezier(tube.h0, p1, tube.v0, tube.v1), 1.0).1),
+            None => (
+                p1,
+                bezier(&hermite_to_bezier(tube.h0, p1, tube.v0, tube.v1), 1.0).1,
+            ),
         };
     }
     if k == 0 {
-        return (tube.h0, bezier(&hermite_to_bezier(tube.h0, p1, tube.v0, tube.v1), 0.0).1);
+        return (
+            tube.h0,
+            bezier(&hermite_to_bezier(tube.h0, p1, tube.v0, tube.v1), 0.0).1,
+        );
     }
     let b = hermite_to_bezier(tube.h0, p1, tube.v0, tube.v1);
     bezier(&b, tube.t_end * k as f32 / l as f32)
@@ -174,7 +180,15 @@ fn end_normal(tube: &Tube, p1: Vec3, axis: Vec3, l: u32) -> Vec3 {
 
 /// Radius of ring `k` of node `i`'s tube (floored like the continuous model's).
 #[inline]
-pub(crate) fn ring_radius(sk: &Skeleton, i: usize, tube: &Tube, k: u32, l: u32, x: Vec3, r: u32) -> f32 {
+pub(crate) fn ring_radius(
+    sk: &Skeleton,
+    i: usize,
+    tube: &Tube,
+    k: u32,
+    l: u32,
+    x: Vec3,
+    r: u32,
+) -> f32 {
     let n = &sk.nodes[i];
     if k == 0 {
         if let Some(r0) = tube.r0 {
@@ -222,16 +236,18 @@ impl Plan {
         };
         // Nodes welded into an equal sibling, by the sibling kept.
         let mut absorbed: Vec<Vec<u32>> = vec![Vec::new(); n];
-        let mut merged = vec![false; n];
         // Start of each node (set by its parent's pass) and distance from the root.
         let mut start: Vec<Option<(Start, f32)>> = vec![None; n];
         let mut end_normals = vec![Vec3::ZERO; n];
         let mut outs = Vec::new();
-        for i in 0..n {
+        // Nodes whose start is known, parents (as welded) before children: a
+        // branch welded into a sibling hands its children to that sibling,
+        // whose id may come after theirs.
+        let mut ready: Vec<u32> = sk.roots().map(|r| r.0).collect();
+        ready.reverse();
+        while let Some(i) = ready.pop() {
+            let i = i as usize;
             let node = &sk.nodes[i];
-            if merged[i] {
-                continue;
-            }
             let zero = zero_length(sk, i);
             if zero {
                 plan.report.zero_length += 1;
@@ -248,18 +264,20 @@ impl Plan {
             while let Some(c) = stack.pop() {
                 if zero_length(sk, c as usize) {
                     plan.report.zero_length += 1;
-                    merged[c as usize] = true; // no geometry of its own
                     stack.extend(sk.nodes[c as usize].children.iter().rev().map(|g| g.0));
                     continue;
                 }
-                if let Some(&keep) = outs.iter().find(|&&o| same_branch(sk, o as usize, c as usize)) {
+                if let Some(&keep) = outs
+                    .iter()
+                    .find(|&&o| same_branch(sk, o as usize, c as usize))
+                {
                     absorbed[keep as usize].push(c);
-                    merged[c as usize] = true;
                     plan.report.merged += 1;
                     continue;
                 }
                 outs.push(c);
             }
+            ready.extend(outs.iter().rev());
             if zero {
                 // A zero-length root: its branches start at its point; a
                 // zero-length non-root was expanded into its parent's outs.
@@ -272,7 +290,7 @@ impl Plan {
                 }
                 continue;
             }
-            let (st, v_start) = start[i].expect("parents come first");
+            let (st, v_start) = start[i].expect("its welded parent came first");
             let len = node.length();
             let axis = node.axis();
             let dir = axis / len;
@@ -289,7 +307,14 @@ impl Plan {
                     let pt = plan.ports[port as usize];
                     let h0 = pt.centre_of(node.p0);
                     let chord = (node.p1 - h0).length();
-                    (h0, pt.dir * chord, dir * chord, pt.normal, pt.dist / len, Some(pt.radius))
+                    (
+                        h0,
+                        pt.dir * chord,
+                        dir * chord,
+                        pt.normal,
+                        pt.dist / len,
+                        Some(pt.radius),
+                    )
                 }
             };
             let mut tube = Tube {
@@ -321,7 +346,14 @@ impl Plan {
                     // its frame is the tube's own, carried to the collar.
                     let chord = (node.p1 - h0).length();
                     let hub_at = plan.hubs.len();
-                    plan.add_hub(sk, i, Some((dir, chord * COLLAR_SHARE, node.a1)), &outs, &mut start, v_next);
+                    plan.add_hub(
+                        sk,
+                        i,
+                        Some((dir, chord * COLLAR_SHARE, node.a1)),
+                        &outs,
+                        &mut start,
+                        v_next,
+                    );
                     let h = &plan.hubs[hub_at];
                     let pp = plan.ports[h.first as usize];
                     tube.collar = Some((node.p1 - dir * pp.dist, pp.radius));
@@ -361,13 +393,20 @@ impl Plan {
         for &c in outs {
             let cn = &sk.nodes[c as usize];
             let len = cn.length();
-            cand.push((c, cn.axis() / len, cn.a0.max(floor(centre, len)), len * COLLAR_SHARE));
+            cand.push((
+                c,
+                cn.axis() / len,
+                cn.a0.max(floor(centre, len)),
+                len * COLLAR_SHARE,
+            ));
         }
         // Pull coincident directions apart.
         let mut separated = vec![false; cand.len()];
         for i in 1..cand.len() {
             let clash = |u: Vec3, cand: &[(u32, Vec3, f32, f32)]| {
-                cand[..i].iter().any(|c| c.1.dot(u).clamp(-1.0, 1.0).acos() < THETA_MIN)
+                cand[..i]
+                    .iter()
+                    .any(|c| c.1.dot(u).clamp(-1.0, 1.0).acos() < THETA_MIN)
             };
             if !clash(cand[i].1, &cand) {
                 continue;
@@ -380,7 +419,8 @@ impl Plan {
                 for k in 0..8 {
                     let phi = std::f32::consts::TAU * (k as f32 + 0.5 * step as f32) / 8.0;
                     let ang = THETA_MIN * 1.5 * step as f32;
-                    let w = (u * ang.cos() + (a * phi.cos() + b * phi.sin()) * ang.sin()).normalize();
+                    let w =
+                        (u * ang.cos() + (a * phi.cos() + b * phi.sin()) * ang.sin()).normalize();
                     if !clash(w, &cand) {
                         turned = w;
                         break 'tries;
