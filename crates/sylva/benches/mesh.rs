@@ -1,13 +1,14 @@
 //! Mesh building throughput on the workload: SmallTree, deterministic,
 //! 14 iterations (163,840 nodes), L = 4, R = 8, leaves on (cutoff 0.1,
-//! density 10), on one core and on all cores; plus the peak memory the
-//! build uses beyond the meshes it returns, measured by a counting allocator.
+//! density 10), on one core and on all cores; welded against shared-ring
+//! junctions on the same tree; plus the peak memory the build uses beyond the
+//! meshes it returns, measured by a counting allocator.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 use sylva::lsystem::{derive, Mode, RewriteOptions};
-use sylva::mesh::{self, hermite, leaves, rough, LeafShape, MeshOptions, Model};
+use sylva::mesh::{self, hermite, leaves, rough, welded, Junctions, LeafShape, MeshOptions, Model};
 use sylva::turtle::{interpret, TurtleParams};
 use sylva::Skeleton;
 
@@ -81,6 +82,14 @@ fn report_memory(sk: &Skeleton, alpha: f32, opts: &MeshOptions) {
 fn meshes(c: &mut Criterion) {
     let (sk, alpha, opts) = workload();
     report_memory(&sk, alpha, &opts);
+    let welded_opts = MeshOptions {
+        junctions: Junctions::Welded,
+        ..opts
+    };
+    eprint!("welded: ");
+    report_memory(&sk, alpha, &welded_opts);
+    let (v, t, rep) = welded::counts(&sk, 4, 8);
+    eprintln!("welded bark: {v} vertices, {t} triangles, {rep:?}");
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -95,6 +104,11 @@ fn meshes(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("hermite-bark", name), |b| {
             b.iter(|| pool.install(|| hermite::bark(&sk, 4, 8)))
         });
+        group.throughput(Throughput::Elements(t));
+        group.bench_function(BenchmarkId::new("welded-bark", name), |b| {
+            b.iter(|| pool.install(|| welded::bark(&sk, 4, 8)))
+        });
+        group.throughput(Throughput::Elements(counts.bark_triangles));
         group.bench_function(BenchmarkId::new("build-with-leaves", name), |b| {
             b.iter(|| pool.install(|| mesh::build(&sk, alpha, &opts).unwrap()))
         });

@@ -15,6 +15,22 @@ fn grow(name: &str, iterations: u32, mode: Mode) -> Skeleton {
     interpret(&d.symbols, &TurtleParams::of(&g)).unwrap()
 }
 
+/// Random bracketed grammars in the turtle's alphabet (as in mesh.rs).
+fn grammar_text() -> impl Strategy<Value = String> {
+    let succ = prop::collection::vec(
+        prop::sample::select(vec![
+            "A", "B", "C", "+", "-", "/", "\\", "^", "_", "[A]", "[+B]", "[-C]", "[^A]",
+        ]),
+        0..8,
+    )
+    .prop_map(|v| v.concat());
+    (succ.clone(), succ.clone(), succ, 0.0f64..3.2, 0.5f64..1.0).prop_map(|(a, b, c, theta, decay)| {
+        format!(
+            "axiom: BA\ntheta: {theta}\ndecay: {decay}\nA -> {a}\nB (0.5) -> {b}\nB (0.5) -> B{c}\nC -> {c}\n"
+        )
+    })
+}
+
 /// Checks the welded bark of `sk`; returns the number of self-intersecting
 /// face pairs and the report.
 fn assert_welded(sk: &Skeleton, l: u32, r: u32) -> Result<(usize, welded::WeldReport), String> {
@@ -93,6 +109,151 @@ fn every_preset_is_welded() {
                     );
                 }
             }
+        }
+    }
+}
+
+#[test]
+fn degenerate_skeletons_stay_manifold() {
+    use glam::Vec3;
+    // Coincident siblings, a zero-length branch, a zero-length root, a child
+    // folding back, children thicker and much thinner than their parent, a
+    // near-parallel pair and radii at zero (floored).
+    let mut sk = Skeleton::default();
+    let a = sk.push(None, Vec3::ZERO, Vec3::Y, 0.1, 0.08);
+    sk.push(Some(a), Vec3::Y, Vec3::new(0.3, 1.9, 0.0), 0.08, 0.05);
+    sk.push(Some(a), Vec3::Y, Vec3::new(0.3, 1.9, 0.0), 0.08, 0.05);
+    let z = sk.push(Some(a), Vec3::Y, Vec3::Y, 0.08, 0.08);
+    sk.push(Some(z), Vec3::Y, Vec3::new(-0.8, 1.5, 0.1), 0.2, 0.15);
+    sk.push(Some(z), Vec3::Y, Vec3::new(0.0, 1.4, -0.9), 0.004, 0.0);
+    sk.push(Some(a), Vec3::Y, Vec3::new(0.31, 1.9, 0.01), 0.0, 0.0);
+    let r = sk.push(
+        None,
+        Vec3::new(5.0, 0.0, 0.0),
+        Vec3::new(5.0, 0.0, 0.0),
+        0.1,
+        0.1,
+    );
+    sk.push(
+        Some(r),
+        Vec3::new(5.0, 0.0, 0.0),
+        Vec3::new(5.0, 1.0, 0.0),
+        0.1,
+        0.05,
+    );
+    sk.push(
+        Some(r),
+        Vec3::new(5.0, 0.0, 0.0),
+        Vec3::new(6.0, 0.1, 0.0),
+        0.1,
+        0.05,
+    );
+    for (l, r) in [(1, 3), (4, 5), (4, 8)] {
+        let (_, rep) = assert_welded(&sk, l, r).unwrap();
+        assert_eq!(
+            (rep.merged, rep.zero_length, rep.hubs),
+            (1, 2, 2),
+            "{rep:?}"
+        );
+        assert!(rep.separated_ports > 0);
+    }
+}
+
+#[test]
+fn skin_weights_blend_from_parent_to_child_and_name_real_nodes() {
+    let sk = grow("small-tree", 5, Mode::Stochastic { seed: 2 });
+    let (m, _) = welded::bark(&sk, 4, 5);
+    for (j, w) in m.joints.iter().zip(&m.weights) {
+        assert!((w[0] + w[1] - 1.0).abs() < 1e-6 && w.iter().all(|x| (0.0..=1.0).contains(x)));
+        let own = sk.node(sylva::NodeId(j[1]));
+        assert!(j[0] == j[1] || own.parent == Some(sylva::NodeId(j[0])));
+    }
+    // Across every hub face the weights of the parent change by less than
+    // a collar's share of a branch.
+    let w_parent = |v: u32| {
+        let (j, w) = (m.joints[v as usize], m.weights[v as usize]);
+        (j, w)
+    };
+    for t in m.triangles() {
+        let js: Vec<_> = t.iter().map(|&v| w_parent(v)).collect();
+        for (ja, wa) in &js {
+            for (jb, wb) in &js {
+                if ja == jb {
+                    assert!((wa[0] - wb[0]).abs() <= 0.5 + 1e-6, "{ja:?} {wa:?} {wb:?}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn build_dispatches_and_counts_welded_bark() {
+    let g = preset::get("ternary").unwrap();
+    let sk = grow("ternary", 4, Mode::Deterministic);
+    let o = MeshOptions {
+        junctions: Junctions::Welded,
+        radial_divisions: 6,
+        ..MeshOptions::default()
+    };
+    let t = mesh::build(&sk, g.alpha as f32, &o).unwrap();
+    let c = mesh::Counts::of(&sk, g.alpha as f32, &o);
+    assert_eq!(
+        (t.bark.vertex_count() as u64, t.bark.triangle_count() as u64),
+        (c.bark_vertices, c.bark_triangles)
+    );
+    assert_eq!(t.bark, welded::bark(&sk, 4, 6).0);
+    // Leaves stay their own mesh, the same as with shared junctions.
+    let shared = mesh::build(
+        &sk,
+        g.alpha as f32,
+        &MeshOptions {
+            junctions: Junctions::Shared,
+            ..o
+        },
+    )
+    .unwrap();
+    assert_eq!(t.leaves, shared.leaves);
+    assert_ne!(t.bark, shared.bark);
+    // Thickened branches: no ring thinner than the minimum.
+    let thick = mesh::build(
+        &sk,
+        g.alpha as f32,
+        &MeshOptions {
+            min_radius: 0.05,
+            ..o
+        },
+    )
+    .unwrap();
+    let rep = check::check(&thick.bark);
+    assert_eq!((rep.boundary_edges, rep.non_manifold_edges), (0, 0));
+    let bad = MeshOptions {
+        min_radius: -1.0,
+        ..o
+    };
+    assert!(mesh::build(&sk, 1.0, &bad)
+        .unwrap_err()
+        .to_string()
+        .contains("min_radius"));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(
+        std::env::var("SYLVA_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(32)))]
+
+    #[test]
+    fn welded_bark_is_a_closed_manifold_for_any_grammar(
+        text in grammar_text(), seed in 0u64..1000, it in 0u32..5,
+        l in 1u32..6, r in 3u32..9, simplify in any::<bool>(),
+    ) {
+        let g = parse(&text, "random").unwrap();
+        let opts = RewriteOptions { iterations: it, mode: Mode::Stochastic { seed }, max_symbols: 4_000 };
+        let Ok(d) = derive(&g, &opts) else { return Ok(()) };
+        let mut sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
+        if simplify {
+            sk = sk.simplified(1e-4);
+        }
+        if let Err(e) = assert_welded(&sk, l, r) {
+            return Err(TestCaseError::fail(e));
         }
     }
 }

@@ -1,16 +1,18 @@
-//! `sylva check FILE`: reads a .glb or .obj back and reports the mesh checks
-//! of each mesh in it. Fails (exit 1) when a mesh has bad indices, non-finite
-//! values, degenerate or duplicate faces or inconsistent winding, or when a
-//! mesh named `bark` is not closed (has boundary edges).
+//! `sylva check FILE`: reads a .glb, .obj or binary .stl back and reports the
+//! mesh checks of each mesh in it, and for the bark its Euler characteristic,
+//! components, self-intersecting face pairs and whether it is a closed
+//! 2-manifold. Fails (exit 1) when a mesh has bad indices, non-finite values,
+//! degenerate or duplicate faces or inconsistent winding, or when a mesh
+//! named `bark` is not closed (has boundary edges).
 
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
-use sylva::mesh::check::{check, CheckReport};
+use sylva::mesh::check::{check, solid, CheckReport};
 
 /// Arguments of `sylva check`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// A .glb or .obj file (as `sylva generate` writes them).
+    /// A .glb, .obj or .stl file (as `sylva generate` writes them).
     pub file: PathBuf,
     /// Print the reports as JSON instead of text.
     #[arg(long)]
@@ -45,13 +47,15 @@ pub fn run(a: Args) -> Result<()> {
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
     let meshes = if bytes.starts_with(b"glTF") || ext.as_deref() == Some("glb") {
         sylva::export::read_glb(&bytes)
+    } else if ext.as_deref() == Some("stl") {
+        sylva::export::read_stl(&bytes)
     } else if ext.as_deref() == Some("obj") {
         let text = std::str::from_utf8(&bytes)
             .with_context(|| format!("{} is not UTF-8 text", path.display()))?;
         sylva::export::read_obj(text)
     } else {
         bail!(
-            "{}: not a GLB file and no .obj extension (use .glb or .obj)",
+            "{}: not a GLB file and no .obj or .stl extension (use .glb, .obj or .stl)",
             path.display()
         );
     }
@@ -60,13 +64,19 @@ pub fn run(a: Args) -> Result<()> {
         bail!("{}: no triangle mesh in the file", path.display());
     }
     let reports: Vec<_> = meshes.iter().map(|m| (m, check(&m.mesh))).collect();
+    // The bark's topology and self-intersections.
+    let solids: Vec<_> = reports
+        .iter()
+        .map(|(m, r)| (m.name == "bark").then(|| solid(&m.mesh.positions, &m.mesh.indices, r)))
+        .collect();
     let mut failed = 0;
     if a.json {
         let v: Vec<_> = reports
             .iter()
-            .map(|(m, r)| {
+            .zip(&solids)
+            .map(|((m, r), s)| {
                 let f = failures(&m.name, r);
-                serde_json::json!({ "name": m.name, "ok": f.is_empty(), "report": r })
+                serde_json::json!({ "name": m.name, "ok": f.is_empty(), "report": r, "solid": s })
             })
             .collect();
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -76,7 +86,7 @@ pub fn run(a: Args) -> Result<()> {
             .count();
     } else {
         println!("{}: {} mesh(es)", path.display(), meshes.len());
-        for (m, r) in &reports {
+        for ((m, r), s) in reports.iter().zip(&solids) {
             println!(
                 "{}: {} vertices, {} triangles",
                 m.name, r.vertices, r.triangles
@@ -109,6 +119,28 @@ pub fn run(a: Args) -> Result<()> {
                 } else {
                     println!("  {what:<22} {n} ({note})");
                 }
+            }
+            if let Some(s) = s {
+                println!(
+                    "  {:<22} {}",
+                    "euler characteristic", s.euler_characteristic
+                );
+                println!("  {:<22} {}", "components", s.components);
+                println!(
+                    "  {:<22} {} (faces that cross without sharing a vertex)",
+                    "self-intersecting", s.self_intersecting_pairs
+                );
+                println!(
+                    "  {:<22} {}",
+                    "non-manifold vertices", s.non_manifold_vertices
+                );
+                println!("  {:<22} {:.6}", "volume", s.volume);
+                let verdict = if s.closed_manifold {
+                    "a closed, consistently oriented 2-manifold"
+                } else {
+                    "not a closed 2-manifold"
+                };
+                println!("  {:<22} {verdict}", "surface");
             }
             let f = failures(&m.name, r);
             if f.is_empty() {

@@ -6,7 +6,7 @@ use crate::source::{flag_error, mesh_flag_error, SimplifyArg, TreeArgs};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use sylva::mesh::{self, MeshOptions, Model};
+use sylva::mesh::{self, Junctions, MeshOptions, Model};
 
 /// The mesh model's options on the command line (shared by the commands that build meshes).
 #[derive(clap::Args, Clone, Debug)]
@@ -29,6 +29,29 @@ pub struct MeshArgs {
     /// Refuse meshes with more vertices than this (bark and leaves together).
     #[arg(long, default_value_t = mesh::options::DEFAULT_MAX_VERTICES)]
     pub max_vertices: u64,
+    /// How Hermite branch points join: `shared` rings (the assignment's) or one
+    /// `welded` closed 2-manifold (the default for .stl output).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub junctions: Option<JunctionsArg>,
+}
+
+/// The values of `--junctions`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JunctionsArg {
+    /// Children start from their parent's last ring.
+    Shared,
+    /// One welded, watertight surface.
+    Welded,
+}
+
+impl JunctionsArg {
+    /// The library's value.
+    pub fn junctions(self) -> Junctions {
+        match self {
+            JunctionsArg::Shared => Junctions::Shared,
+            JunctionsArg::Welded => Junctions::Welded,
+        }
+    }
 }
 
 fn parse_model(s: &str) -> Result<Model, String> {
@@ -46,6 +69,10 @@ impl MeshArgs {
             leaves_density: self.leaves_density,
             seed,
             max_vertices: self.max_vertices,
+            junctions: self
+                .junctions
+                .map_or(Junctions::Shared, JunctionsArg::junctions),
+            min_radius: 0.0,
         }
     }
 }
@@ -61,9 +88,16 @@ pub struct Args {
     pub mesh: MeshArgs,
     #[command(flatten)]
     pub animate: super::simulate::AnimateArgs,
-    /// Output file: `.glb` (glTF 2.0 binary) or `.obj` (with a `.mtl` beside it).
+    /// Output file: `.glb` (glTF 2.0 binary), `.obj` (with a `.mtl` beside
+    /// it) or `.stl` (binary STL of the bark, welded, for 3D printing).
     #[arg(long, short = 'o')]
     pub output: PathBuf,
+    /// STL only: scale the tree to this height in millimetres (else 1 unit = 1 mm).
+    #[arg(long, value_name = "MM")]
+    pub height: Option<f32>,
+    /// STL only: thicken branches to at least this radius in millimetres.
+    #[arg(long, value_name = "MM")]
+    pub min_radius: Option<f32>,
     /// Also render a preview of the tree in the world into this PNG.
     #[arg(long, value_name = "FILE.png")]
     pub png: Option<PathBuf>,
@@ -79,6 +113,8 @@ pub enum Format {
     Glb,
     /// Wavefront OBJ + MTL.
     Obj,
+    /// Binary STL (the bark only).
+    Stl,
 }
 
 /// The format of `path` from its extension (case-insensitive).
@@ -89,15 +125,40 @@ pub fn format_of(path: &Path) -> Result<Format> {
     match ext.as_deref() {
         Some("glb") => Ok(Format::Glb),
         Some("obj") => Ok(Format::Obj),
+        Some("stl") => Ok(Format::Stl),
         Some(e) => bail!(
-            "{}: unknown output extension `.{e}` (use .glb or .obj)",
+            "{}: unknown output extension `.{e}` (use .glb, .obj or .stl)",
             path.display()
         ),
         None => bail!(
-            "{}: no extension to choose the format by (use .glb or .obj)",
+            "{}: no extension to choose the format by (use .glb, .obj or .stl)",
             path.display()
         ),
     }
+}
+
+/// `--height` and `--min-radius` (millimetres), checked; None unless the
+/// output is STL (they are refused with other formats).
+fn print_size(a: &Args, format: Format) -> Result<Option<(Option<f32>, Option<f32>)>> {
+    if format != Format::Stl {
+        for (flag, v) in [("--height", a.height), ("--min-radius", a.min_radius)] {
+            if v.is_some() {
+                bail!("{flag}: only for .stl output (3D printing)");
+            }
+        }
+        return Ok(None);
+    }
+    if let Some(h) = a.height {
+        if !(h.is_finite() && h > 0.0) {
+            bail!("--height {h}: must be a finite number of millimetres > 0");
+        }
+    }
+    if let Some(r) = a.min_radius {
+        if !(r.is_finite() && r > 0.0) {
+            bail!("--min-radius {r}: must be a finite number of millimetres > 0");
+        }
+    }
+    Ok(Some((a.height, a.min_radius)))
 }
 
 fn ms(d: Duration) -> String {
@@ -121,16 +182,50 @@ pub fn run(a: Args) -> Result<()> {
         None => None,
     };
     a.animate.options(format == Format::Glb)?;
-    let opts = a.mesh.options(a.tree.grow.seed);
+    let mut opts = a.mesh.options(a.tree.grow.seed);
     opts.validate().map_err(|e| mesh_flag_error(&e))?;
+    let print = print_size(&a, format)?;
+    if format == Format::Stl {
+        if opts.model != Model::Hermite {
+            bail!(
+                "--model {}: .stl output needs the hermite model (a welded bark)",
+                opts.model.name()
+            );
+        }
+        if a.mesh.junctions == Some(JunctionsArg::Shared) {
+            bail!("--junctions shared: .stl output needs --junctions welded (a shared-ring bark is not a solid)");
+        }
+        opts.junctions = Junctions::Welded;
+    }
 
     let grown = crate::source::grow(&a.tree.tree(a.simplify)?)?;
     grown.require_branches()?;
     let sk = grown.skeleton();
     a.animate.check_skeleton(sk.len())?;
-    let counts = grown.mesh_counts(&opts);
     let t = Instant::now();
-    let tree = grown.mesh(&opts).map_err(flag_error)?;
+    let mut tree = grown.mesh(&opts).map_err(flag_error)?;
+    // STL: the scale from the bark's height; thin branches thickened in model
+    // units (a second pass, since thickening changes the height a little).
+    let mut scale = 1.0f32;
+    if let Some((height, min_radius)) = print {
+        let tall = |m: &mesh::Mesh| {
+            let (lo, hi) = m.bounds();
+            let h = hi.y - lo.y;
+            if h > 0.0 {
+                h
+            } else {
+                (hi - lo).max_element().max(f32::MIN_POSITIVE)
+            }
+        };
+        scale = height.map_or(1.0, |h| h / tall(&tree.bark));
+        if let Some(r) = min_radius {
+            opts.min_radius = r / scale;
+            opts.validate().map_err(|e| mesh_flag_error(&e))?;
+            tree = grown.mesh(&opts).map_err(flag_error)?;
+            scale = height.map_or(1.0, |h| h / tall(&tree.bark));
+        }
+    }
+    let counts = grown.mesh_counts(&opts);
     let mesh_time = t.elapsed();
     debug_assert_eq!(tree.bark.vertex_count() as u64, counts.bark_vertices);
 
@@ -157,6 +252,7 @@ pub fn run(a: Args) -> Result<()> {
             tree.write_obj(&a.output)?;
             written.push(a.output.with_extension("mtl"));
         }
+        Format::Stl => tree.write_stl(&a.output, scale)?,
     }
     let write_time = t.elapsed();
     let mut preview_time = None;
@@ -184,8 +280,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     let model = match opts.model {
         Model::Hermite => format!(
-            "hermite, L {}, R {}",
-            opts.length_divisions, opts.radial_divisions
+            "hermite, L {}, R {}, {} junctions",
+            opts.length_divisions,
+            opts.radial_divisions,
+            opts.junctions.name()
         ),
         Model::Rough => format!("rough, R {}", opts.radial_divisions),
     };
@@ -210,6 +308,14 @@ pub fn run(a: Args) -> Result<()> {
         ms(mesh_time),
         ms(write_time)
     );
+    if format == Format::Stl {
+        let (lo, hi) = tree.bark.bounds();
+        let size = (hi - lo) * scale;
+        println!(
+            "print:    {:.1} x {:.1} x {:.1} mm (scale {scale:.4} mm per unit)",
+            size.x, size.y, size.z
+        );
+    }
     if let Some(d) = preview_time {
         println!("preview:  {} ({})", ms(d), a.png_size);
     }

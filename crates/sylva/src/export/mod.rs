@@ -1,7 +1,8 @@
 //! Export: the last stage of the data flow. A [`crate::mesh::TreeMesh`] is written as
 //! glTF 2.0 binary ([`glb`]: meshes `bark` and `leaves` with materials and
 //! normals) or Wavefront OBJ + MTL ([`obj`]); both formats can be read back
-//! ([`read_glb`], [`read_obj`]) for `sylva check` and the tests.
+//! ([`read_glb`], [`read_obj`]) for `sylva check` and the tests; the bark
+//! alone as binary STL for 3D printing ([`stl`], read back by [`read_stl`]).
 //!
 //! `glb::Glb` (crate-private) is a small GLB builder (buffer views, accessors with bounds,
 //! meshes, materials, nodes) that other exporters in this module reuse.
@@ -10,10 +11,12 @@ pub mod animated;
 pub mod glb;
 mod glb_read;
 pub mod obj;
+pub mod stl;
 
 pub use glb::{glb_bytes, write_glb};
 pub use glb_read::read_glb;
 pub use obj::{read_obj, write_mtl, write_obj};
+pub use stl::{read_stl, write_stl};
 
 use crate::mesh::Mesh;
 
@@ -50,6 +53,14 @@ pub enum ReadError {
     /// A GLB structure error (`at` says where: header, chunk, accessor N...).
     #[error("invalid GLB ({at}): {message}")]
     Glb {
+        /// Where in the file.
+        at: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A binary STL structure error (`at` says where).
+    #[error("invalid binary STL ({at}): {message}")]
+    Stl {
         /// Where in the file.
         at: String,
         /// What is wrong.

@@ -533,6 +533,19 @@ impl TreeMesh {
         )
     }
 
+    /// Writes the bark alone as binary STL at `path`, positions times `scale`
+    /// (model units to millimetres), whole or not at all.
+    pub fn write_stl(&self, path: impl AsRef<Path>, scale: f32) -> Result<(), Error> {
+        let path = path.as_ref();
+        crate::output::write_atomic(path, |w| {
+            Ok(crate::export::write_stl(w, &self.bark, scale)?)
+        })
+        .map_err(|source| Error::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
     /// Writes the meshes as Wavefront OBJ at `path` with its materials in a
     /// `.mtl` beside it (same stem); both files or neither.
     pub fn write_obj(&self, path: impl AsRef<Path>) -> Result<(), Error> {
