@@ -34,4 +34,21 @@ if [[ -f tests/js/package.json && ! -d tests/js/node_modules ]]; then
   npm ci --prefix tests/js --no-audit --no-fund --loglevel=error
 fi
 
+# manifold3d and trimesh in a local virtual environment, for the STL check
+# (crates/sylva-cli/tests/stl_py.rs runs tests/py/check_stl.py with it).
+if [[ ! -x tests/py/.venv/bin/python ]]; then
+  python3 -m venv tests/py/.venv 2>/dev/null || {
+    if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
+      apt-get update -qq
+      DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends python3-venv >/dev/null
+      python3 -m venv tests/py/.venv
+    else
+      echo "scripts/test.sh: install python3-venv (sudo apt-get install python3-venv)" >&2
+      exit 1
+    fi
+  }
+  tests/py/.venv/bin/pip install -q manifold3d trimesh numpy
+fi
+export SYLVA_TEST_PYTHON="$PWD/tests/py/.venv/bin/python"
+
 cargo test --workspace "$@"

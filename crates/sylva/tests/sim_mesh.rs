@@ -1,6 +1,6 @@
 //! The mesh follows the simulation with no crack: the deformed Hermite bark
-//! passes the mesh checks after 0, 1, 100 and 10,000 steps, normals stay
-//! unit, and leaves keep their shape.
+//! (shared and welded junctions) passes the mesh checks after 0, 1, 100 and
+//! 10,000 steps, normals stay unit, and leaves keep their shape.
 
 use sylva::lsystem::{derive, Mode, RewriteOptions};
 use sylva::mesh::{self, check, MeshOptions, TreeMesh};
@@ -39,7 +39,11 @@ fn assert_no_crack(rest: &check::CheckReport, now: &check::CheckReport, when: &s
 }
 
 fn run_checks(sk: &Skeleton, alpha: f32, label: &str) {
-    let tree: TreeMesh = mesh::build(sk, alpha, &MeshOptions::default()).unwrap();
+    run_checks_with(sk, alpha, label, &MeshOptions::default());
+}
+
+fn run_checks_with(sk: &Skeleton, alpha: f32, label: &str, opts: &MeshOptions) {
+    let tree: TreeMesh = mesh::build(sk, alpha, opts).unwrap();
     let rest = check::check(&tree.bark);
     assert_eq!(
         rest.boundary_edges + rest.degenerate_faces + rest.inconsistent_edges,
@@ -130,4 +134,24 @@ fn joints_of_a_branch_and_its_parent_meet_after_deformation() {
             assert!((moved.positions[v] - want).length() < 1e-5);
         }
     }
+}
+
+#[test]
+fn the_d2_scene_runs_welded_in_the_wind_without_cracks() {
+    let spec = sylva::scene::SceneSpec::of(sylva::scene::SceneId::D2);
+    let trees = spec.grow(0).unwrap();
+    let t = &trees[0].tree;
+    let sk = t.skeleton();
+    let opts = MeshOptions {
+        junctions: mesh::Junctions::Welded,
+        ..spec.mesh
+    };
+    let alpha = preset::get(spec.preset).unwrap().alpha as f32;
+    let rest = check::check(&mesh::build(sk, alpha, &opts).unwrap().bark);
+    assert_eq!(
+        (rest.non_manifold_edges, rest.boundary_edges),
+        (0, 0),
+        "{rest:?}"
+    );
+    run_checks_with(sk, alpha, "d2 welded", &opts);
 }
