@@ -106,11 +106,11 @@ mod tests {
         assert_eq!(out.len(), 84 + 4 * RECORD);
         let back = read_stl(&out).unwrap();
         let b = &back[0].mesh;
-        assert_eq!(b.indices, m.indices);
-        assert_eq!(
-            b.positions,
-            m.positions.iter().map(|p| *p * 10.0).collect::<Vec<_>>()
-        );
+        // Corners welded back into 4 vertices, triangles at the scaled points.
+        assert_eq!((b.vertex_count(), b.triangle_count()), (4, 4));
+        for (x, y) in b.indices.iter().zip(&m.indices) {
+            assert_eq!(b.positions[*x as usize], m.positions[*y as usize] * 10.0);
+        }
         // Normals of the records point outward.
         let nz = f32::from_le_bytes(out[84 + 8..84 + 12].try_into().unwrap());
         assert_eq!(nz, -1.0);
