@@ -5,7 +5,7 @@
 use clap::builder::PossibleValue;
 use clap::ValueEnum;
 use std::fmt;
-use sylva::mesh::{self, MeshOptions, Model};
+use sylva::mesh::{self, Junctions, MeshOptions, Model};
 use sylva::scene::SceneId;
 
 /// The bark models a mesh can be built with (`--model` of `generate`).
@@ -46,6 +46,28 @@ pub struct MeshArgs {
     /// Refuse meshes with more vertices than this (bark and leaves together).
     #[arg(long, default_value_t = mesh::options::DEFAULT_MAX_VERTICES)]
     pub max_vertices: u64,
+    /// How Hermite branch points join: `shared` rings (the assignment's) or one
+    /// `welded` closed 2-manifold (the default for .stl output).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub junctions: Option<JunctionsArg>,
+}
+
+/// The values of `--junctions`.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JunctionsArg {
+    /// Children start from their parent's last ring.
+    Shared,
+    /// One welded, watertight surface.
+    Welded,
+}
+
+impl From<JunctionsArg> for Junctions {
+    fn from(j: JunctionsArg) -> Junctions {
+        match j {
+            JunctionsArg::Shared => Junctions::Shared,
+            JunctionsArg::Welded => Junctions::Welded,
+        }
+    }
 }
 
 impl MeshArgs {
@@ -59,6 +81,7 @@ impl MeshArgs {
             .with_leaves_density(self.leaves_density)
             .with_seed(seed)
             .with_max_vertices(self.max_vertices)
+            .with_junctions(self.junctions.map_or(Junctions::Shared, Junctions::from))
     }
 }
 
