@@ -12,6 +12,8 @@ ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || need_apt+=(mesa-vulk
 command -v Xvfb >/dev/null || need_apt+=(xvfb)
 command -v xdotool >/dev/null || need_apt+=(xdotool)
 command -v xdpyinfo >/dev/null || need_apt+=(x11-utils)
+# The X clipboard, for the viewer's clipboard test.
+command -v xclip >/dev/null || need_apt+=(xclip)
 # A headless Wayland compositor for the viewer's Wayland run.
 command -v weston >/dev/null || need_apt+=(weston)
 command -v import >/dev/null || need_apt+=(imagemagick)

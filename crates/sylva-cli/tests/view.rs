@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 /// The windows of these tests share a display: one at a time.
 static SERIAL: Mutex<()> = Mutex::new(());
 
-const INSTALL: &str = "apt-get install -y xvfb xdotool imagemagick x11-utils \
+const INSTALL: &str = "apt-get install -y xvfb xdotool xclip imagemagick x11-utils \
 (and Mesa's software Vulkan: mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri)";
 
 /// A display to open windows on: `DISPLAY`, or a private Xvfb (stopped on drop).
@@ -82,7 +82,10 @@ impl Display {
         let mut c = Command::new(program);
         c.env("DISPLAY", &self.name)
             .env("XDG_RUNTIME_DIR", self._runtime.path())
-            .env_remove("WAYLAND_DISPLAY");
+            .env_remove("WAYLAND_DISPLAY")
+            // No desktop session here: the viewer's file dialog is its own.
+            .env_remove("DBUS_SESSION_BUS_ADDRESS")
+            .env_remove("XDG_CURRENT_DESKTOP");
         c
     }
 
@@ -132,8 +135,14 @@ struct Viewer {
 
 impl Viewer {
     fn start(d: &Display, args: &[&str]) -> Viewer {
+        Viewer::start_in(d, Path::new("."), args)
+    }
+
+    /// Starts the viewer in folder `dir` (where relative export paths go).
+    fn start_in(d: &Display, dir: &Path, args: &[&str]) -> Viewer {
         let mut child = d
             .command(env!("CARGO_BIN_EXE_sylva"))
+            .current_dir(dir)
             .arg("view")
             .args(args)
             .arg("--log")
@@ -197,6 +206,47 @@ impl Viewer {
                 Err(_) => return None,
             }
         }
+    }
+
+    /// Takes the log lines said so far, without waiting.
+    fn drain(&mut self) {
+        while let Ok(l) = self.lines.try_recv() {
+            self.seen.push(l);
+        }
+    }
+
+    /// Where the viewer last said widget `name` is (`widget NAME at X,Y`,
+    /// window pixels), waiting for it when it has not said yet.
+    fn widget(&mut self, name: &str) -> (i32, i32) {
+        self.drain();
+        let needle = format!("widget {name} at ");
+        let line = match self.seen.iter().rev().find(|l| l.contains(&needle)) {
+            Some(l) => l.clone(),
+            None => self.wait_for(&needle, 30),
+        };
+        let at = &line[line.find(&needle).unwrap() + needle.len()..];
+        let (x, y) = at.trim().split_once(',').unwrap();
+        (
+            x.parse::<f32>().unwrap() as i32,
+            y.parse::<f32>().unwrap() as i32,
+        )
+    }
+
+    /// Clicks widget `name` of window `win`.
+    fn click(&mut self, d: &Display, win: &str, name: &str) {
+        let (x, y) = self.widget(name);
+        d.tool(
+            "xdotool",
+            &[
+                "mousemove",
+                "--window",
+                win,
+                &x.to_string(),
+                &y.to_string(),
+                "click",
+                "1",
+            ],
+        );
     }
 
     fn alive(&mut self) -> bool {
@@ -395,6 +445,16 @@ fn scripted_run_on_wayland() {
         .env_remove("DISPLAY");
     let stdout = scripted_d2_shot(cmd, &["--stats"]);
     assert!(stdout.contains("UI thread CPU"), "{stdout}");
+}
+
+/// Starts the viewer with `args` and waits for its first tree and its window.
+fn viewer_with_window(d: &Display, args: &[&str]) -> (Viewer, String, String) {
+    let mut v = Viewer::start(d, args);
+    let first = v.wait_for("tree 1:", 90);
+    let win = v.window(d);
+    d.tool("xdotool", &["windowfocus", "--sync", &win]);
+    std::thread::sleep(Duration::from_millis(300));
+    (v, win, first)
 }
 
 #[test]
@@ -733,4 +793,524 @@ fn a_grammar_file_dropped_on_the_window_opens() {
         "{:?}",
         v.seen
     );
+}
+
+/// The 3D view's region of a window screenshot: right of the panel's widest.
+fn view_region(img: &image::RgbaImage) -> (u32, u32, u32, u32) {
+    (img.width() / 2, 0, img.width(), img.height())
+}
+
+/// Defect 1: a 13-iteration SmallTree no longer freezes the window. The 3D
+/// view draws on its own thread with less detail, the UI keeps its rate,
+/// and the scripted run ends in seconds with the tree in its screenshot.
+#[test]
+fn a_big_tree_leaves_the_window_responsive() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("s.png");
+    let t = Instant::now();
+    let out = d
+        .command(env!("CARGO_BIN_EXE_sylva"))
+        .args(["view", "small-tree", "-n", "13", "--no-settings", "--stats"])
+        .args([
+            "--size",
+            "1280x800",
+            "--quit-after-frames",
+            "30",
+            "--screenshot",
+        ])
+        .arg(&shot)
+        .output()
+        .unwrap();
+    let took = t.elapsed();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("small-tree -n 13 scripted run: {took:?}\n{stdout}");
+    assert!(took < Duration::from_secs(40), "took {took:?}");
+    let img = image::open(&shot).unwrap().to_rgba8();
+    assert_world_with_tree(&img, 400, 0.02);
+    // The UI ran at its own rate while the 3D view caught up.
+    let fps: f64 = stdout
+        .lines()
+        .find(|l| l.starts_with("window on"))
+        .and_then(|l| l.split(" ms per frame (").nth(1))
+        .and_then(|r| r.split(" fps").next())
+        .and_then(|f| f.parse().ok())
+        .unwrap_or_else(|| panic!("no UI fps in {stdout}"));
+    assert!(fps >= 20.0, "UI at {fps} fps");
+}
+
+/// Defect 2: text typed and a click within one frame are applied in
+/// order: the whole path reaches the file field before Open opens it.
+#[test]
+fn typing_then_clicking_in_one_frame_loses_nothing() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("xyz.lsys");
+    std::fs::write(&file, "axiom: FA\niterations: 3\nA -> F[+A][-A]\n").unwrap();
+    let args = [
+        "--scene",
+        "c1",
+        "--size",
+        "1024x640",
+        "--no-settings",
+        "--test-frame-delay",
+        "1500",
+    ];
+    let (mut v, win, _) = viewer_with_window(&d, &args);
+    v.click(&d, &win, "tab-grammar");
+    let (fx, fy) = v.widget("file-field");
+    let (ox, oy) = v.widget("open-file");
+    d.tool(
+        "xdotool",
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            &fx.to_string(),
+            &fy.to_string(),
+            "click",
+            "1",
+        ],
+    );
+    std::thread::sleep(Duration::from_millis(3500));
+    let path = file.to_str().unwrap();
+    // The keys and the click, back to back: they land within one slow frame.
+    d.tool("xdotool", &["type", "--delay", "1", path]);
+    d.tool(
+        "xdotool",
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            &ox.to_string(),
+            &oy.to_string(),
+            "click",
+            "1",
+        ],
+    );
+    let opened = v.wait_for("opened", 30);
+    assert!(opened.ends_with(&format!("opened {path}")), "{opened}");
+    v.wait_for("tree 2:", 30);
+}
+
+/// Defect 3: values the user did not touch are never changed: a grammar
+/// over the sliders' ends keeps its values when the Tree page is shown.
+#[test]
+fn values_over_the_slider_ranges_are_kept() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("long.lsys");
+    std::fs::write(&file, "axiom: A\nalpha: 3.5\niterations: 30\nA -> FA\n").unwrap();
+    let args = [
+        file.to_str().unwrap(),
+        "--model",
+        "skeleton",
+        "--size",
+        "1024x640",
+        "--no-settings",
+    ];
+    let (mut v, win, first) = viewer_with_window(&d, &args);
+    assert!(first.contains("(raw 31)"), "30 iterations, not 16: {first}");
+    v.click(&d, &win, "tab-grammar");
+    v.click(&d, &win, "tab-tree");
+    v.widget("field-iterations");
+    assert!(
+        v.try_wait_for("tree 2:", 3).is_none(),
+        "showing the fields rebuilt the tree: {:?}",
+        v.seen
+    );
+}
+
+/// Defect 4: a scene click gives that scene's tree, whatever came before.
+#[test]
+fn a_scene_does_not_depend_on_history() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let (fresh, _, first) = viewer_with_window(
+        &d,
+        &["--scene", "d2", "--size", "1024x640", "--no-settings"],
+    );
+    drop(fresh);
+    let file = dir.path().join("five.lsys");
+    std::fs::write(&file, "axiom: FA\niterations: 5\nA -> F[+A][-A]\n").unwrap();
+    let (mut v, win, _) = viewer_with_window(
+        &d,
+        &[
+            file.to_str().unwrap(),
+            "--size",
+            "1024x640",
+            "--no-settings",
+        ],
+    );
+    v.click(&d, &win, "scene-d2");
+    let again = v.wait_for("tree 2:", 60);
+    assert_eq!(
+        field(&first, "nodes"),
+        field(&again, "nodes"),
+        "{first}\n{again}"
+    );
+}
+
+/// Defect 5: panning down (a right-drag upwards) keeps the eye above the
+/// ground, which stays in view.
+#[test]
+fn the_camera_stays_above_the_ground() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let (v, win, _) = viewer_with_window(
+        &d,
+        &[
+            "--scene",
+            "d2",
+            "--size",
+            "1024x640",
+            "--no-settings",
+            "--no-panel",
+        ],
+    );
+    d.tool(
+        "xdotool",
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            "512",
+            "500",
+            "mousedown",
+            "3",
+        ],
+    );
+    for _ in 0..15 {
+        d.tool("xdotool", &["mousemove_relative", "--", "0", "-20"]);
+        std::thread::sleep(Duration::from_millis(60));
+    }
+    d.tool("xdotool", &["mouseup", "3"]);
+    std::thread::sleep(Duration::from_millis(2500));
+    let img = screenshot(&d, dir.path(), "panned.png");
+    let ground = fraction(&img, (0, 0, 1024, 640), |p| {
+        let [r, g, b] = [p[0] as i32, p[1] as i32, p[2] as i32];
+        g > r + 30 && g > b + 30 && g > 120
+    });
+    assert!(ground > 0.1, "the ground covers {ground:.3} of the view");
+    drop(v);
+}
+
+/// Defect 6: the system clipboard, both ways (X11, with xclip).
+#[test]
+fn the_editor_uses_the_system_clipboard() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let (mut v, win, _) = viewer_with_window(
+        &d,
+        &["--scene", "c1", "--size", "1024x640", "--no-settings"],
+    );
+    // Copy out: Ctrl+E, Ctrl+A, Ctrl+C leaves the grammar on the X clipboard.
+    d.tool("xdotool", &["key", "ctrl+e"]);
+    v.wait_for("editor focused", 10);
+    std::thread::sleep(Duration::from_millis(400));
+    d.tool("xdotool", &["key", "ctrl+a", "ctrl+c"]);
+    std::thread::sleep(Duration::from_millis(800));
+    let copied = d.tool("xclip", &["-o", "-selection", "clipboard"]);
+    assert!(copied.contains("axiom: BBBBBA"), "X clipboard: {copied:?}");
+    // Paste in: text another program copied replaces the selection.
+    // xclip serves the selection in the foreground (`-quiet`) until killed.
+    let mut xclip = d
+        .command("xclip")
+        .args(["-quiet", "-i", "-selection", "clipboard"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run xclip ({e}); install it: {INSTALL}"));
+    use std::io::Write;
+    let mut stdin = xclip.stdin.take().unwrap();
+    stdin
+        .write_all(b"axiom: FFFFA\niterations: 2\nA -> F[+A][-A]\n")
+        .unwrap();
+    drop(stdin);
+    std::thread::sleep(Duration::from_millis(800));
+    d.tool("xdotool", &["key", "ctrl+a", "ctrl+v"]);
+    let pasted = v.try_wait_for("axiom of 5 symbols", 20);
+    let _ = xclip.kill();
+    let _ = xclip.wait();
+    assert!(
+        pasted.is_some(),
+        "the X clipboard's text was not pasted: {:?}",
+        v.seen
+    );
+}
+
+/// Defect 7: a PNG of the view holds the 3D view only, without the
+/// overlays (numbers and messages) drawn over it in the window.
+#[test]
+fn a_png_of_the_view_has_no_overlay() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let mut v = Viewer::start_in(
+        &d,
+        dir.path(),
+        &["--scene", "d2", "--size", "1024x640", "--no-settings"],
+    );
+    v.wait_for("tree 1:", 90);
+    let win = v.window(&d);
+    v.click(&d, &win, "tab-export");
+    v.click(&d, &win, "export-png");
+    v.wait_for("wrote", 60);
+    let png = dir.path().join("tree.png");
+    let img = image::open(&png).unwrap().to_rgba8();
+    assert!(
+        img.width() < 1024,
+        "the 3D view only, not the window: {:?}",
+        img.dimensions()
+    );
+    // The numbers line sits in a dark box at the view's top left, over the
+    // sky (blue 235): darkened or white text there is the overlay.
+    let overlay = |p: &image::Rgba<u8>| p[2] < 150 || p[0].min(p[1]).min(p[2]) > 245;
+    let in_png = fraction(&img, (0, 0, 300, 24), overlay);
+    assert!(in_png < 0.01, "overlay pixels in the PNG: {in_png:.3}");
+    assert_world_with_tree(&img, 0, 0.02);
+    let window = screenshot(&d, dir.path(), "window.png");
+    let x0 = window.width() - img.width();
+    let in_window = fraction(&window, (x0, 0, x0 + 300, 24), overlay);
+    assert!(
+        in_window > 0.2,
+        "the window shows the overlay ({in_window:.3})"
+    );
+}
+
+/// Defect 8: a stochastic preset loads stochastic, whatever was shown before.
+#[test]
+fn presets_carry_their_mode() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let settings = dir.path().join("view.json");
+    let s = settings.to_str().unwrap();
+    let out = d
+        .command(env!("CARGO_BIN_EXE_sylva"))
+        .args([
+            "view",
+            "--scene",
+            "a1",
+            "--settings",
+            s,
+            "--size",
+            "800x500",
+            "--quit-after-frames",
+            "3",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (mut v, _, _) = viewer_with_window(&d, &["weed", "--settings", s, "--size", "800x500"]);
+    d.tool("xdotool", &["key", "space"]);
+    v.wait_for("new seed", 20);
+}
+
+/// Defect 9: the editor's text, the fields and the tree agree: the scene's
+/// iterations are in the text, a field edits its key in place (comments
+/// kept), and a scene clears the file field.
+#[test]
+fn the_text_and_the_fields_agree() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let settings = dir.path().join("view.json");
+    let file = dir.path().join("mine.lsys");
+    std::fs::write(
+        &file,
+        "axiom: FA\ntheta: 0.5  # my angle\niterations: 3\nA -> F[+A][-A]\n",
+    )
+    .unwrap();
+    let s = settings.to_str().unwrap();
+    let read = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&settings).unwrap()).unwrap()
+    };
+    let (mut v, win, _) = viewer_with_window(
+        &d,
+        &[
+            file.to_str().unwrap(),
+            "--settings",
+            s,
+            "--size",
+            "1024x640",
+        ],
+    );
+    v.click(&d, &win, "field-theta");
+    v.wait_for("tree 2:", 30);
+    std::thread::sleep(Duration::from_millis(1500));
+    let text = read()["params"]["text"].as_str().unwrap().to_string();
+    assert!(
+        !text.contains("theta: 0.5 "),
+        "the field wrote the text: {text}"
+    );
+    assert!(text.contains("  # my angle"), "comments are kept: {text}");
+    v.click(&d, &win, "scene-d2");
+    v.wait_for("tree 3:", 60);
+    std::thread::sleep(Duration::from_millis(1500));
+    let saved = read();
+    assert_eq!(saved["path_field"], "", "the file field is cleared");
+    let text = saved["params"]["text"].as_str().unwrap();
+    assert!(
+        text.contains("iterations: 7"),
+        "D2's text says its 7 iterations: {text}"
+    );
+}
+
+/// Defect 10: a stray `]` is a grammar error at its line and column, and
+/// the status agrees.
+#[test]
+fn a_stray_bracket_is_shown_at_its_place() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.lsys");
+    std::fs::write(&good, "axiom: FA\niterations: 3\nA -> F[+A][-A]\n").unwrap();
+    let (mut v, win, _) = viewer_with_window(
+        &d,
+        &[
+            good.to_str().unwrap(),
+            "--size",
+            "1024x640",
+            "--no-settings",
+        ],
+    );
+    let bad = dir.path().join("bad.lsys");
+    std::fs::write(&bad, "axiom: FF]A\niterations: 3\nA -> F[+A][-A]\n").unwrap();
+    v.click(&d, &win, "tab-grammar");
+    let (fx, fy) = v.widget("file-field");
+    d.tool(
+        "xdotool",
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            &fx.to_string(),
+            &fy.to_string(),
+            "click",
+            "1",
+        ],
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    d.tool("xdotool", &["key", "ctrl+a"]);
+    d.tool("xdotool", &["type", "--delay", "20", bad.to_str().unwrap()]);
+    d.tool("xdotool", &["key", "Return"]);
+    let err = v.wait_for("grammar error at", 30);
+    assert!(err.contains("at 1:10"), "{err}");
+    std::thread::sleep(Duration::from_millis(800));
+    let img = screenshot(&d, dir.path(), "stray.png");
+    let red = fraction(&img, (0, 0, 400, img.height()), |p| {
+        p[0] > 200 && p[1] < 140 && p[2] < 130
+    });
+    assert!(
+        red > 0.0005,
+        "the panel's status shows the error ({red:.5})"
+    );
+}
+
+/// The file dialog's fallback: without a desktop portal (none runs under
+/// Xvfb) Browse opens the in-window browser, which opens a file.
+#[test]
+fn browse_falls_back_to_the_in_window_browser() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("pick.lsys"),
+        "axiom: FA\niterations: 2\nA -> F[+A]A\n",
+    )
+    .unwrap();
+    let mut v = Viewer::start_in(
+        &d,
+        dir.path(),
+        &["--scene", "c1", "--size", "1024x640", "--no-settings"],
+    );
+    v.wait_for("tree 1:", 90);
+    let win = v.window(&d);
+    v.click(&d, &win, "tab-grammar");
+    v.click(&d, &win, "browse");
+    let said = v.wait_for("file dialog:", 10);
+    assert!(said.contains("in-window browser"), "{said}");
+    v.click(&d, &win, "browser-pick.lsys");
+    let opened = v.wait_for("opened", 20);
+    assert!(opened.contains("pick.lsys"), "{opened}");
+    v.wait_for("tree 2:", 30);
+}
+
+/// Friction: exports write exactly the path typed (no `-animated`), with
+/// the clip's length from the page, and an export error shows in red.
+#[test]
+fn exports_write_where_they_are_told() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let mut v = Viewer::start_in(
+        &d,
+        dir.path(),
+        &["--scene", "d2", "--size", "1024x640", "--no-settings"],
+    );
+    v.wait_for("tree 1:", 90);
+    let win = v.window(&d);
+    v.click(&d, &win, "tab-export");
+    v.click(&d, &win, "export-glb-animated");
+    let wrote = v.wait_for("wrote", 60);
+    assert!(wrote.contains("10 s of wind at 30 fps"), "{wrote}");
+    assert!(
+        dir.path().join("tree.glb").exists(),
+        "{:?}",
+        std::fs::read_dir(dir.path()).unwrap().collect::<Vec<_>>()
+    );
+    assert!(!dir.path().join("tree-animated.glb").exists());
+    // A folder where the file should go: the error is an error.
+    std::fs::create_dir(dir.path().join("tree.obj")).unwrap();
+    v.click(&d, &win, "export-obj");
+    v.wait_for("error: export failed", 30);
+}
+
+/// Friction: a small window keeps most of its width for the 3D view (the
+/// panel used to take 280 of 500 pixels).
+#[test]
+fn a_small_window_keeps_room_for_the_view() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("small.png");
+    let out = d
+        .command(env!("CARGO_BIN_EXE_sylva"))
+        .args([
+            "view",
+            "--scene",
+            "d2",
+            "--size",
+            "500x400",
+            "--no-settings",
+        ])
+        .args(["--quit-after-frames", "10", "--screenshot"])
+        .arg(&shot)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&shot).unwrap().to_rgba8();
+    // Columns right of 200 px are the 3D view: sky, ground or tree, not the dark panel.
+    let dark = fraction(&img, (200, 0, 500, 400), |p| p[0].max(p[1]).max(p[2]) < 40);
+    assert!(dark < 0.05, "the panel covers {dark:.3} of x >= 200");
 }

@@ -2,29 +2,25 @@
 //! `sylva-render`. It only composes the library's stages:
 //!
 //! ```text
-//! side panel ──Params──▶ worker thread: rewrite → turtle → simplify → mesh / drawables
-//!     ▲                                   │ Built (newest job only)
-//!     │                                   ▼
-//! settings (JSON)          viewport: SceneGpu upload ─▶ Renderer (paint callback) → sRGB texture → egui image
-//!                                         ▲
-//!                     motion: Sim per frame → Pose (GPU skinning) or lines
+//! side panel ──Params (text + fields)──▶ worker thread: the pipeline → mesh / drawables
+//!     ▲                                                  │ Built (newest job only)
+//!     │                                                  ▼
+//! settings (JSON)        3D view thread (own device): SceneGpu → Renderer → pixels
+//!                                  ▲                                       │ newest frame
+//!          wind thread: Sim → Pose (GPU skinning) or lines      viewport: egui texture + overlays
 //! ```
 //!
-//! - [`app`]: state and the per-frame loop; [`panel`]: the side panel.
-//! - [`camera`]: the OrbitControls-like camera; [`viewport`]: the 3D view.
-//! - [`worker`]: generation off the UI thread; [`motion`]: the wind.
-//! - [`params`]: what is shown; [`settings`]: persistence; [`stats`]: timing.
+//! - [`core`]: everything without egui (parameters and their text, worker,
+//!   3D view thread, wind, camera, timing, settings, export).
+//! - [`app`]: the window's state in parts and the per-frame loop;
+//!   [`panel`]: the side panel; [`viewport`]: the 3D view in the window.
 
 pub mod app;
-pub mod camera;
-pub mod export;
-pub mod motion;
+pub mod core;
 pub mod panel;
-pub mod params;
-pub mod settings;
-pub mod stats;
 pub mod viewport;
-pub mod worker;
+
+use self::core::{camera, params, settings};
 
 use anyhow::{bail, Context, Result};
 use eframe::egui;
@@ -79,9 +75,13 @@ pub struct Args {
     /// Start with the side panel hidden (H shows it).
     #[arg(long)]
     pub no_panel: bool,
-    /// The 3D view's resolution as a fraction of the window's pixels, 0.25..=1.
+    /// The 3D view's highest resolution as a fraction of the window's pixels, 0.25..=1.
     #[arg(long, default_value_t = 1.0)]
     pub resolution: f32,
+    /// For tests: sleep this many milliseconds at the end of every UI frame,
+    /// so input piles up as it does at a low frame rate.
+    #[arg(long, value_name = "MS", hide = true)]
+    pub test_frame_delay: Option<u64>,
 }
 
 /// The options the running app needs.
@@ -97,6 +97,8 @@ pub struct Options {
     pub stats: bool,
     /// Redraw continuously.
     pub continuous: bool,
+    /// Tests: a pause at the end of each UI frame.
+    pub frame_delay: Option<std::time::Duration>,
 }
 
 fn parse_scene(s: &str) -> Result<SceneId, String> {
@@ -219,6 +221,7 @@ pub fn run(a: Args) -> Result<()> {
         log: a.log,
         stats: a.stats,
         continuous: a.continuous,
+        frame_delay: a.test_frame_delay.map(std::time::Duration::from_millis),
     };
     let exit_error = Arc::new(Mutex::new(None::<String>));
     let exit_for_app = exit_error.clone();
@@ -273,12 +276,13 @@ pub fn run(a: Args) -> Result<()> {
                     let keep = (app.params.clone(), app.orbit);
                     app.open_file(&f);
                     if source.is_none() {
-                        // Restoring: keep the saved sliders and camera, only the text is re-read.
+                        // Restoring: keep the saved settings and camera, only
+                        // the text (with its own parameters) is re-read.
                         let text = app.params.text.clone();
                         app.params = keep.0;
                         app.params.text = text;
                         app.orbit = keep.1;
-                        app.frame_next = false;
+                        app.builds.frame_next = false;
                     }
                 }
                 _ => {}
@@ -286,21 +290,22 @@ pub fn run(a: Args) -> Result<()> {
             if let Some(m) = model {
                 app.params.model = m;
                 app.orbit.above_ground = m.has_mesh();
-                app.frame_when_ready();
+                app.builds.frame_next = true;
             }
             if let Some(s) = seed {
                 app.params.seed = s;
             }
             if let Some(n) = iterations {
-                app.params.iterations = n;
-                app.frame_when_ready();
+                // The text says the tree's iterations.
+                app.set_key(core::text::Key::Iterations, &n.to_string());
+                app.builds.frame_next = true;
             }
             if restored {
                 app.mark_saved();
             }
-            app.fit_width = a_row;
+            app.view.fit_width = a_row;
             app.show_panel = !no_panel;
-            app.resolution = resolution;
+            app.view.resolution = resolution;
             Ok(Box::new(app))
         }),
     );

@@ -1,8 +1,12 @@
 //! What the viewer shows, as plain data: the grammar's source and text, the
-//! parameters of every stage (rewriting, turtle, simplification, model,
-//! mesh, leaves) and of the wind. The side panel edits a [`Params`]; the
-//! worker turns a snapshot of it into a tree; settings persist it as JSON.
+//! parameters of every stage (rewriting mode, simplification, model, mesh,
+//! leaves) and of the wind. The grammar's own parameters (iterations,
+//! theta, alpha, decay) live only in its text ([`super::text`]), so the
+//! editor, the fields and the tree cannot disagree. The side panel edits a
+//! [`Params`]; the worker turns a snapshot of it into a tree; settings
+//! persist it as JSON.
 
+use super::text::{self, Format, Key};
 use serde::{Deserialize, Serialize};
 use sylva::lsystem::{self, Grammar};
 use sylva::mesh;
@@ -79,6 +83,17 @@ impl ViewModel {
     /// Lit meshes in the world (rough, hermite) rather than lines on black.
     pub fn has_mesh(self) -> bool {
         matches!(self, ViewModel::Rough | ViewModel::Hermite)
+    }
+    /// Does it use the length divisions (Hermite bark and sections)?
+    pub fn uses_length_divisions(self) -> bool {
+        matches!(self, ViewModel::Segments | ViewModel::Hermite)
+    }
+    /// Does it use the radial divisions (rings, cylinder sides)?
+    pub fn uses_radial_divisions(self) -> bool {
+        matches!(
+            self,
+            ViewModel::Segments | ViewModel::Rough | ViewModel::Hermite
+        )
     }
     /// Can the wind move it (the debug views of simplification and sections stay still).
     pub fn animatable(self) -> bool {
@@ -184,16 +199,9 @@ pub struct Params {
     pub scene: Option<String>,
     /// Where the grammar came from.
     pub source: Source,
-    /// The grammar text (edited in the editor).
+    /// The grammar text (edited in the editor): its iterations, theta,
+    /// alpha and decay are the tree's.
     pub text: String,
-    /// Rewriting iterations.
-    pub iterations: u32,
-    /// Turtle rotation angle, radians.
-    pub theta: f64,
-    /// Segment length and root radius.
-    pub alpha: f64,
-    /// Radius factor per segment.
-    pub decay: f64,
     /// Seed of the stochastic rules and of the leaves.
     pub seed: u64,
     /// Use the stochastic rules.
@@ -222,17 +230,18 @@ impl Default for Params {
     }
 }
 
-/// Most iterations the sliders offer (the growth limit guards beyond).
-pub const MAX_ITERATIONS_SLIDER: u32 = 16;
-
 impl Params {
     /// The parameters of one of the assignment's scenes.
     pub fn of_scene(id: SceneId) -> Params {
         let spec = id.spec();
-        let text = sylva::preset::text(spec.preset)
-            .unwrap_or_default()
-            .to_string();
-        let g = sylva::preset::get(spec.preset).unwrap_or_default();
+        let preset = sylva::preset::text(spec.preset).unwrap_or_default();
+        // The scene's iterations are written into its text: the editor shows
+        // the tree on screen.
+        let text = match spec.grow.iterations {
+            Some(n) => text::set(preset, Format::Lsys, None, Key::Iterations, &n.to_string())
+                .unwrap_or_else(|| preset.to_string()),
+            None => preset.to_string(),
+        };
         let leaves = match spec.has_mesh() {
             true => spec.mesh,
             false => mesh::MeshOptions::default(),
@@ -241,10 +250,6 @@ impl Params {
             scene: Some(id.name().to_string()),
             source: Source::Preset(spec.preset.to_string()),
             text,
-            iterations: spec.grow.iterations.unwrap_or(g.iterations),
-            theta: g.theta,
-            alpha: g.alpha,
-            decay: g.decay,
             seed: 0,
             stochastic: spec.grow.stochastic,
             simplify: spec.grow.simplify.is_some(),
@@ -269,13 +274,41 @@ impl Params {
         self.scene.as_deref().and_then(|s| SceneId::parse(s).ok())
     }
 
-    /// Takes a grammar's own parameters (a preset or file was loaded).
-    pub fn take_grammar_parameters(&mut self, g: &Grammar) {
-        self.theta = g.theta;
-        self.alpha = g.alpha;
-        self.decay = g.decay;
-        self.iterations = g.iterations;
-        self.stochastic = self.stochastic && g.is_stochastic();
+    /// Takes a loaded grammar's mode: a preset or file with stochastic rules
+    /// is shown stochastic, one without deterministic.
+    pub fn take_grammar_mode(&mut self, g: &Grammar) {
+        self.stochastic = g.is_stochastic();
+    }
+
+    /// The text's format.
+    pub fn format(&self) -> Format {
+        match self.source.json_parts() {
+            Some(_) => Format::Json,
+            None => Format::Lsys,
+        }
+    }
+
+    /// The preset picked in a JSON file of several.
+    pub fn json_preset(&self) -> Option<&str> {
+        self.source.json_parts().and_then(|(_, n)| n)
+    }
+
+    /// The value of a grammar key as typed in the text, if it is there.
+    pub fn text_value(&self, key: Key) -> Option<&str> {
+        text::value(&self.text, self.format(), self.json_preset(), key)
+    }
+
+    /// Writes `value` (formatted) for `key` into the text, in place; false
+    /// when the text has no place for it (JSON that does not parse).
+    pub fn set_text_value(&mut self, key: Key, value: &str) -> bool {
+        let (format, preset) = (self.format(), self.json_preset().map(str::to_string));
+        match text::set(&self.text, format, preset.as_deref(), key, value) {
+            Some(t) => {
+                self.text = t;
+                true
+            }
+            None => false,
+        }
     }
 
     /// Parses the editor's text as the source's format says.
@@ -287,22 +320,10 @@ impl Params {
         }
     }
 
-    /// The grammar to grow: `parsed` with the sliders' turtle parameters and
-    /// iterations, checked.
-    pub fn grammar(&self, parsed: &Grammar) -> Result<Grammar, String> {
-        let mut g = parsed.clone();
-        g.theta = self.theta;
-        g.alpha = self.alpha;
-        g.decay = self.decay;
-        g.iterations = self.iterations;
-        g.validate()?;
-        Ok(g)
-    }
-
     /// The scene description the renderer and the stages follow: the picked
     /// scene's layout and camera (or one tree), this model, these divisions and
     /// leaves, the world for the mesh models and the black void for lines.
-    pub fn spec(&self) -> SceneSpec {
+    pub fn spec(&self, g: &Grammar) -> SceneSpec {
         let template = self.scene_id().unwrap_or(match self.model {
             ViewModel::Skeleton => SceneId::A1,
             ViewModel::Simplification => SceneId::B1,
@@ -311,10 +332,12 @@ impl Params {
             ViewModel::Hermite => SceneId::C2,
         });
         let mut spec = template.spec();
-        spec.grow.iterations = Some(self.iterations);
-        spec.grow.stochastic = self.stochastic;
+        spec.grow.iterations = Some(g.iterations);
+        spec.grow.stochastic = self.stochastic && g.is_stochastic();
         spec.grow.seed = self.seed;
-        spec.grow.simplify = self.simplify.then_some(self.threshold);
+        // The simplification picture always simplifies, with this threshold.
+        let simplify = self.simplify || self.model == ViewModel::Simplification;
+        spec.grow.simplify = simplify.then_some(self.threshold);
         spec.view = self.model.view();
         if let Some(m) = self.model.mesh_model() {
             spec.mesh.model = m;
@@ -345,10 +368,6 @@ impl Params {
     /// Brings every value into its range (settings files are user input).
     pub fn sanitize(&mut self) {
         let finite = |v: f64, d: f64| if v.is_finite() { v } else { d };
-        self.iterations = self.iterations.min(lsystem::MAX_ITERATIONS);
-        self.theta = finite(self.theta, 0.3142).clamp(0.0, std::f64::consts::TAU);
-        self.alpha = finite(self.alpha, 0.2).clamp(1e-4, 100.0);
-        self.decay = finite(self.decay, 0.88).clamp(1e-3, 2.0);
         self.threshold = if self.threshold.is_finite() {
             self.threshold.clamp(0.0, 3.2)
         } else {
@@ -384,9 +403,16 @@ mod tests {
     fn scenes_round_trip_through_the_spec() {
         for id in SceneId::ALL {
             let p = Params::of_scene(id);
-            let spec = p.spec();
+            let g = p.parse().unwrap();
+            let spec = p.spec(&g);
             let want = id.spec();
-            assert_eq!(spec.grow, want.grow, "{id:?}");
+            let mut grow = spec.grow;
+            if want.view == View::Simplification {
+                // The picture simplifies with the panel's threshold, the scene's default.
+                assert_eq!(grow.simplify, Some(sylva::scene::SIMPLIFY_THRESHOLD));
+                grow.simplify = None;
+            }
+            assert_eq!(grow, want.grow, "{id:?}");
             assert_eq!(spec.view, want.view, "{id:?}");
             if want.has_mesh() {
                 assert_eq!(spec.mesh, want.mesh, "{id:?}");
@@ -395,23 +421,45 @@ mod tests {
             assert_eq!(spec.camera, want.camera, "{id:?}");
             assert_eq!(spec.tree_offsets.len(), want.tree_offsets.len(), "{id:?}");
             assert_eq!(p.wind.playing, want.animated, "{id:?}");
-            let g = p.parse().unwrap();
             assert_eq!(g.axiom, sylva::preset::get("small-tree").unwrap().axiom);
+            // The editor's text says the scene's iterations.
+            assert_eq!(Some(g.iterations), want.grow.iterations, "{id:?}");
+            assert_eq!(
+                p.text_value(Key::Iterations),
+                Some(g.iterations.to_string().as_str())
+            );
         }
     }
 
     #[test]
-    fn the_sliders_override_the_grammar_and_are_checked() {
+    fn the_fields_edit_the_text_in_place() {
         let mut p = Params::of_scene(SceneId::C2);
+        assert!(p.set_text_value(Key::Theta, "0.5"));
+        assert!(p.set_text_value(Key::Iterations, "3"));
         let g = p.parse().unwrap();
-        p.theta = 0.5;
-        p.iterations = 3;
-        let grown = p.grammar(&g).unwrap();
-        assert_eq!((grown.theta, grown.iterations), (0.5, 3));
-        p.alpha = f64::NAN;
-        assert!(p.grammar(&g).unwrap_err().contains("alpha"));
-        p.sanitize();
-        assert!(p.grammar(&g).is_ok());
+        assert_eq!((g.theta, g.iterations), (0.5, 3));
+        assert!(
+            p.text.contains("# From the assignment"),
+            "comments are kept: {}",
+            p.text
+        );
+        // Out-of-range values stay as typed, and the parse says where.
+        assert!(p.set_text_value(Key::Alpha, "-1"));
+        assert_eq!(p.text_value(Key::Alpha), Some("-1"));
+        let e = p.parse().unwrap_err();
+        assert!(e.line > 0 && e.to_string().contains("alpha"), "{e}");
+    }
+
+    #[test]
+    fn presets_carry_their_mode() {
+        let mut p = Params::of_scene(SceneId::A1);
+        assert!(!p.stochastic);
+        let weed = sylva::preset::get("weed").unwrap();
+        p.take_grammar_mode(&weed);
+        assert!(p.stochastic && p.reseedable(weed.is_stochastic()));
+        let fan = sylva::preset::get("fan-tree").unwrap();
+        p.take_grammar_mode(&fan);
+        assert!(!p.stochastic);
     }
 
     #[test]

@@ -35,6 +35,77 @@ pub struct Job {
     pub seed: u64,
     /// Most mesh vertices (bark and leaves): what the GPU's buffers can hold.
     pub max_vertices: u64,
+    /// Most vertices the 3D view draws interactively: a bigger mesh is
+    /// shown with less detail (see [`Detail`]); exports keep full detail.
+    pub vertex_budget: u64,
+}
+
+/// The mesh detail: divisions and leaves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Level {
+    /// Hermite samples per branch.
+    pub length_divisions: u32,
+    /// Points per ring / cylinder sides.
+    pub radial_divisions: u32,
+    /// Leaves per leafy branch.
+    pub leaves_density: u32,
+}
+
+impl Level {
+    /// The level of `opts`.
+    pub fn of(opts: &sylva::mesh::MeshOptions) -> Level {
+        Level {
+            length_divisions: opts.length_divisions,
+            radial_divisions: opts.radial_divisions,
+            leaves_density: opts.leaves_density,
+        }
+    }
+
+    /// `opts` at this level.
+    pub fn apply(self, opts: &mut sylva::mesh::MeshOptions) {
+        opts.length_divisions = self.length_divisions;
+        opts.radial_divisions = self.radial_divisions;
+        opts.leaves_density = self.leaves_density;
+    }
+
+    /// One step less detail: fewer length divisions first (they multiply
+    /// everything), then fewer sides, then fewer leaves; `None` at the least.
+    pub fn lower(self) -> Option<Level> {
+        let mut l = self;
+        if l.length_divisions > 1 {
+            l.length_divisions = (l.length_divisions / 2).max(1);
+        } else if l.radial_divisions > 3 {
+            l.radial_divisions = (l.radial_divisions * 2 / 3).max(3);
+        } else if l.leaves_density > 1 {
+            l.leaves_density /= 2;
+        } else if l.leaves_density == 1 {
+            l.leaves_density = 0;
+        } else {
+            return None;
+        }
+        Some(l)
+    }
+
+    /// In words: `L 4, R 8, leaves 4`.
+    pub fn describe(self) -> String {
+        format!(
+            "L {}, R {}, leaves {}",
+            self.length_divisions, self.radial_divisions, self.leaves_density
+        )
+    }
+}
+
+/// A mesh shown with less detail than asked, to keep the view interactive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Detail {
+    /// What the panel asks for.
+    pub asked: Level,
+    /// Its vertices.
+    pub asked_vertices: u64,
+    /// What is shown.
+    pub shown: Level,
+    /// The budget it had to fit.
+    pub budget: u64,
 }
 
 /// Time spent in each stage.
@@ -59,8 +130,10 @@ pub struct Built {
     pub spec: SceneSpec,
     /// The grown trees (A2 has ten).
     pub trees: Vec<GrownTree>,
-    /// What to draw at rest.
-    pub content: SceneContent,
+    /// What to draw at rest (shared with the 3D view's thread).
+    pub content: Arc<SceneContent>,
+    /// Set when the mesh is shown with less detail than asked.
+    pub detail: Option<Detail>,
     /// Symbols in the final string (all trees).
     pub symbols: u64,
     /// Nodes as the turtle made them (all trees).
@@ -92,18 +165,97 @@ pub struct Progress {
     pub fraction: Option<f32>,
 }
 
+/// Why a build failed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Failure {
+    /// A newer job superseded it.
+    Cancelled,
+    /// The rewritten string pops an empty stack at this symbol (the turtle's
+    /// error; the editor traces it back to the text).
+    StrayPop {
+        /// 0-based position in the rewritten string.
+        position: usize,
+        /// The whole message.
+        message: String,
+    },
+    /// Anything else, in words (what and where, and a hint where one helps).
+    Other(String),
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::Cancelled => f.write_str("cancelled"),
+            Failure::StrayPop { message, .. } | Failure::Other(message) => f.write_str(message),
+        }
+    }
+}
+
+impl From<sylva::Error> for Failure {
+    fn from(e: sylva::Error) -> Failure {
+        let limit_hint = matches!(e, sylva::Error::Rewrite { .. } | sylva::Error::Mesh { .. })
+            || matches!(
+                &e,
+                sylva::Error::Turtle {
+                    source: sylva::turtle::TurtleError::TooManyNodes { .. },
+                    ..
+                }
+            );
+        let stray = match &e {
+            sylva::Error::Turtle {
+                source: sylva::turtle::TurtleError::UnmatchedPop { position },
+                ..
+            } => Some(*position),
+            _ => None,
+        };
+        let message = match e {
+            sylva::Error::Cancelled => return Failure::Cancelled,
+            e => format!("{:#}", anyhow::Error::from(e)),
+        };
+        match stray {
+            Some(position) => Failure::StrayPop { position, message },
+            None if limit_hint => Failure::Other(format!(
+                "{message}. Hint: fewer iterations, or tick simplify (fewer nodes), or fewer divisions and leaves"
+            )),
+            None => Failure::Other(message),
+        }
+    }
+}
+
 /// A message from the worker.
 #[derive(Debug)]
 pub enum Message {
     /// The job's tree.
     Done(Box<Built>),
-    /// The job failed (message says why).
+    /// The job failed.
     Failed {
         /// Job id.
         id: u64,
         /// Why.
-        error: String,
+        error: Failure,
     },
+}
+
+/// The most detailed level at or below `asked` whose mesh of `tree` fits
+/// `budget` vertices, with the asked level's vertex count.
+fn fit_detail(tree: &sylva::Grown, opts: &sylva::mesh::MeshOptions, budget: u64) -> (Level, u64) {
+    let count = |o: &sylva::mesh::MeshOptions| {
+        let c = tree.mesh_counts(o);
+        c.bark_vertices + c.leaf_vertices
+    };
+    let asked = count(opts);
+    let mut level = Level::of(opts);
+    let mut o = *opts;
+    while count(&o) > budget {
+        match level.lower() {
+            Some(l) => {
+                level = l;
+                level.apply(&mut o);
+            }
+            None => break,
+        }
+    }
+    (level, asked)
 }
 
 /// Runs every stage of `job` through the pipeline; `alive()` false means a
@@ -112,7 +264,7 @@ pub fn build(
     job: &Job,
     alive: &dyn Fn() -> bool,
     progress: &mut dyn FnMut(String, Option<f32>),
-) -> Result<Built, String> {
+) -> Result<Built, Failure> {
     let mut spec = job.spec.clone();
     spec.grow.max_symbols = spec.grow.max_symbols.min(VIEW_MAX_SYMBOLS);
     spec.grow.max_nodes = spec.grow.max_nodes.min(VIEW_MAX_NODES);
@@ -121,22 +273,29 @@ pub fn build(
         progress(e.to_string(), Some(e.fraction()));
         alive()
     };
-    let failed = |e: sylva::Error| match e {
-        sylva::Error::Cancelled => "cancelled".to_string(),
-        e => format!("{:#}", anyhow::Error::from(e)),
-    };
-    let trees = spec
-        .grow_grammar(&job.grammar, job.seed, &mut observer)
-        .map_err(failed)?;
+    let trees = spec.grow_grammar(&job.grammar, job.seed, &mut observer)?;
     if trees.iter().all(|t| t.tree.skeleton().is_empty()) {
-        return Err(failed(sylva::Error::NoBranch {
+        return Err(sylva::Error::NoBranch {
             grammar: job.grammar.name.clone(),
-        }));
+        }
+        .into());
     }
     let t = Instant::now();
-    let content = spec
-        .content_with(&trees, job.seed, &mut observer)
-        .map_err(failed)?;
+    let mut detail = None;
+    let mut shown = spec.clone();
+    if let (sylva::scene::View::Mesh, Some(first)) = (spec.view, trees.first()) {
+        let (level, asked_vertices) = fit_detail(&first.tree, &spec.mesh, job.vertex_budget);
+        if level != Level::of(&spec.mesh) {
+            level.apply(&mut shown.mesh);
+            detail = Some(Detail {
+                asked: Level::of(&spec.mesh),
+                asked_vertices,
+                shown: level,
+                budget: job.vertex_budget,
+            });
+        }
+    }
+    let content = shown.content_with(&trees, job.seed, &mut observer)?;
     let mut times = StageTimes::default();
     for t in &trees {
         let s = t.tree.times;
@@ -169,12 +328,13 @@ pub fn build(
     Ok(Built {
         id: job.id,
         spec,
+        detail,
         raw_nodes: trees.iter().map(|t| t.tree.raw.len()).sum(),
         nodes: trees.iter().map(|t| t.tree.skeleton().len()).sum(),
         symbols: trees.iter().map(|t| t.tree.string.symbols).sum(),
         fingerprint: fingerprint(&trees),
         trees,
-        content,
+        content: Arc::new(content),
         vertices,
         triangles,
         segments,
@@ -305,7 +465,7 @@ fn worker_loop(
         }
         let msg = match out {
             Ok(b) => Message::Done(Box::new(b)),
-            Err(e) if e == "cancelled" => continue,
+            Err(Failure::Cancelled) => continue,
             Err(error) => Message::Failed { id, error },
         };
         if results.send(msg).is_err() {
@@ -318,27 +478,33 @@ fn worker_loop(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::view::params::{Params, ViewModel};
+    use crate::view::core::params::{Params, ViewModel};
+    use crate::view::core::text::Key;
     use sylva::scene::SceneId;
 
-    fn job(p: &Params, id: u64) -> Job {
-        let g = p.grammar(&p.parse().unwrap()).unwrap();
+    pub(crate) fn job(p: &Params, id: u64) -> Job {
+        let g = p.parse().unwrap();
         Job {
             id,
+            spec: p.spec(&g),
             grammar: g,
-            spec: p.spec(),
             seed: p.seed,
             max_vertices: VIEW_MAX_VERTICES,
+            vertex_budget: u64::MAX,
         }
+    }
+
+    fn with_iterations(mut p: Params, n: u32) -> Params {
+        assert!(p.set_text_value(Key::Iterations, &n.to_string()));
+        p
     }
 
     #[test]
     fn builds_every_scene_with_its_numbers() {
         for id in SceneId::ALL {
-            let mut p = Params::of_scene(id);
-            if p.iterations > 6 {
-                p.iterations = 6; // keep the test fast
-            }
+            let p = Params::of_scene(id);
+            let n = p.parse().unwrap().iterations.min(6); // keep the test fast
+            let p = with_iterations(p, n);
             let b = build(&job(&p, 7), &|| true, &mut |_, _| {}).unwrap();
             assert_eq!(b.id, 7);
             assert_eq!(
@@ -353,13 +519,39 @@ mod tests {
             assert_eq!(b.content.mesh.is_some(), p.model.has_mesh(), "{id:?}");
             assert_eq!(b.triangles > 0, p.model.has_mesh(), "{id:?}");
             assert!(b.bounds.1.y > b.bounds.0.y, "{id:?}");
+            assert_eq!(b.detail, None);
         }
     }
 
     #[test]
+    fn a_mesh_over_the_budget_is_shown_with_less_detail() {
+        let p = Params::of_scene(SceneId::C2);
+        let full = build(&job(&p, 1), &|| true, &mut |_, _| {}).unwrap();
+        let mut j = job(&p, 2);
+        j.vertex_budget = full.vertices / 4;
+        let small = build(&j, &|| true, &mut |_, _| {}).unwrap();
+        let d = small.detail.expect("reduced");
+        assert!(
+            small.vertices <= j.vertex_budget,
+            "{} > {}",
+            small.vertices,
+            j.vertex_budget
+        );
+        assert_eq!(d.asked_vertices, full.vertices);
+        assert_eq!(d.asked, Level::of(&p.spec(&p.parse().unwrap()).mesh));
+        assert_ne!(d.shown, d.asked);
+        assert_eq!(small.fingerprint, full.fingerprint, "the same tree");
+        // The levels go down to one ring of three sides and no leaves.
+        let mut l = d.asked;
+        while let Some(next) = l.lower() {
+            l = next;
+        }
+        assert_eq!(l.describe(), "L 1, R 3, leaves 0");
+    }
+
+    #[test]
     fn seeds_change_stochastic_trees_only() {
-        let mut p = Params::of_scene(SceneId::B2);
-        p.iterations = 5;
+        let mut p = with_iterations(Params::of_scene(SceneId::B2), 5);
         let a = build(&job(&p, 1), &|| true, &mut |_, _| {}).unwrap();
         p.seed = 99;
         let b = build(&job(&p, 2), &|| true, &mut |_, _| {}).unwrap();
@@ -376,26 +568,35 @@ mod tests {
         let p = Params::of_scene(SceneId::A1);
         assert_eq!(
             build(&job(&p, 1), &|| false, &mut |_, _| {}).unwrap_err(),
-            "cancelled"
+            Failure::Cancelled
         );
-        let mut big = Params::of_scene(SceneId::A1);
+        let mut big = with_iterations(Params::of_scene(SceneId::A1), 40); // far over the growth limit
         big.model = ViewModel::Skeleton;
-        big.iterations = 40; // far over the growth limit
-        let e = build(&job(&big, 1), &|| true, &mut |_, _| {}).unwrap_err();
+        let e = build(&job(&big, 1), &|| true, &mut |_, _| {})
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("growth limit"), "{e}");
+        assert!(e.contains("Hint: fewer iterations"), "{e}");
         let mut empty = Params::of_scene(SceneId::A1);
         empty.text = "axiom: +-\n".into();
-        let e = build(&job(&empty, 1), &|| true, &mut |_, _| {}).unwrap_err();
+        let e = build(&job(&empty, 1), &|| true, &mut |_, _| {})
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no branch"), "{e}");
+        let mut stray = Params::of_scene(SceneId::A1);
+        stray.text = "axiom: F]A\nA -> FA\niterations: 2\n".into();
+        match build(&job(&stray, 1), &|| true, &mut |_, _| {}).unwrap_err() {
+            Failure::StrayPop { position, .. } => assert_eq!(position, 1),
+            e => panic!("{e:?}"),
+        }
     }
 
     #[test]
     fn the_worker_thread_answers_the_newest_job() {
         let w = Worker::start(|| {});
-        let mut p = Params::of_scene(SceneId::A1);
-        p.iterations = 4;
+        let p = with_iterations(Params::of_scene(SceneId::A1), 4);
         w.submit(job(&p, 1));
-        p.iterations = 5;
+        let p = with_iterations(p, 5);
         w.submit(job(&p, 2));
         let deadline = Instant::now() + Duration::from_secs(20);
         let mut last = None;

@@ -17,6 +17,13 @@ pub const MAX_DISTANCE: f32 = 900.0;
 /// Smallest polar angle (just short of looking straight down).
 const MIN_POLAR: f32 = 1e-3;
 
+/// How high above the ground the eye stays in the world scenes, at a
+/// distance `d` from its target: level with the ground, the ground plane is
+/// seen edge-on and vanishes.
+pub fn ground_clearance(d: f32) -> f32 {
+    (0.02 * d).max(0.05)
+}
+
 /// An orbiting camera: where it looks, from how far and from which direction.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Orbit {
@@ -28,7 +35,8 @@ pub struct Orbit {
     pub azimuth: f32,
     /// Angle from +Y, radians (pi/2: level with the target).
     pub polar: f32,
-    /// Keep the camera above the ground (polar <= 90 deg, target.y >= 0), as in the world scenes.
+    /// Keep the camera above the ground (polar <= 90 deg, target.y >= 0,
+    /// the eye at least [`ground_clearance`] up), as in the world scenes.
     pub above_ground: bool,
 }
 
@@ -113,7 +121,8 @@ impl Orbit {
         };
         self.polar = self.polar.clamp(MIN_POLAR, max_polar);
         if self.above_ground {
-            self.target[1] = self.target[1].max(0.0);
+            let lift = ground_clearance(self.distance) - self.polar.cos() * self.distance;
+            self.target[1] = self.target[1].max(0.0).max(lift);
         }
     }
 
@@ -216,6 +225,15 @@ mod tests {
         assert!(o.eye().y >= o.target().y - 1e-4);
         o.pan(0.0, 100_000.0, 400.0); // pan the target far down
         assert!(o.target().y >= 0.0 && o.eye().y >= 0.0);
+        // Level with the target and panned down (a right-drag upwards), the
+        // eye stays above the ground, so the ground is not seen edge-on.
+        let mut level = Orbit::looking(Vec3::new(0.0, 2.0, 8.0), Vec3::new(0.0, 2.0, 0.0), true);
+        level.pan(0.0, -300.0, 400.0);
+        assert!(
+            level.eye().y >= ground_clearance(level.distance) - 1e-5,
+            "{:?}",
+            level.eye()
+        );
         // Without the ground, the camera may go below.
         let mut free = Orbit::looking(Vec3::new(0.0, 3.0, 6.0), Vec3::new(0.0, 3.0, 0.0), false);
         free.rotate(0.0, -100.0, 400.0);

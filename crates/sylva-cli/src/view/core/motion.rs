@@ -1,23 +1,33 @@
-//! The shown tree in the wind: one `sylva::sim::Sim` per animated tree, a
-//! simulated clock that follows the wall clock times the time scale, and
-//! what the renderer needs each frame (the first tree's pose for the
-//! skinned mesh, or every tree's current skeleton as lines).
+//! The shown tree in the wind: one `sylva::sim::Sim` per animated tree, the
+//! core's fixed-step clock ([`FixedStep`]) following the wall clock times
+//! the time scale, and what the renderer needs each frame (the first tree's
+//! pose for the skinned mesh, or every tree's current skeleton as lines).
 
 use glam::Vec3;
 use sylva::scene::{Color, GrownTree, LineBatch};
-use sylva::sim::{Pose, Sim, SimParams};
+use sylva::sim::{FixedStep, Pose, Sim, SimParams};
 
-/// Most simulation steps one frame takes; time beyond is dropped, so a
+/// Most simulation steps one advance takes; time beyond is dropped, so a
 /// stall never makes the window catch up for seconds.
-pub const MAX_STEPS_PER_FRAME: u64 = 50;
+pub const MAX_STEPS_PER_FRAME: u32 = 50;
 /// Longest wall-clock gap between two frames that still moves the tree, seconds.
 const MAX_FRAME_GAP: f64 = 0.25;
+/// Simulated seconds one press of Step advances (a tenth of a second: a
+/// single 0.01 s step is too small to see).
+pub const STEP_SECONDS: f64 = 0.1;
 
 /// Animated trees and their clock.
 pub struct Motion {
     sims: Vec<(Sim, Vec3)>,
     pose: Pose,
-    clock: f64,
+    clock: FixedStep,
+}
+
+/// The clock of a new or reset motion.
+fn clock() -> FixedStep {
+    let mut c = FixedStep::new();
+    c.max_steps = MAX_STEPS_PER_FRAME;
+    c
 }
 
 impl Motion {
@@ -36,7 +46,7 @@ impl Motion {
         Ok(Motion {
             sims,
             pose: Pose::rest(n),
-            clock: 0.0,
+            clock: clock(),
         })
     }
 
@@ -63,7 +73,7 @@ impl Motion {
         for (s, _) in &mut self.sims {
             s.reset();
         }
-        self.clock = 0.0;
+        self.clock = clock();
     }
 
     /// One step of `dt`.
@@ -71,32 +81,22 @@ impl Motion {
         for (s, _) in &mut self.sims {
             s.step();
         }
-        self.clock = self.time();
     }
 
     /// Moves simulated time on by `wall` seconds times `time_scale`, in whole
     /// steps; returns the steps taken.
     pub fn advance(&mut self, wall: f64, time_scale: f64) -> u64 {
-        let Some((first, _)) = self.sims.first() else {
+        let Some(((first, _), rest)) = self.sims.split_first_mut() else {
             return 0;
         };
-        let dt = first.params().dt;
         let wall = if wall.is_finite() {
             wall.clamp(0.0, MAX_FRAME_GAP)
         } else {
             0.0
         };
-        self.clock += wall * time_scale.max(0.0);
-        let target = (self.clock / dt + 1e-6).floor() as u64;
-        let mut n = target.saturating_sub(first.step_count());
-        if n > MAX_STEPS_PER_FRAME {
-            n = MAX_STEPS_PER_FRAME;
-        }
-        for (s, _) in &mut self.sims {
+        let n = self.clock.advance(first, wall * time_scale.max(0.0)) as u64;
+        for (s, _) in rest {
             s.steps(n);
-        }
-        if target > self.steps() {
-            self.clock = self.time();
         }
         n
     }
@@ -286,9 +286,14 @@ impl WindThread {
         self.send(|c| c.resets += 1);
     }
 
-    /// One step (the caller pauses).
-    pub fn step_once(&mut self) {
-        self.send(|c| c.steps += 1);
+    /// `n` steps (the caller pauses).
+    pub fn step(&mut self, n: u64) {
+        self.send(|c| c.steps += n);
+    }
+
+    /// Steps one press of Step takes ([`STEP_SECONDS`] of simulated time).
+    pub fn steps_per_press(&self) -> u64 {
+        ((STEP_SECONDS / self.control.params.dt).round() as u64).max(1)
     }
 
     /// Simulated time and steps of the newest state.
@@ -345,7 +350,7 @@ fn wind_loop(mut m: Motion, mesh: bool, s: std::sync::Arc<Shared>, wake: impl Fn
         if c.stop {
             return;
         }
-        let cpu0 = super::stats::thread_cpu_seconds();
+        let cpu0 = super::stats::thread_cpu_seconds().unwrap_or(0.0);
         let mut changed = false;
         let mut error = None;
         let prev = applied.unwrap_or(Control {
@@ -382,7 +387,7 @@ fn wind_loop(mut m: Motion, mesh: bool, s: std::sync::Arc<Shared>, wake: impl Fn
             if mesh {
                 m.pose();
             }
-            let cpu = super::stats::thread_cpu_seconds() - cpu0;
+            let cpu = super::stats::thread_cpu_seconds().unwrap_or(0.0) - cpu0;
             if let Ok(mut o) = s.out.lock() {
                 o.version += 1;
                 o.time = m.time();
@@ -438,9 +443,10 @@ mod thread_tests {
         // The rest state is published first.
         assert!(until(|| w.take(|_, _| {}).is_some()));
         assert_eq!(w.time_and_steps().1, 0);
-        w.step_once();
-        w.step_once();
+        w.step(1);
+        w.step(1);
         assert!(until(|| w.time_and_steps().1 == 2));
+        assert_eq!(w.steps_per_press(), 10, "a press is a tenth of a second");
         let mut lines = None;
         assert!(until(|| {
             w.take(|u, _| {

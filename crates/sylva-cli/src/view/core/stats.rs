@@ -1,22 +1,43 @@
 //! Frame timing: wall time between frames (frame time, fps) and the UI
 //! thread's CPU time, both per frame (the thread's own CPU clock, so the
-//! software rasteriser's threads and waits for vsync are not counted).
+//! software rasteriser's threads and waits for vsync are not counted). The
+//! clock is POSIX's; elsewhere there is no CPU figure, only frame times.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-/// The calling thread's CPU time, seconds (0 where the clock is missing).
-pub fn thread_cpu_seconds() -> f64 {
+/// The calling thread's CPU time, seconds (`None` where the clock is missing).
+#[cfg(unix)]
+pub fn thread_cpu_seconds() -> Option<f64> {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
     // SAFETY: clock_gettime writes one timespec through a valid pointer.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return 0.0;
-    }
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+    (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+}
+
+/// The calling thread's CPU time: no per-thread clock off Unix.
+#[cfg(not(unix))]
+pub fn thread_cpu_seconds() -> Option<f64> {
+    None
+}
+
+/// Does this platform give the UI thread's CPU figure?
+pub fn has_cpu_clock() -> bool {
+    thread_cpu_seconds().is_some()
+}
+
+/// CPU seconds the calling thread spends in `f`, with its result (0 without a clock).
+pub fn cpu_time<R>(f: impl FnOnce() -> R) -> (R, f64) {
+    let c0 = thread_cpu_seconds();
+    let r = f();
+    let spent = match (c0, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => (b - a).max(0.0),
+        _ => 0.0,
+    };
+    (r, spent)
 }
 
 /// Rolling frame statistics over the last `window` frames, and totals.
@@ -45,7 +66,8 @@ pub struct Summary {
     pub frame_ms: f64,
     /// Frames per second (1000 / frame_ms).
     pub fps: f64,
-    /// Mean UI-thread CPU time per frame (everything the thread did), ms.
+    /// Mean UI-thread CPU time per frame (everything the thread did), ms;
+    /// NaN where the platform has no thread clock.
     pub thread_cpu_ms: f64,
     /// Mean CPU time of the app's own per-frame code (input, wind, upload, draw calls, UI layout), ms.
     pub ui_cpu_ms: f64,
@@ -70,7 +92,7 @@ impl FrameStats {
     /// spent on the app's behalf after its code returned (the 3D view is
     /// recorded during eframe's paint): counted as drawing and as app code.
     pub fn begin(&mut self, draw_cpu: f64) {
-        let now = (Instant::now(), thread_cpu_seconds());
+        let now = (Instant::now(), thread_cpu_seconds().unwrap_or(f64::NAN));
         self.parts.1 += draw_cpu;
         if let Some((t, c)) = self.last_start {
             let sample = (
@@ -86,7 +108,8 @@ impl FrameStats {
 
     /// Call last thing in the app's frame code.
     pub fn end(&mut self) {
-        self.pending_ui = (thread_cpu_seconds() - self.ui_start_cpu).max(0.0);
+        let now = thread_cpu_seconds().unwrap_or(f64::NAN);
+        self.pending_ui = (now - self.ui_start_cpu).max(0.0);
     }
 
     fn push(&mut self, s: (f64, f64, f64)) {
@@ -197,19 +220,19 @@ mod tests {
     use super::*;
 
     #[test]
+    #[cfg(unix)]
     fn the_thread_clock_counts_work_not_sleep() {
-        let c0 = thread_cpu_seconds();
-        std::thread::sleep(std::time::Duration::from_millis(30));
-        let slept = thread_cpu_seconds() - c0;
-        let c1 = thread_cpu_seconds();
-        let mut x = 0u64;
-        let t = Instant::now();
-        while t.elapsed().as_millis() < 30 {
-            x = x.wrapping_add(std::hint::black_box(1));
-        }
-        let worked = thread_cpu_seconds() - c1;
+        let ((), slept) = cpu_time(|| std::thread::sleep(std::time::Duration::from_millis(30)));
+        let (x, worked) = cpu_time(|| {
+            let mut x = 0u64;
+            let t = Instant::now();
+            while t.elapsed().as_millis() < 30 {
+                x = x.wrapping_add(std::hint::black_box(1));
+            }
+            x
+        });
         assert!(x > 0);
-        assert!(c0 > 0.0);
+        assert!(thread_cpu_seconds().unwrap() > 0.0);
         assert!(worked > slept, "busy {worked} s vs asleep {slept} s");
     }
 

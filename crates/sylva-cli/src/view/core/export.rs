@@ -3,7 +3,6 @@
 //! Screenshots (`.png`) go through the app's screenshot request instead.
 //! Every file is written whole or not at all.
 
-use super::app::ViewerApp;
 use super::worker::Built;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
@@ -18,39 +17,36 @@ pub const MESH_FORMATS: &[(&str, &str, bool)] = &[
     (".obj", "obj", false),
 ];
 
-/// Seconds of wind an animated export records.
+/// Default seconds of wind an animated export records.
 pub const ANIMATION_SECONDS: f64 = 10.0;
-/// Frames per second of an animated export.
+/// Default frames per second of an animated export.
 pub const ANIMATION_FPS: f64 = 30.0;
 
-/// `tree.glb` -> `tree-animated.glb` (kept when already so named), so the
-/// static and animated exports of one tree sit side by side.
-pub fn animated_name(p: &Path) -> std::path::PathBuf {
-    let stem = p
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
-    if stem.ends_with("-animated") {
-        return p.to_path_buf();
-    }
-    p.with_file_name(format!("{stem}-animated.glb"))
+/// The clip of an animated export: `seconds` of wind sampled at `fps`.
+pub fn clip(seconds: f64, fps: f64) -> AnimationOptions {
+    let mut o = AnimationOptions::default();
+    o.seconds = seconds;
+    o.fps = fps;
+    o
 }
 
-/// The mesh of the tree on screen: the one shown, or (for the line views)
-/// a Hermite mesh of the first tree with the current divisions and leaves.
+/// The mesh of the tree on screen at full detail: the one shown (unless
+/// the view lowered its detail: then it is built again as asked), or (for
+/// the line views) a Hermite mesh of the first tree with the current
+/// divisions and leaves.
 pub fn mesh_of(b: &Built, seed: u64, cutoff: f32, density: u32) -> Result<TreeMesh> {
-    if let Some(m) = &b.content.mesh {
+    if let (Some(m), None) = (&b.content.mesh, &b.detail) {
         return Ok(m.clone());
     }
     let t = b.trees.first().context("no tree to export")?;
-    let opts = sylva::mesh::MeshOptions {
-        model: Model::Hermite,
-        leaves_cutoff: cutoff,
-        leaves_density: density,
-        seed,
-        max_vertices: super::worker::VIEW_MAX_VERTICES,
-        ..b.spec.mesh
-    };
+    let mut opts = b.spec.mesh;
+    if b.content.mesh.is_none() {
+        opts.model = Model::Hermite;
+        opts.leaves_cutoff = cutoff;
+        opts.leaves_density = density;
+    }
+    opts.seed = seed;
+    opts.max_vertices = super::worker::VIEW_MAX_VERTICES;
     Ok(t.tree.mesh(&opts)?)
 }
 
@@ -60,34 +56,32 @@ pub fn export(
     path: &Path,
     b: &Built,
     mesh: &TreeMesh,
-    animated: bool,
+    animated: Option<AnimationOptions>,
     params: SimParams,
 ) -> Result<String> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     match (ext, animated) {
-        ("glb", false) => {
+        ("glb", None) => {
             mesh.write_glb(path)?;
             Ok(format!("wrote {} (static glTF)", path.display()))
         }
-        ("glb", true) => {
+        ("glb", Some(opts)) => {
             let t = b.trees.first().context("no tree to export")?;
-            let opts = AnimationOptions {
-                seconds: ANIMATION_SECONDS,
-                fps: ANIMATION_FPS,
-            };
             let (_, clip) = t.tree.record(&params, &opts)?;
             t.tree.write_animated_glb(path, mesh, &clip)?;
             Ok(format!(
-                "wrote {} ({ANIMATION_SECONDS} s of wind at {ANIMATION_FPS} fps)",
-                path.display()
+                "wrote {} ({} s of wind at {} fps)",
+                path.display(),
+                opts.seconds,
+                opts.fps
             ))
         }
-        ("obj", false) => {
+        ("obj", None) => {
             mesh.write_obj(path)?;
             let mtl = path.with_extension("mtl");
             Ok(format!("wrote {} and {}", path.display(), mtl.display()))
         }
-        ("obj", true) => bail!("OBJ has no animation: choose .glb animated"),
+        ("obj", Some(_)) => bail!("OBJ has no animation: choose .glb animated"),
         _ => bail!(
             "{}: export as .glb or .obj (or PNG for a screenshot)",
             path.display()
@@ -95,42 +89,31 @@ pub fn export(
     }
 }
 
-impl ViewerApp {
-    /// Writes the tree on screen to `path`, saying how it went.
-    pub(super) fn export_mesh(&mut self, path: &Path, animated: bool) {
-        let Some(b) = &self.built else {
-            self.say("no tree to export yet");
-            return;
-        };
-        let p = &self.params;
-        let result = mesh_of(b, p.seed, p.leaves_cutoff, p.leaves_density)
-            .and_then(|m| export(path, b, &m, animated, p.wind.sim_params()));
-        match result {
-            Ok(msg) => self.say(msg),
-            Err(e) => self.say(format!("export failed: {e:#}")),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::view::params::Params;
-    use crate::view::worker::{build, Job};
+    use crate::view::core::params::Params;
+    use crate::view::core::text::Key;
+    use crate::view::core::worker::{build, Job};
     use sylva::scene::SceneId;
 
-    fn built(id: SceneId) -> Built {
+    fn job(id: SceneId) -> Job {
         let mut p = Params::of_scene(id);
-        p.iterations = p.iterations.min(5);
-        let g = p.grammar(&p.parse().unwrap()).unwrap();
-        let job = Job {
+        let n = p.parse().unwrap().iterations.min(5);
+        p.set_text_value(Key::Iterations, &n.to_string());
+        let g = p.parse().unwrap();
+        Job {
             id: 1,
+            spec: p.spec(&g),
             grammar: g,
-            spec: p.spec(),
             seed: 3,
-            max_vertices: crate::view::worker::VIEW_MAX_VERTICES,
-        };
-        build(&job, &|| true, &mut |_, _| {}).unwrap()
+            max_vertices: crate::view::core::worker::VIEW_MAX_VERTICES,
+            vertex_budget: u64::MAX,
+        }
+    }
+
+    fn built(id: SceneId) -> Built {
+        build(&job(id), &|| true, &mut |_, _| {}).unwrap()
     }
 
     #[test]
@@ -139,14 +122,15 @@ mod tests {
         let b = built(SceneId::C2);
         let m = mesh_of(&b, 3, 0.1, 10).unwrap();
         let glb = dir.path().join("t.glb");
-        export(&glb, &b, &m, false, SimParams::default()).unwrap();
+        export(&glb, &b, &m, None, SimParams::default()).unwrap();
         let meshes = sylva::export::read_glb(&std::fs::read(&glb).unwrap()).unwrap();
         assert!(!meshes.is_empty());
         let anim = dir.path().join("a.glb");
-        export(&anim, &b, &m, true, SimParams::default()).unwrap();
+        let msg = export(&anim, &b, &m, Some(clip(2.0, 10.0)), SimParams::default()).unwrap();
+        assert!(msg.contains("2 s of wind at 10 fps"), "{msg}");
         assert!(std::fs::metadata(&anim).unwrap().len() > std::fs::metadata(&glb).unwrap().len());
         let obj = dir.path().join("t.obj");
-        let msg = export(&obj, &b, &m, false, SimParams::default()).unwrap();
+        let msg = export(&obj, &b, &m, None, SimParams::default()).unwrap();
         assert!(msg.contains("t.mtl"));
         let text = std::fs::read_to_string(&obj).unwrap();
         assert!(text.contains("mtllib t.mtl"));
@@ -155,23 +139,23 @@ mod tests {
             &dir.path().join("t.stl"),
             &b,
             &m,
-            false,
+            None,
             SimParams::default()
         )
         .is_err());
-        assert!(export(&obj, &b, &m, true, SimParams::default()).is_err());
+        assert!(export(&obj, &b, &m, Some(clip(1.0, 10.0)), SimParams::default()).is_err());
     }
 
     #[test]
-    fn animated_exports_sit_beside_static_ones() {
-        assert_eq!(
-            animated_name(Path::new("a/tree.glb")),
-            Path::new("a/tree-animated.glb")
-        );
-        assert_eq!(
-            animated_name(Path::new("tree-animated.glb")),
-            Path::new("tree-animated.glb")
-        );
+    fn a_view_with_less_detail_exports_full_detail() {
+        let full = built(SceneId::C2);
+        let mut j = job(SceneId::C2);
+        j.vertex_budget = full.vertices / 3;
+        let reduced = build(&j, &|| true, &mut |_, _| {}).unwrap();
+        assert!(reduced.detail.is_some());
+        let m = mesh_of(&reduced, 3, 0.1, 10).unwrap();
+        let n = (m.bark.vertex_count() + m.leaves.vertex_count()) as u64;
+        assert_eq!(n, full.vertices);
     }
 
     #[test]
