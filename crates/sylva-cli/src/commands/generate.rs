@@ -7,7 +7,7 @@ use crate::source::{flag_error, mesh_flag_error, SimplifyArg, TreeArgs};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use sylva::mesh::{Junctions, Model};
+use sylva::mesh::{self, Junctions, Model};
 
 /// Arguments of `sylva generate`.
 #[derive(clap::Args)]

@@ -294,7 +294,9 @@ impl ViewerApp {
                     egui::Color32::WHITE,
                 );
             }
-            _ => painter.rect_filled(rect, 0.0, egui::Color32::from_gray(20)),
+            _ => {
+                painter.rect_filled(rect, 0.0, egui::Color32::from_gray(20));
+            }
         }
         self.overlays(ui, rect);
     }
