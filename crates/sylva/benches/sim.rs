@@ -1,5 +1,6 @@
 //! Simulation and deformation throughput on the mesh issue's large tree
-//! (SmallTree, deterministic, 14 iterations, simplified), one core and all cores.
+//! (SmallTree, deterministic, 14 iterations, simplified) and on D2's tree (7
+//! iterations), one core and all cores, in both wind models.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sylva::lsystem::{derive, Mode, RewriteOptions};
@@ -24,21 +25,26 @@ fn one_thread() -> rayon::ThreadPool {
 
 fn step(c: &mut Criterion) {
     let one = one_thread();
-    let mut group = c.benchmark_group("sim/step");
-    for iterations in [7u32, 14] {
-        let sk = tree(iterations);
-        let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
-        sim.steps(100); // out of rest, into the wind
-        group.throughput(Throughput::Elements(sk.len() as u64));
-        let id = format!("small-tree-{iterations}it-{}nodes", sk.len());
-        group.bench_function(BenchmarkId::new("1-thread", &id), |b| {
-            one.install(|| b.iter(|| sim.step()))
-        });
-        group.bench_function(BenchmarkId::new("all-threads", &id), |b| {
-            b.iter(|| sim.step())
-        });
+    for (group_name, params) in [
+        ("sim/step", SimParams::tp3()),
+        ("sim/physical-step", SimParams::physical()),
+    ] {
+        let mut group = c.benchmark_group(group_name);
+        for iterations in [7u32, 14] {
+            let sk = tree(iterations);
+            let mut sim = Sim::new(&sk, params).unwrap();
+            sim.steps(100).unwrap(); // out of rest, into the wind
+            group.throughput(Throughput::Elements(sk.len() as u64));
+            let id = format!("small-tree-{iterations}it-{}nodes", sk.len());
+            group.bench_function(BenchmarkId::new("1-thread", &id), |b| {
+                one.install(|| b.iter(|| sim.step().unwrap()))
+            });
+            group.bench_function(BenchmarkId::new("all-threads", &id), |b| {
+                b.iter(|| sim.step().unwrap())
+            });
+        }
+        group.finish();
     }
-    group.finish();
 }
 
 fn deform(c: &mut Criterion) {
@@ -51,8 +57,8 @@ fn deform(c: &mut Criterion) {
         ..Default::default()
     };
     let mesh = sylva::mesh::build(&sk, g.alpha as f32, &opts).unwrap();
-    let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
-    sim.steps(100);
+    let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
+    sim.steps(100).unwrap();
     let pose = sim.pose();
     let mut group = c.benchmark_group("sim/deform");
     group.sample_size(20);

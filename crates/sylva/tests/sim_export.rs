@@ -47,7 +47,7 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn structure_one_joint_per_node_rotation_tracks_and_skin() {
     let (sk, m) = tree(4, Mode::Deterministic);
-    let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
+    let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
     let opts = AnimationOptions {
         seconds: 1.0,
         fps: 30.0,
@@ -92,7 +92,7 @@ fn structure_one_joint_per_node_rotation_tracks_and_skin() {
 #[test]
 fn limits_and_bad_options_are_errors_before_any_work() {
     let (sk, m) = tree(2, Mode::Deterministic);
-    let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
+    let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
     for (seconds, fps) in [
         (0.0, 30.0),
         (f64::NAN, 30.0),
@@ -104,10 +104,8 @@ fn limits_and_bad_options_are_errors_before_any_work() {
         assert!(matches!(e, AnimatedError::Option { .. }), "{e}");
     }
     // A tiny step makes an hour of wind billions of steps: refused before stepping.
-    let fine = SimParams {
-        dt: 1e-7,
-        ..SimParams::default()
-    };
+    let mut fine = SimParams::tp3();
+    fine.dt = 1e-7;
     let mut fine_sim = Sim::new(&sk, fine).unwrap();
     let opts = AnimationOptions {
         seconds: 3600.0,
@@ -130,7 +128,7 @@ fn limits_and_bad_options_are_errors_before_any_work() {
             0.1,
         ));
     }
-    let mut big_sim = Sim::new(&big, SimParams::default()).unwrap();
+    let mut big_sim = Sim::new(&big, SimParams::tp3()).unwrap();
     let e = animated::record(&mut big_sim, &AnimationOptions::default()).unwrap_err();
     assert!(
         matches!(e, AnimatedError::TooManyJoints { joints: 70_000, .. }),
@@ -158,7 +156,7 @@ fn limits_and_bad_options_are_errors_before_any_work() {
 fn validates_and_plays_in_three_js_like_the_simulation() {
     let (sk, m) = tree(6, Mode::Stochastic { seed: 1 });
     assert!(m.leaves.vertex_count() > 0);
-    let params = SimParams::default();
+    let params = SimParams::tp3();
     let opts = AnimationOptions {
         seconds: 2.0,
         fps: 30.0,
@@ -174,7 +172,7 @@ fn validates_and_plays_in_three_js_like_the_simulation() {
     let mut replay = Sim::new(&sk, params).unwrap();
     for k in [7usize, 31, 60] {
         let steps = clip.steps[k];
-        replay.steps(steps - replay.step_count());
+        replay.steps(steps - replay.step_count()).unwrap();
         let joints: Vec<[f64; 3]> = (0..sk.len())
             .map(|i| replay.node_points(NodeId(i as u32)).0.to_array())
             .collect();

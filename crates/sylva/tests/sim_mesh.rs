@@ -46,10 +46,10 @@ fn run_checks(sk: &Skeleton, alpha: f32, label: &str) {
         0,
         "{label} at rest: {rest:?}"
     );
-    let mut sim = Sim::new(sk, SimParams::default()).unwrap();
+    let mut sim = Sim::new(sk, SimParams::tp3()).unwrap();
     let mut done = 0u64;
     for target in [0u64, 1, 100, 10_000] {
-        sim.steps(target - done);
+        sim.steps(target - done).unwrap();
         done = target;
         let pose = sim.pose();
         let moved = deform_tree(&tree, &pose).unwrap();
@@ -117,8 +117,8 @@ fn joints_of_a_branch_and_its_parent_meet_after_deformation() {
     // node move rigidly with it.
     let (sk, alpha) = grown("small-tree", 4, Mode::Deterministic);
     let tree = mesh::build(&sk, alpha, &MeshOptions::default()).unwrap();
-    let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
-    sim.steps(300);
+    let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
+    sim.steps(300).unwrap();
     let pose = sim.pose();
     let moved = deform(&tree.bark, &pose).unwrap();
     for v in 0..tree.bark.vertex_count() {

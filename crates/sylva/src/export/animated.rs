@@ -172,7 +172,7 @@ pub fn record(sim: &mut Sim, opts: &AnimationOptions) -> Result<Clip, AnimatedEr
     for k in 0..frames {
         let target = ((k as f64 / opts.fps) / dt).round() as u64;
         while sim.step_count() - start_steps < target {
-            sim.step();
+            sim.step()?;
         }
         clip.times.push((sim.time() - start_time) as f32);
         clip.steps.push(sim.step_count() - start_steps);

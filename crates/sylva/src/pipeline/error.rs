@@ -88,8 +88,8 @@ pub enum Error {
         #[source]
         source: crate::mesh::MeshError,
     },
-    /// The simulation could not be set up.
-    #[error("setting up the simulation of {grammar}")]
+    /// The simulation could not be set up, or stopped (it diverged).
+    #[error("simulating {grammar}")]
     Sim {
         /// The grammar's name.
         grammar: String,

@@ -133,30 +133,39 @@ pub struct Animated {
     sim: Sim,
     pose: Pose,
     offset: Vec3,
+    grammar: String,
 }
 
 impl Animated {
-    /// The tree at rest, moved by wind and gravity (`params`).
+    /// The tree at rest, moved by wind and gravity (`params`); the physical
+    /// model's wind meets the tree where it stands (its offset).
     pub fn new(tree: &GrownTree, params: &SimParams) -> Result<Animated, Error> {
-        let sim = tree.tree.simulate(params)?;
+        let mut params = *params;
+        params.placement = tree.offset.as_dvec3().to_array();
+        let sim = tree.tree.simulate(&params)?;
         let pose = Pose::rest(tree.tree.skeleton().len());
         Ok(Animated {
             sim,
             pose,
             offset: tree.offset,
+            grammar: tree.tree.name().to_string(),
         })
     }
     /// Simulated time, seconds.
     pub fn time(&self) -> f64 {
         self.sim.time()
     }
-    /// Steps until simulated time reaches `t` seconds (never backwards); returns the steps taken.
-    pub fn advance_to(&mut self, t: f64) -> u64 {
+    /// Steps until simulated time reaches `t` seconds (never backwards);
+    /// returns the steps taken, or why the simulation stopped.
+    pub fn advance_to(&mut self, t: f64) -> Result<u64, Error> {
         let dt = self.sim.params().dt;
         let target = (t / dt).round().max(0.0) as u64;
         let n = target.saturating_sub(self.sim.step_count());
-        self.sim.steps(n);
-        n
+        self.sim.steps(n).map_err(|source| Error::Sim {
+            grammar: self.grammar.clone(),
+            source,
+        })?;
+        Ok(n)
     }
     /// The current pose (per node, from rest).
     pub fn pose(&mut self) -> &Pose {

@@ -25,6 +25,7 @@ pub const SIMPLIFY_THRESHOLD: f32 = crate::pipeline::DEFAULT_SIMPLIFY_THRESHOLD;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::SimParams;
     use crate::Skeleton;
     use glam::Vec3;
 
@@ -89,9 +90,10 @@ mod tests {
         assert!(m.bark.triangle_count() > 0 && m.leaves.triangle_count() > 0);
         let d1 = SceneId::D1.spec();
         let tree = &d1.grow(0).unwrap()[0];
-        let mut anim = Animated::new(tree, &Default::default()).unwrap();
-        assert_eq!(anim.advance_to(0.5), 50);
-        assert_eq!(anim.advance_to(0.2), 0, "never backwards");
+        assert_eq!(d1.sim, SimParams::tp3());
+        let mut anim = Animated::new(tree, &d1.sim).unwrap();
+        assert_eq!(anim.advance_to(0.5).unwrap(), 50);
+        assert_eq!(anim.advance_to(0.2).unwrap(), 0, "never backwards");
         assert_eq!(anim.pose().len(), tree.tree.skeleton().len());
         assert_ne!(
             anim.segments(),

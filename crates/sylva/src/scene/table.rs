@@ -4,6 +4,7 @@
 use super::{Camera, Materials, World};
 use crate::mesh::{self, MeshOptions};
 use crate::pipeline::{GrowOptions, DEFAULT_SIMPLIFY_THRESHOLD};
+use crate::sim::SimParams;
 use glam::Vec3;
 
 /// How a scene shows its tree.
@@ -113,6 +114,9 @@ pub struct SceneSpec {
     pub materials: Materials,
     /// Moved by the wind.
     pub animated: bool,
+    /// The wind when animated: the assignment's model for D1 and D2, the
+    /// physical one for the other layouts (a source drawn on one of them).
+    pub sim: SimParams,
 }
 
 impl SceneSpec {
@@ -142,6 +146,7 @@ impl SceneSpec {
             world: World::void(),
             materials: Materials::default(),
             animated: false,
+            sim: SimParams::physical(),
         };
         match id {
             SceneId::A1 => SceneSpec {
@@ -191,6 +196,7 @@ impl SceneSpec {
                 title: "skeleton animate",
                 grow: grow(7, false, true),
                 animated: true,
+                sim: SimParams::tp3(),
                 ..base
             },
             SceneId::D2 => SceneSpec {
@@ -201,6 +207,7 @@ impl SceneSpec {
                 camera: cam(2.0, 8.0),
                 world: World::assignment(),
                 animated: true,
+                sim: SimParams::tp3(),
                 ..base
             },
         }

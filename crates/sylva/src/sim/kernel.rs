@@ -73,7 +73,7 @@ pub(super) struct StepConsts {
 
 /// [`angle_of`] for `s >= 0` and `(s, c)` not both zero, over lanes.
 #[inline(always)]
-fn angle_of_lanes<L: Lane>(s: L, c: L) -> L {
+pub(super) fn angle_of_lanes<L: Lane>(s: L, c: L) -> L {
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI};
     const TAN_PI_12: f64 = 0.267_949_192_431_122_7;
     const SQRT_3: f64 = 1.732_050_807_568_877_2;
@@ -116,7 +116,7 @@ struct KernelIn<L> {
 /// The kernel's results: new `local`, `world`, `vel`, and the branch's
 /// world vector `p1 - p0`; `rare` marks a lane the kernel does not cover
 /// (degenerate projection, a nearly opposite turn, a half-turned bend),
-/// which [`step_node_general`] steps instead.
+/// which [`step_node_general`] steps instead (non-finite input included).
 struct KernelOut<L: Lane> {
     local: Q4<L>,
     world: Q4<L>,
@@ -206,9 +206,17 @@ fn kernel_in(f: &Fixed, rp: DQuat, d: &Dynamic) -> KernelIn<f64> {
 
 /// One node's step given its parent's new rotation `rp` and new tip `pp1`
 /// (a root: identity and zero): the kernel, or [`step_node_general`] for
-/// the cases it does not cover.
+/// the cases it does not cover. True when a value went non-finite (only
+/// the general step meets one: the kernel sends it there).
 #[inline(always)]
-fn step_node(f: &Fixed, offset: &DVec3, k: &StepConsts, rp: DQuat, pp1: DVec3, d: &mut Dynamic) {
+fn step_node(
+    f: &Fixed,
+    offset: &DVec3,
+    k: &StepConsts,
+    rp: DQuat,
+    pp1: DVec3,
+    d: &mut Dynamic,
+) -> bool {
     if !f.detached && f.len != 0.0 {
         let o = kernel::<f64>(k, kernel_in(f, rp, d));
         if !o.rare {
@@ -216,14 +224,15 @@ fn step_node(f: &Fixed, offset: &DVec3, k: &StepConsts, rp: DQuat, pp1: DVec3, d
             d.world = DQuat::from_xyzw(o.world.0, o.world.1, o.world.2, o.world.3);
             d.vel = DVec3::new(o.vel.0, o.vel.1, o.vel.2);
             d.p1 = pp1 + DVec3::new(o.branch.0, o.branch.1, o.branch.2);
-            return;
+            return false;
         }
     }
-    step_node_general(f, offset, k, rp, pp1, d);
+    step_node_general(f, offset, k, rp, pp1, d)
 }
 
 /// Two independent attached, non-zero-length nodes' steps at once, one per
-/// lane (the same results as [`step_node`] on each).
+/// lane (the same results as [`step_node`] on each); bit `l` set when lane
+/// `l` went non-finite.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn step_pair(
@@ -234,7 +243,7 @@ fn step_pair(
     (rpb, ppb): (DQuat, DVec3),
     da: &mut Dynamic,
     db: &mut Dynamic,
-) {
+) -> u32 {
     let (a, b) = (kernel_in(fa, rpa, da), kernel_in(fb, rpb, db));
     let q = |a: Q4<f64>, b: Q4<f64>| {
         Q4(
@@ -259,9 +268,9 @@ fn step_pair(
         },
     );
     if F2::any(o.rare) {
-        step_node(fa, oa, k, rpa, ppa, da);
-        step_node(fb, ob, k, rpb, ppb, db);
-        return;
+        let a = step_node(fa, oa, k, rpa, ppa, da);
+        let b = step_node(fb, ob, k, rpb, ppb, db);
+        return a as u32 | (b as u32) << 1;
     }
     let ql = |q: Q4<F2>| {
         let (x, y, z, w) = (q.0.lanes(), q.1.lanes(), q.2.lanes(), q.3.lanes());
@@ -278,11 +287,12 @@ fn step_pair(
     let ([va, vb], [ba, bb]) = (vl(o.vel), vl(o.branch));
     (da.local, da.world, da.vel, da.p1) = (la, wa, va, ppa + ba);
     (db.local, db.world, db.vel, db.p1) = (lb, wb, vb, ppb + bb);
+    0
 }
 
 /// Four independent attached, non-zero-length nodes' steps at once, one per
 /// AVX lane (the same results as [`step_node`] on each); `avx` proves the CPU
-/// has AVX.
+/// has AVX. Bit `l` set when lane `l` went non-finite.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn step_quad(
@@ -292,7 +302,7 @@ fn step_quad(
     k: &StepConsts,
     parents: [(DQuat, DVec3); 4],
     d: &mut [Dynamic],
-) {
+) -> u32 {
     let n = [
         kernel_in(f[0], parents[0].0, &d[0]),
         kernel_in(f[1], parents[1].0, &d[1]),
@@ -325,10 +335,12 @@ fn step_quad(
         },
     );
     if F4::any(o.rare) {
+        let mut bits = 0;
         for j in 0..4 {
-            step_node(f[j], &offsets[j], k, parents[j].0, parents[j].1, &mut d[j]);
+            let lost = step_node(f[j], &offsets[j], k, parents[j].0, parents[j].1, &mut d[j]);
+            bits |= (lost as u32) << j;
         }
-        return;
+        return bits;
     }
     let (lx, ly, lz, lw) = (
         o.local.0.lanes(),
@@ -351,11 +363,13 @@ fn step_quad(
         e.vel = DVec3::new(vx[j], vy[j], vz[j]);
         e.p1 = parents[j].1 + DVec3::new(bx[j], by[j], bz[j]);
     }
+    0
 }
 
 /// One node's step with every special case (zero length, detached, a
 /// degenerate projection, a nearly opposite turn, a half-turned bend), the
 /// reference for [`kernel`]; `offset` is read only for a detached node.
+/// True when a value is not finite.
 ///
 /// Work is done in the parent's rest frame, and the restitution is computed
 /// from the unnormalised projected tip `q`, so its square root and divisions
@@ -368,7 +382,7 @@ fn step_node_general(
     rp: DQuat,
     pp1: DVec3,
     d: &mut Dynamic,
-) {
+) -> bool {
     // The parent's rotation as a matrix: three products with it below.
     let m = DMat3::from_quat(rp);
     // 1. Carry.
@@ -377,7 +391,7 @@ fn step_node_general(
         d.world = rp * d.local;
         d.p1 = p0;
         d.vel = DVec3::ZERO;
-        return;
+        return !p0.is_finite();
     }
     let dl = d.local * f.axis0; // current p1 - p0, in the parent's rest frame
                                 // 2. Forces (world).
@@ -388,6 +402,7 @@ fn step_node_general(
     let v = vel * k.dt;
     let mut q = dl + DVec3::new(m.x_axis.dot(v), m.y_axis.dot(v), m.z_axis.dot(v));
     let mut q_len2 = q.length_squared();
+    let lost = !q_len2.is_finite();
     let (local, dl2, q_len) = if q_len2 > 0.0 && q_len2.is_finite() {
         let q_len = q_len2.sqrt();
         let lq = f.len * q_len;
@@ -429,6 +444,7 @@ fn step_node_general(
     d.local = local;
     d.world = rp * local;
     d.p1 = p0 + m * dl2;
+    lost || !(d.p1.is_finite() && d.vel.is_finite())
 }
 
 /// The angle in `[0, pi]` whose sine and cosine are proportional to `s >= 0`
@@ -497,7 +513,7 @@ fn step_quad(
     _: &StepConsts,
     _: [(DQuat, DVec3); 4],
     _: &mut [Dynamic],
-) {
+) -> u32 {
     match avx {}
 }
 
@@ -505,7 +521,8 @@ fn step_quad(
 /// in order: a whole subtree rooted at `start` (whose parent's new state is
 /// `root_parent`), or the whole skeleton with `start == 0`. Where the CPU has
 /// AVX the same code runs with its three-operand encoding (fewer register
-/// copies; the same IEEE operations, so the same results).
+/// copies; the same IEEE operations, so the same results). Returns the model
+/// index of the first node that went non-finite.
 pub(super) fn step_range(
     fixed: &[Fixed],
     offsets: &[DVec3],
@@ -513,7 +530,7 @@ pub(super) fn step_range(
     start: usize,
     chunk: &mut [Dynamic],
     root_parent: (DQuat, DVec3),
-) {
+) -> Option<usize> {
     #[cfg(target_arch = "x86_64")]
     if let Some(avx) = Avx::detect() {
         return step_range_on_avx(avx, fixed, offsets, k, start, chunk, root_parent);
@@ -532,7 +549,7 @@ fn step_range_on_avx(
     start: usize,
     chunk: &mut [Dynamic],
     root_parent: (DQuat, DVec3),
-) {
+) -> Option<usize> {
     // SAFETY: `avx` is a token, which only `Avx::detect` makes and only after
     // the run-time check found AVX, the one feature `step_range_avx` enables.
     unsafe { step_range_avx(avx, fixed, offsets, k, start, chunk, root_parent) }
@@ -556,7 +573,7 @@ unsafe fn step_range_avx(
     start: usize,
     chunk: &mut [Dynamic],
     root_parent: (DQuat, DVec3),
-) {
+) -> Option<usize> {
     step_range_body(Some(avx), fixed, offsets, k, start, chunk, root_parent)
 }
 
@@ -571,7 +588,7 @@ fn step_range_body(
     start: usize,
     chunk: &mut [Dynamic],
     root_parent: (DQuat, DVec3),
-) {
+) -> Option<usize> {
     let fixed = &fixed[start..start + chunk.len()];
     let offsets = &offsets[start..start + chunk.len()];
     let parent = |chunk: &[Dynamic], f: &Fixed| {
@@ -585,6 +602,12 @@ fn step_range_body(
         }
     };
     let n = chunk.len();
+    let mut lost: Option<usize> = None;
+    let mut note = |i: usize, bits: u32| {
+        if bits != 0 && lost.is_none() {
+            lost = Some(start + i + bits.trailing_zeros() as usize);
+        }
+    };
     let mut i = 0;
     while i < n {
         let f = &fixed[i];
@@ -604,7 +627,8 @@ fn step_range_body(
                     parent(chunk, g[2]),
                     parent(chunk, g[3]),
                 ];
-                step_quad(avx, g, &offsets[i..i + 4], k, parents, &mut chunk[i..i + 4]);
+                let bits = step_quad(avx, g, &offsets[i..i + 4], k, parents, &mut chunk[i..i + 4]);
+                note(i, bits);
                 i += 4;
                 continue;
             }
@@ -620,7 +644,7 @@ fn step_range_body(
             {
                 let (pa, pb) = (parent(chunk, f), parent(chunk, g));
                 let (head, tail) = chunk.split_at_mut(i + 1);
-                step_pair(
+                let bits = step_pair(
                     (f, g),
                     (&offsets[i], &offsets[i + 1]),
                     k,
@@ -629,14 +653,17 @@ fn step_range_body(
                     &mut head[i],
                     &mut tail[0],
                 );
+                note(i, bits);
                 i += 2;
                 continue;
             }
         }
         let (rp, pp1) = parent(chunk, f);
-        step_node(f, &offsets[i], k, rp, pp1, &mut chunk[i]);
+        let bits = step_node(f, &offsets[i], k, rp, pp1, &mut chunk[i]) as u32;
+        note(i, bits);
         i += 1;
     }
+    lost
 }
 
 #[cfg(test)]
@@ -665,7 +692,7 @@ mod tests {
     fn the_kernel_agrees_with_the_general_step_and_two_lanes_with_one() {
         let mut rng = crate::rng::Pcg32::seeded(11);
         let mut r = move || rng.next_f32() as f64 * 2.0 - 1.0;
-        let sim = Sim::new(&chain(&[1.0]), SimParams::default()).unwrap();
+        let sim = Sim::new(&chain(&[1.0]), SimParams::tp3()).unwrap();
         let mut k = sim.consts();
         let (mut kernel_steps, mut checked) = (0, 0);
         let node = |r: &mut dyn FnMut() -> f64| {
@@ -779,10 +806,10 @@ mod tests {
         let sk = crate::turtle::interpret(&d.symbols, &crate::turtle::TurtleParams::of(&g))
             .unwrap()
             .simplified(1e-4);
-        let mut a = Sim::with_layout(&sk, SimParams::default(), false).unwrap();
+        let mut a = Sim::with_layout(&sk, SimParams::tp3(), false).unwrap();
         let mut b = a.clone();
         for _ in 0..60 {
-            a.step(); // four lanes where the CPU has AVX
+            a.step().unwrap(); // four lanes where the CPU has AVX
             let k = b.consts();
             let root = (DQuat::IDENTITY, DVec3::ZERO);
             step_range_body(None, &b.fixed, &b.offsets, &k, 0, &mut b.state, root);
@@ -790,6 +817,6 @@ mod tests {
         }
         assert_eq!(a.positions(), b.positions());
         assert_eq!(a.local_rotations(), b.local_rotations());
-        assert!(a.tips() != Sim::new(&sk, SimParams::default()).unwrap().tips());
+        assert!(a.tips() != Sim::new(&sk, SimParams::tp3()).unwrap().tips());
     }
 }

@@ -4,6 +4,7 @@
 //! and which index ranges step first and which in parallel on all cores.
 
 use super::kernel::{step_range, Dynamic, Fixed, StepConsts, NO_PARENT};
+use super::model::SimError;
 use crate::skeleton::Skeleton;
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
@@ -22,6 +23,18 @@ pub(super) struct Plan {
     chunks: Vec<(u32, u32)>,
 }
 
+impl Plan {
+    /// Number of top nodes (model indices `0..top`).
+    pub(super) fn top(&self) -> u32 {
+        self.top
+    }
+
+    /// The chunks' `(start, end)` model index ranges, sorted.
+    pub(super) fn chunks(&self) -> &[(u32, u32)] {
+        &self.chunks
+    }
+}
+
 /// A skeleton's per-node data in the model's order, as [`super::Sim`] keeps it.
 pub(super) struct Layout {
     /// Per-node constants.
@@ -33,25 +46,56 @@ pub(super) struct Layout {
     pub(super) rest_p0: Vec<DVec3>,
     /// Rest `p1`.
     pub(super) rest_p1: Vec<DVec3>,
+    /// Radii `a0`, `a1`.
+    pub(super) radii: Vec<[f32; 2]>,
     /// Model index -> node id and node id -> model index (`None`: the identity).
     pub(super) to_node: Option<(Vec<u32>, Vec<u32>)>,
     /// How a step is split over threads (`None`: one range on one thread).
     pub(super) plan: Option<Plan>,
 }
 
+/// An empty vector with room for `n` values, or the room's size as an error
+/// (so a skeleton too large for the memory fails instead of aborting).
+pub(super) fn try_with_capacity<T>(n: usize) -> Result<Vec<T>, SimError> {
+    let mut out = Vec::new();
+    out.try_reserve_exact(n)
+        .map_err(|_| SimError::OutOfMemory {
+            bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64),
+        })?;
+    Ok(out)
+}
+
+/// A vector of `n` copies of `v`, or the allocation's size as an error.
+pub(super) fn try_filled<T: Clone>(n: usize, v: T) -> Result<Vec<T>, SimError> {
+    let mut out = try_with_capacity(n)?;
+    out.resize(n, v);
+    Ok(out)
+}
+
+/// Bytes [`Layout::new`] keeps per node (constants, offsets, rest points,
+/// radii, both maps) and its most at once while laying out (the order, its
+/// inverse, masses, subtree sizes and marks).
+pub(super) const BYTES_PER_NODE: u64 = (std::mem::size_of::<Fixed>()
+    + 3 * std::mem::size_of::<DVec3>()
+    + std::mem::size_of::<[f32; 2]>()
+    + 2 * std::mem::size_of::<u32>()) as u64;
+/// Bytes per node [`Layout::new`] holds only while it runs.
+pub(super) const SCRATCH_PER_NODE: u64 =
+    (std::mem::size_of::<f64>() + 2 * std::mem::size_of::<u32>() + 1) as u64;
+
 impl Layout {
     /// Lays out `skeleton`, whose links are sound and whose node count is
     /// below `NO_PARENT`; `parallel: false` never splits steps over threads.
-    pub(super) fn new(skeleton: &Skeleton, parallel: bool) -> Layout {
+    pub(super) fn new(skeleton: &Skeleton, parallel: bool) -> Result<Layout, SimError> {
         let n = skeleton.len();
-        let (order, plan) = order_and_plan(skeleton, parallel);
+        let (order, plan) = order_and_plan(skeleton, parallel)?;
         let identity = order.iter().enumerate().all(|(i, &o)| i as u32 == o);
-        let mut index_of = vec![0u32; n];
+        let mut index_of = try_filled(n, 0u32)?;
         for (i, &o) in order.iter().enumerate() {
             index_of[o as usize] = i as u32;
         }
         // Masses, by node id, children after parents: a reverse pass.
-        let mut mass = vec![0f64; n];
+        let mut mass = try_filled(n, 0f64)?;
         for i in (0..n).rev() {
             let node = &skeleton.nodes[i];
             mass[i] += node.a1 as f64;
@@ -59,9 +103,10 @@ impl Layout {
                 mass[p.index()] += mass[i];
             }
         }
-        let mut fixed = Vec::with_capacity(n);
-        let (mut rest_p0, mut rest_p1) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        let mut offsets = Vec::with_capacity(n);
+        let mut fixed = try_with_capacity(n)?;
+        let (mut rest_p0, mut rest_p1) = (try_with_capacity(n)?, try_with_capacity(n)?);
+        let mut offsets = try_with_capacity(n)?;
+        let mut radii = try_with_capacity(n)?;
         for &o in &order {
             let node = &skeleton.nodes[o as usize];
             let (p0, p1) = (node.p0.as_dvec3(), node.p1.as_dvec3());
@@ -84,15 +129,17 @@ impl Layout {
             offsets.push(offset);
             rest_p0.push(p0);
             rest_p1.push(p1);
+            radii.push([node.a0, node.a1]);
         }
-        Layout {
+        Ok(Layout {
             fixed,
             offsets,
             rest_p0,
             rest_p1,
+            radii,
             to_node: (!identity).then_some((order, index_of)),
             plan,
-        }
+        })
     }
 }
 
@@ -100,7 +147,10 @@ impl Layout {
 /// skeleton, its parallel plan. Nodes are laid out breadth-first (within
 /// the top part, and within each chunk), so consecutive nodes rarely depend
 /// on each other and a core overlaps their work; parents still come first.
-fn order_and_plan(skeleton: &Skeleton, parallel: bool) -> (Vec<u32>, Option<Plan>) {
+fn order_and_plan(
+    skeleton: &Skeleton,
+    parallel: bool,
+) -> Result<(Vec<u32>, Option<Plan>), SimError> {
     let n = skeleton.len();
     let roots: Vec<u32> = skeleton.roots().map(|r| r.0).collect();
     let breadth_first = |from: &[u32], keep: &dyn Fn(u32) -> bool, out: &mut Vec<u32>| {
@@ -116,20 +166,20 @@ fn order_and_plan(skeleton: &Skeleton, parallel: bool) -> (Vec<u32>, Option<Plan
             }
         }
     };
-    let mut order = Vec::with_capacity(n);
+    let mut order = try_with_capacity(n)?;
     if n < PARALLEL_MIN_NODES || !parallel {
         breadth_first(&roots, &|_| true, &mut order);
-        return (order, None);
+        return Ok((order, None));
     }
     // Subtree sizes (children after parents: a reverse pass).
-    let mut size = vec![1u32; n];
+    let mut size = try_filled(n, 1u32)?;
     for i in (0..n).rev() {
         if let Some(p) = skeleton.nodes[i].parent {
             size[p.index()] += size[i];
         }
     }
     let target = (n / 64).max(2048) as u32;
-    let mut is_top = vec![false; n];
+    let mut is_top = try_filled(n, false)?;
     let mut chunk_roots = Vec::new();
     let mut stack = roots.clone();
     while let Some(i) = stack.pop() {
@@ -148,23 +198,25 @@ fn order_and_plan(skeleton: &Skeleton, parallel: bool) -> (Vec<u32>, Option<Plan
         breadth_first(&[r], &|_| true, &mut order);
         chunks.push((start, order.len() as u32));
     }
-    (order, Some(Plan { top, chunks }))
+    Ok((order, Some(Plan { top, chunks })))
 }
 
 /// Steps every node of `state` once, parents first: in one range, or by
-/// `plan` (the top nodes, then the chunks in parallel).
+/// `plan` (the top nodes, then the chunks in parallel). Returns the model
+/// index of a node that went non-finite (the top's first, else the lowest
+/// chunk's).
 pub(super) fn step(
     plan: Option<&Plan>,
     fixed: &[Fixed],
     offsets: &[DVec3],
     k: &StepConsts,
     state: &mut [Dynamic],
-) {
+) -> Option<usize> {
     match plan {
         None => step_range(fixed, offsets, k, 0, state, (DQuat::IDENTITY, DVec3::ZERO)),
         Some(plan) => {
             let top = plan.top as usize;
-            step_range(
+            let lost = step_range(
                 fixed,
                 offsets,
                 k,
@@ -189,12 +241,14 @@ pub(super) fn step(
                 rest = tail;
                 consumed = end;
             }
-            tasks
+            let chunk_lost = tasks
                 .into_par_iter()
                 .zip(chunks)
-                .for_each(|((start, parent), chunk)| {
+                .filter_map(|((start, parent), chunk)| {
                     step_range(fixed, offsets, k, start, chunk, parent)
-                });
+                })
+                .min();
+            lost.or(chunk_lost)
         }
     }
 }
@@ -225,13 +279,13 @@ mod tests {
             .unwrap()
             .simplified(1e-4);
         assert!(sk.len() >= PARALLEL_MIN_NODES);
-        let mut par = Sim::new(&sk, SimParams::default()).unwrap();
-        let mut seq = Sim::with_layout(&sk, SimParams::default(), false).unwrap();
+        let mut par = Sim::new(&sk, SimParams::tp3()).unwrap();
+        let mut seq = Sim::with_layout(&sk, SimParams::tp3(), false).unwrap();
         assert!(par.plan.as_ref().is_some_and(|p| p.chunks.len() > 4));
         assert!(seq.plan.is_none());
         for _ in 0..30 {
-            par.step();
-            seq.step();
+            par.step().unwrap();
+            seq.step().unwrap();
         }
         assert_eq!(par.pose(), seq.pose());
         assert_eq!(par.positions(), seq.positions());

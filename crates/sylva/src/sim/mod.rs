@@ -1,10 +1,12 @@
 //! Wind and gravity: the skeleton moves; meshes follow through a [`Pose`].
 //!
-//! [`model`] holds the simulation ([`Sim`], [`SimParams`], [`FixedStep`] for
-//! real time), served by private modules: `layout` orders the nodes and
-//! plans which ranges step on which thread, `kernel` steps them, and `lanes`
-//! is the arithmetic the kernel runs on one, two (SSE2) or four (AVX) nodes
-//! at once.
+//! [`model`] holds the simulation ([`Sim`], [`FixedStep`] for real time) and
+//! the assignment's model (`tp3`); [`params`] its options ([`SimParams`],
+//! [`WindModel`], [`Physics`]); [`physical`] the physical model (beam
+//! physics in SI units in a gusty wind field). Private
+//! modules serve them: `layout` orders the nodes and plans which ranges step
+//! on which thread, `kernel` steps `tp3`, and `lanes` is the arithmetic both
+//! models' kernels run on one, two (SSE2) or four (AVX) nodes at once.
 //! [`deform`](mod@deform) applies a pose to a mesh by linear blend skinning.
 //!
 //! ```
@@ -17,7 +19,7 @@
 //! let mut wind = sim::Sim::new(&sk, sim::SimParams::default()).unwrap();
 //! let mut clock = sim::FixedStep::new();
 //! for _frame in 0..60 {
-//!     clock.advance(&mut wind, 1.0 / 60.0); // whole steps of dt = 0.01 s
+//!     clock.advance(&mut wind, 1.0 / 60.0).unwrap(); // whole steps of dt = 0.01 s
 //! }
 //! assert_eq!(wind.step_count(), 100);
 //! let moved = sim::deform_tree(&tree, &wind.pose()).unwrap();
@@ -30,9 +32,13 @@ mod kernel;
 mod lanes;
 mod layout;
 pub mod model;
+pub mod params;
+pub mod physical;
 
 pub use deform::{deform, deform_into, deform_tree, DeformError};
-pub use model::{rotation_between, wind, FixedStep, Measures, Sim, SimError, SimParams};
+pub use model::{rotation_between, wind, FixedStep, Measures, Sim, SimError};
+pub use params::{Physics, SimParams, WindModel};
+pub use physical::Energy;
 
 /// The most steps one headless run may take (`sylva simulate`, an animated
 /// export, a rendered pose or animation): 10 M, checked before stepping.

@@ -1,6 +1,8 @@
-//! The wind-and-gravity model: the skeleton's state, its parameters and one
-//! fixed step of simulated time. Reads a [`Skeleton`]; writes a [`Pose`] that
-//! [`super::deform()`] and the exporters apply to meshes.
+//! The simulation of one skeleton: its state and one fixed step of simulated
+//! time in either model ([`WindModel`]). Reads a [`Skeleton`]; writes a
+//! [`Pose`] that [`super::deform()`] and the exporters apply to meshes. The
+//! rest of this page is the assignment's model, `tp3`; the physical one is
+//! described in [`super::physical`].
 //!
 //! State per node (arrays in the model's own order, breadth-first within
 //! subtree chunks so consecutive nodes rarely depend on each other and large
@@ -34,7 +36,10 @@
 //! simulated time.
 
 use super::kernel::{Dynamic, Fixed, StepConsts, NO_PARENT};
-use super::layout::{self, Layout, Plan, PARALLEL_MIN_NODES};
+use super::layout::{self, try_filled, Layout, Plan, PARALLEL_MIN_NODES};
+use super::params::WindModel;
+pub use super::params::{SimParams, MAX_DT, MAX_FACTOR};
+use super::physical::{self, Energy, Geometry, Physical};
 use super::Pose;
 use crate::skeleton::{NodeId, Skeleton};
 use glam::{DQuat, DVec3, Quat, Vec3};
@@ -51,42 +56,7 @@ pub fn wind(t: f64) -> (f64, f64) {
     (u, v)
 }
 
-/// The model's parameters; [`Default`] reproduces the assignment.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct SimParams {
-    /// Step of simulated time, seconds (default 0.01).
-    pub dt: f64,
-    /// Velocity factor kept after each step, in `[0, 1]` (default 0.7).
-    pub damping: f64,
-    /// Restitution factor: a bend of `phi` adds `stiffness * a0 * phi^2` (default 1000).
-    pub stiffness: f64,
-    /// Factor on the wind's strength (default 1; 0 turns the wind off).
-    pub wind_scale: f64,
-    /// Turn of the wind about +Y, radians (default 0: the assignment's `(u, 0, v)`).
-    pub wind_direction: f64,
-    /// Factor on gravity (default 1; 0 turns it off).
-    pub gravity_scale: f64,
-}
-
-impl Default for SimParams {
-    fn default() -> Self {
-        SimParams {
-            dt: 0.01,
-            damping: 0.7,
-            stiffness: 1000.0,
-            wind_scale: 1.0,
-            wind_direction: 0.0,
-            gravity_scale: 1.0,
-        }
-    }
-}
-
-/// Largest step of simulated time accepted, seconds.
-pub const MAX_DT: f64 = 1.0;
-/// Largest `|wind_scale|`, `|gravity_scale|` and `stiffness` accepted.
-pub const MAX_FACTOR: f64 = 1e6;
-
-/// Why a simulation could not be set up.
+/// Why a simulation could not be set up or stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// A parameter out of its range.
@@ -113,60 +83,25 @@ pub enum SimError {
     /// The skeleton is larger than ids can address.
     #[error("the skeleton has {0} nodes, more than the simulation's limit of {limit}", limit = u32::MAX - 1)]
     TooManyNodes(usize),
-}
-
-impl SimParams {
-    /// Checks every parameter's range.
-    pub fn validate(&self) -> Result<(), SimError> {
-        let check = |name, value: f64, ok: bool, expected| {
-            if value.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(SimError::Parameter {
-                    name,
-                    value,
-                    expected,
-                })
-            }
-        };
-        check(
-            "dt",
-            self.dt,
-            self.dt > 0.0 && self.dt <= MAX_DT,
-            "a step in (0, 1] seconds",
-        )?;
-        check(
-            "damping",
-            self.damping,
-            (0.0..=1.0).contains(&self.damping),
-            "a factor in [0, 1]",
-        )?;
-        check(
-            "stiffness",
-            self.stiffness,
-            (0.0..=MAX_FACTOR).contains(&self.stiffness),
-            "a factor in [0, 1e6]",
-        )?;
-        check(
-            "wind_scale",
-            self.wind_scale,
-            self.wind_scale.abs() <= MAX_FACTOR,
-            "a factor in [-1e6, 1e6]",
-        )?;
-        check(
-            "wind_direction",
-            self.wind_direction,
-            true,
-            "a finite angle in radians",
-        )?;
-        check(
-            "gravity_scale",
-            self.gravity_scale,
-            self.gravity_scale.abs() <= MAX_FACTOR,
-            "a factor in [-1e6, 1e6]",
-        )?;
-        Ok(())
-    }
+    /// The memory for the simulation's arrays could not be had.
+    #[error("the simulation needs {bytes} more bytes than the memory could give")]
+    OutOfMemory {
+        /// The allocation that failed, bytes.
+        bytes: u64,
+    },
+    /// The motion left what the model can follow: a non-finite value, or a
+    /// runaway (see [`Sim::step`]); the simulation stops there.
+    #[error("the simulation diverged at step {step} (t = {time:.3} s), node {node}: {what}")]
+    Diverged {
+        /// The step that diverged (1 = the first).
+        step: u64,
+        /// Simulated time when it stopped, seconds.
+        time: f64,
+        /// The first node (by id) found diverging.
+        node: u32,
+        /// What went wrong.
+        what: &'static str,
+    },
 }
 
 /// The rotation taking the direction of `a` to that of `b`, along the
@@ -217,9 +152,18 @@ pub struct Sim {
     /// Rest `p0` and `p1` by model index.
     rest_p0: Vec<DVec3>,
     rest_p1: Vec<DVec3>,
+    /// Radii `a0`, `a1` by model index.
+    radii: Vec<[f32; 2]>,
     /// Model index -> node id and node id -> model index (`None`: the identity).
     to_node: Option<(Vec<u32>, Vec<u32>)>,
     pub(super) plan: Option<Plan>,
+    /// The physical model's constants and state, while it is in force.
+    physical: Option<Box<Physical>>,
+    /// Why the simulation stopped, once it has.
+    diverged: Option<SimError>,
+    /// `tp3`: the largest `1 / (sqrt(mass) * len)` and its model index: the
+    /// branch the wind throws farthest for its length.
+    lightest: (f64, usize),
     pub(super) time: f64,
     steps: u64,
 }
@@ -228,6 +172,20 @@ impl Sim {
     /// Sets up the model at rest for `skeleton` (velocity 0, time 0).
     pub fn new(skeleton: &Skeleton, params: SimParams) -> Result<Sim, SimError> {
         Sim::with_layout(skeleton, params, true)
+    }
+
+    /// Bytes [`Sim::new`] allocates for a skeleton of `nodes` nodes under
+    /// `params` (its arrays, and its most at once while laying them out), so
+    /// a memory budget can refuse a simulation before it starts. The
+    /// skeleton itself is not counted.
+    pub fn memory_needed(nodes: usize, params: &SimParams) -> u64 {
+        let n = nodes as u64;
+        let common = std::mem::size_of::<Dynamic>() as u64 + layout::BYTES_PER_NODE;
+        let model = match params.model {
+            WindModel::Tp3 => 0,
+            WindModel::Physical => physical::BYTES_PER_NODE + physical::SCRATCH_PER_NODE,
+        };
+        n.saturating_mul(common + model.max(layout::SCRATCH_PER_NODE))
     }
 
     /// [`Sim::new`], optionally never splitting steps over threads (tests
@@ -265,26 +223,54 @@ impl Sim {
             offsets,
             rest_p0,
             rest_p1,
+            radii,
             to_node,
             plan,
-        } = Layout::new(skeleton, parallel);
+        } = Layout::new(skeleton, parallel)?;
         let mut sim = Sim {
             params,
             fixed,
             offsets,
-            state: vec![Dynamic::REST; n],
+            state: try_filled(n, Dynamic::REST)?,
             rest_p0,
             rest_p1,
+            radii,
             to_node,
             plan,
+            physical: None,
+            diverged: None,
+            lightest: (0.0, 0),
             time: 0.0,
             steps: 0,
         };
+        for (i, f) in sim.fixed.iter().enumerate() {
+            if f.len > 0.0 && f.inv_sqrt_mass / f.len > sim.lightest.0 {
+                sim.lightest = (f.inv_sqrt_mass / f.len, i);
+            }
+        }
+        if params.model == WindModel::Physical {
+            sim.physical = Some(Box::new(Physical::new(
+                &sim.geometry(),
+                &params,
+                sim.plan.as_ref(),
+            )?));
+        }
         sim.reset();
         Ok(sim)
     }
 
-    /// Back to rest: velocity 0, time 0.
+    /// The rest skeleton as the physical model reads it.
+    fn geometry(&self) -> Geometry<'_> {
+        Geometry {
+            fixed: &self.fixed,
+            offsets: &self.offsets,
+            rest_p0: &self.rest_p0,
+            rest_p1: &self.rest_p1,
+            radii: &self.radii,
+        }
+    }
+
+    /// Back to rest: velocity 0, time 0 (and running again after a divergence).
     pub fn reset(&mut self) {
         for (d, &p1) in self.state.iter_mut().zip(&self.rest_p1) {
             *d = Dynamic {
@@ -292,6 +278,11 @@ impl Sim {
                 ..Dynamic::REST
             };
         }
+        if let Some(mut ph) = self.physical.take() {
+            ph.reset(&self.geometry());
+            self.physical = Some(ph);
+        }
+        self.diverged = None;
         self.time = 0.0;
         self.steps = 0;
     }
@@ -301,9 +292,35 @@ impl Sim {
         &self.params
     }
 
-    /// Changes the parameters (checked); the state is kept.
+    /// Changes the parameters (checked). The pose is kept; a change of model
+    /// also keeps it but starts every branch still.
     pub fn set_params(&mut self, params: SimParams) -> Result<(), SimError> {
         params.validate()?;
+        let switched = params.model != self.params.model;
+        match params.model {
+            WindModel::Tp3 => self.physical = None,
+            WindModel::Physical => {
+                let kept = self.physical.take();
+                let geo = self.geometry();
+                let ph = match kept {
+                    Some(mut ph) => {
+                        ph.configure(&geo, &params)?;
+                        ph
+                    }
+                    None => {
+                        let mut ph = Physical::new(&geo, &params, self.plan.as_ref())?;
+                        ph.take_pose(&geo, &self.state);
+                        Box::new(ph)
+                    }
+                };
+                self.physical = Some(ph);
+            }
+        }
+        if switched {
+            for d in &mut self.state {
+                d.vel = DVec3::ZERO;
+            }
+        }
         self.params = params;
         Ok(())
     }
@@ -328,6 +345,11 @@ impl Sim {
         self.steps
     }
 
+    /// Why the simulation stopped, if it diverged (until [`Sim::reset`]).
+    pub fn divergence(&self) -> Option<&SimError> {
+        self.diverged.as_ref()
+    }
+
     /// This step's constants (wind at the current time).
     pub(super) fn consts(&self) -> StepConsts {
         let p = &self.params;
@@ -344,27 +366,111 @@ impl Sim {
         }
     }
 
-    /// Advances simulated time by one step of `dt`.
-    pub fn step(&mut self) {
-        let k = self.consts();
-        layout::step(
-            self.plan.as_ref(),
-            &self.fixed,
-            &self.offsets,
-            &k,
-            &mut self.state,
-        );
+    /// Advances simulated time by one step of `dt`. A step that leaves what
+    /// the model can follow stops the simulation with
+    /// [`SimError::Diverged`] naming the step and the node, and every later
+    /// step returns the same error until [`Sim::reset`]: in `tp3`, a
+    /// non-finite value, or a wind whose push `wind * dt² / sqrt(mass)` on a
+    /// branch exceeds [`MAX_TP3_PUSH`] times its length (a branch so light
+    /// that the wind throws its tip around at random, the divergence of long
+    /// thin chains, checked before the step); in the physical model, a
+    /// non-finite value or a joint turning faster than 10,000 rad/s.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if let Some(e) = &self.diverged {
+            return Err(e.clone());
+        }
+        if self.physical.is_none() && self.lightest.0 > 0.0 {
+            let p = &self.params;
+            let (u, v) = wind(self.time);
+            let push = (u * u + v * v).sqrt() * p.wind_scale.abs() * p.dt * p.dt * self.lightest.0;
+            if push > MAX_TP3_PUSH {
+                return Err(self.stop(self.steps + 1, self.lightest.1, TP3_THROWN));
+            }
+        }
+        let bad = match self.physical.as_deref_mut() {
+            Some(ph) => ph
+                .step(
+                    self.plan.as_ref(),
+                    &self.fixed,
+                    &self.offsets,
+                    &mut self.state,
+                    self.time,
+                )
+                .map(|i| {
+                    (
+                        i,
+                        "a value is no longer finite or a joint turns faster than 10,000 rad/s",
+                    )
+                }),
+            None => {
+                let k = self.consts();
+                layout::step(
+                    self.plan.as_ref(),
+                    &self.fixed,
+                    &self.offsets,
+                    &k,
+                    &mut self.state,
+                )
+                .map(|i| (i, "a value is no longer finite"))
+            }
+        };
         self.time += self.params.dt;
         self.steps += 1;
+        match bad {
+            Some((i, what)) => Err(self.stop(self.steps, i, what)),
+            None => Ok(()),
+        }
+    }
+
+    /// Stops the simulation at `step`: the error naming model index `i`'s
+    /// node and `what`.
+    fn stop(&mut self, step: u64, i: usize, what: &'static str) -> SimError {
+        let e = SimError::Diverged {
+            step,
+            time: self.time,
+            node: self.node_at(i) as u32,
+            what,
+        };
+        self.diverged = Some(e.clone());
+        e
+    }
+
+    /// The physical model's energies now (`None` under `tp3`, which has no
+    /// energy in physical units).
+    pub fn energy(&self) -> Option<Energy> {
+        self.physical
+            .as_deref()
+            .map(|ph| ph.energy(&self.geometry(), &self.state))
+    }
+
+    /// The tree's leaf area under the physical model, m² (`None` under `tp3`).
+    pub fn leaf_area(&self) -> Option<f64> {
+        self.physical.as_deref().map(|ph| ph.leaf_area())
+    }
+
+    /// Metres per model unit under the physical model (`None` under `tp3`).
+    pub fn scale(&self) -> Option<f64> {
+        self.physical.as_deref().map(|ph| ph.scale())
     }
 }
 
+/// The most branch lengths `tp3`'s wind may push a tip in one step before
+/// [`Sim::step`] stops: past it the wind throws the tip around at random.
+pub const MAX_TP3_PUSH: f64 = 10.0;
+
+/// What [`Sim::step`] reports when the `tp3` wind throws a branch.
+const TP3_THROWN: &str = "the wind pushes this branch more than ten times its length in one \
+     step (the assignment's model pushes a branch by wind / sqrt(mass), and its mass, a1 plus its \
+     children's, is nearly zero): the model cannot follow it; a smaller --dt, or the physical \
+     model, can";
+
 impl Sim {
-    /// Takes `n` steps.
-    pub fn steps(&mut self, n: u64) {
+    /// Takes `n` steps, stopping at the first that fails.
+    pub fn steps(&mut self, n: u64) -> Result<(), SimError> {
         for _ in 0..n {
-            self.step();
+            self.step()?;
         }
+        Ok(())
     }
 
     /// The model index of node `id`.
@@ -431,14 +537,28 @@ impl Sim {
         (self.p0_at(i), self.state[i].p1)
     }
 
-    /// Tip velocity stored for node `id` (after damping).
+    /// Tip velocity of node `id`, model units per second (`tp3`: as stored,
+    /// after damping).
     pub fn velocity(&self, id: NodeId) -> DVec3 {
         self.state[self.index_of(id)].vel
     }
 
-    /// Mass of node `id`: its `a1` plus its children's masses.
+    /// Mass of node `id` and everything it carries: under `tp3` its `a1`
+    /// plus its children's masses (the assignment's); under the physical
+    /// model in kilograms.
     pub fn mass(&self, id: NodeId) -> f64 {
-        self.fixed[self.index_of(id)].mass
+        let i = self.index_of(id);
+        match self.physical.as_deref() {
+            Some(ph) => ph.subtree_mass(i),
+            None => self.fixed[i].mass,
+        }
+    }
+
+    /// Node `id`'s angular velocity, rad/s, world axes (the physical model;
+    /// `None` under `tp3`, which keeps tip velocities only).
+    pub fn angular_velocity(&self, id: NodeId) -> Option<DVec3> {
+        let i = self.index_of(id);
+        self.physical.as_deref().map(|ph| ph.motion(i).omega)
     }
 
     /// Node `id`'s rotation from rest relative to its parent's (f64).
@@ -559,8 +679,9 @@ impl FixedStep {
     }
 
     /// Adds `elapsed` seconds (negative or non-finite counts as 0) and takes
-    /// as many whole steps as they pay for; returns the number taken.
-    pub fn advance(&mut self, sim: &mut Sim, elapsed: f64) -> u32 {
+    /// as many whole steps as they pay for; returns the number taken, or the
+    /// step's error when the simulation diverged.
+    pub fn advance(&mut self, sim: &mut Sim, elapsed: f64) -> Result<u32, SimError> {
         if elapsed.is_finite() && elapsed > 0.0 {
             self.accumulator += elapsed;
         }
@@ -572,12 +693,12 @@ impl FixedStep {
                 self.accumulator = 0.0;
                 break;
             }
-            sim.step();
+            sim.step()?;
             self.accumulator -= dt;
             taken += 1;
         }
         self.accumulator = self.accumulator.max(0.0);
-        taken
+        Ok(taken)
     }
 
     /// Time accumulated but not yet stepped, as a fraction of `dt` (for
@@ -661,7 +782,7 @@ pub(super) mod tests {
 
     #[test]
     fn parameters_are_checked_by_name() {
-        let ok = SimParams::default();
+        let ok = SimParams::tp3();
         ok.validate().unwrap();
         let cases: [(&str, SimParams); 7] = [
             ("dt", SimParams { dt: 0.0, ..ok }),
@@ -731,7 +852,7 @@ pub(super) mod tests {
         let mut s = chain(&[1.0, 1.0]);
         s.nodes[1].p1.x = f32::NAN;
         assert_eq!(
-            Sim::new(&s, SimParams::default()).unwrap_err(),
+            Sim::new(&s, SimParams::tp3()).unwrap_err(),
             SimError::BadNode {
                 node: 1,
                 what: "non-finite end point"
@@ -740,13 +861,13 @@ pub(super) mod tests {
         let mut s = chain(&[1.0, 1.0]);
         s.nodes[0].a1 = -1.0;
         assert!(matches!(
-            Sim::new(&s, SimParams::default()),
+            Sim::new(&s, SimParams::tp3()),
             Err(SimError::BadNode { node: 0, .. })
         ));
         let mut s = chain(&[1.0, 1.0]);
         s.nodes[0].children.clear();
         assert!(matches!(
-            Sim::new(&s, SimParams::default()),
+            Sim::new(&s, SimParams::tp3()),
             Err(SimError::Links(_))
         ));
     }
@@ -801,11 +922,11 @@ pub(super) mod tests {
             for wind_scale in [1.0, 100.0] {
                 let p = SimParams {
                     wind_scale,
-                    ..SimParams::default()
+                    ..SimParams::tp3()
                 };
                 let mut sim = Sim::new(&sk, p).unwrap();
                 for _ in 0..2000 {
-                    sim.step();
+                    sim.step().unwrap();
                 }
                 assert_sound(&sim, &sk);
             }
@@ -816,8 +937,8 @@ pub(super) mod tests {
     fn a_massless_branch_feels_no_wind_and_stays_at_rest() {
         let mut s = Skeleton::default();
         s.push(None, Vec3::ZERO, Vec3::Y, 0.0, 0.0);
-        let mut sim = Sim::new(&s, SimParams::default()).unwrap();
-        sim.steps(100);
+        let mut sim = Sim::new(&s, SimParams::tp3()).unwrap();
+        sim.steps(100).unwrap();
         assert_eq!(sim.node_points(NodeId(0)).1, DVec3::Y);
         assert_eq!(sim.mass(NodeId(0)), 0.0);
     }
@@ -832,7 +953,7 @@ pub(super) mod tests {
             0.07,
             0.5,
         );
-        let sim = Sim::new(&s, SimParams::default()).unwrap();
+        let sim = Sim::new(&s, SimParams::tp3()).unwrap();
         let a1: Vec<f64> = s.nodes.iter().map(|n| n.a1 as f64).collect();
         assert!((sim.mass(NodeId(0)) - (a1[0] + a1[1] + a1[2])).abs() < 1e-12);
         assert_eq!(sim.mass(NodeId(1)), a1[1]);
@@ -844,10 +965,10 @@ pub(super) mod tests {
         s.push(None, Vec3::ZERO, Vec3::X, 0.1, 0.1);
         let p = SimParams {
             wind_scale: 0.0,
-            ..SimParams::default()
+            ..SimParams::tp3()
         };
         let mut sim = Sim::new(&s, p).unwrap();
-        sim.steps(5000);
+        sim.steps(5000).unwrap();
         let (_, p1) = sim.node_points(NodeId(0));
         assert!(p1.y < 0.0, "{p1}");
         // At rest restitution balances gravity: 0.7 k a0 phi^2 = m dt (cos phi).
@@ -855,7 +976,7 @@ pub(super) mod tests {
         let want = (0.1f64 * 0.01 / (0.7 * 1000.0 * 0.1)).sqrt();
         assert!((phi - want).abs() < 0.05 * want, "{phi} vs {want}");
         let before = sim.tips();
-        sim.step();
+        sim.step().unwrap();
         assert!((sim.tips()[0] - before[0]).length() < 1e-12);
     }
 
@@ -867,10 +988,10 @@ pub(super) mod tests {
             let p = SimParams {
                 wind_direction: dir,
                 gravity_scale: 0.0,
-                ..SimParams::default()
+                ..SimParams::tp3()
             };
             let mut sim = Sim::new(&s, p).unwrap();
-            sim.steps(150);
+            sim.steps(150).unwrap();
             sim.node_points(NodeId(0)).1
         };
         let a = tip_after(0.0);
@@ -885,11 +1006,11 @@ pub(super) mod tests {
         let sk = chain(&[1.0, 1.0]);
         let mut counts = Vec::new();
         for fps in [30.0, 60.0, 144.0, 1000.0] {
-            let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
+            let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
             let mut clock = FixedStep::new();
             let mut steps = 0;
             for _ in 0..(fps as usize * 2) {
-                steps += clock.advance(&mut sim, 1.0 / fps);
+                steps += clock.advance(&mut sim, 1.0 / fps).unwrap();
             }
             assert!((sim.time() - steps as f64 * 0.01).abs() < 1e-9);
             assert!(clock.alpha(&sim) < 1.0);
@@ -901,16 +1022,19 @@ pub(super) mod tests {
                 assert_eq!(tips, &counts[0].1);
             }
         }
-        let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
+        let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
         let mut clock = FixedStep::new();
-        assert_eq!(clock.advance(&mut sim, 10.0), DEFAULT_MAX_STEPS_PER_ADVANCE);
         assert_eq!(
-            clock.advance(&mut sim, 0.0),
+            clock.advance(&mut sim, 10.0).unwrap(),
+            DEFAULT_MAX_STEPS_PER_ADVANCE
+        );
+        assert_eq!(
+            clock.advance(&mut sim, 0.0).unwrap(),
             0,
             "a stall's excess is dropped"
         );
-        assert_eq!(clock.advance(&mut sim, -1.0), 0);
-        assert_eq!(clock.advance(&mut sim, f64::NAN), 0);
-        assert_eq!(clock.advance(&mut sim, 0.025), 2);
+        assert_eq!(clock.advance(&mut sim, -1.0).unwrap(), 0);
+        assert_eq!(clock.advance(&mut sim, f64::NAN).unwrap(), 0);
+        assert_eq!(clock.advance(&mut sim, 0.025).unwrap(), 2);
     }
 }
