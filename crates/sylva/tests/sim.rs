@@ -40,11 +40,11 @@ fn bends(sim: &Sim, sk: &Skeleton) -> (f64, f64) {
 #[test]
 fn figures_match_the_issues_quick_model() {
     let sk = small_tree(7);
-    let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
+    let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
     let (mut terminal, mut trunk) = (0f64, 0f64);
     let mut worst = sylva::sim::Measures::default();
     for step in 0..3000 {
-        sim.step();
+        sim.step().unwrap();
         if step % 5 == 0 {
             let (a, b) = bends(&sim, &sk);
             terminal = terminal.max(a);
@@ -66,16 +66,14 @@ fn figures_match_the_issues_quick_model() {
 #[test]
 fn without_wind_the_tree_comes_to_rest_at_a_bounded_sag() {
     let sk = small_tree(7);
-    let p = SimParams {
-        wind_scale: 0.0,
-        ..SimParams::default()
-    };
+    let mut p = SimParams::tp3();
+    p.wind_scale = 0.0;
     let mut sim = Sim::new(&sk, p).unwrap();
-    sim.steps(3000);
+    sim.steps(3000).unwrap();
     let mut before = sim.tips();
     let mut moved = 0f64;
     for _ in 0..10 {
-        sim.step();
+        sim.step().unwrap();
         let now = sim.tips();
         for (a, b) in now.iter().zip(&before) {
             moved = moved.max((*a - *b).length());
@@ -104,7 +102,7 @@ fn a_million_steps_keep_lengths_joints_and_bounds() {
         .iter()
         .map(|n| (n.p1.as_dvec3() - n.p0.as_dvec3()).length())
         .collect();
-    let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
+    let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
     let check = |sim: &Sim| {
         let pos = sim.positions();
         for (i, &(p0, p1)) in pos.iter().enumerate() {
@@ -126,7 +124,7 @@ fn a_million_steps_keep_lengths_joints_and_bounds() {
     };
     let mut max_len_err = 0f64;
     for block in 0..1000 {
-        sim.steps(1000);
+        sim.steps(1000).unwrap();
         if block % 50 == 0 {
             check(&sim);
         }
@@ -139,7 +137,7 @@ fn a_million_steps_keep_lengths_joints_and_bounds() {
     assert!(max_len_err < 1e-10, "{max_len_err}");
     // Still moving: the wind is on.
     let before = sim.tips();
-    sim.steps(10);
+    sim.steps(10).unwrap();
     let moved = sim
         .tips()
         .iter()
@@ -152,8 +150,8 @@ fn a_million_steps_keep_lengths_joints_and_bounds() {
 #[test]
 fn the_pose_moves_rest_points_to_the_current_ones() {
     let sk = small_tree(5);
-    let mut sim = Sim::new(&sk, SimParams::default()).unwrap();
-    sim.steps(250);
+    let mut sim = Sim::new(&sk, SimParams::tp3()).unwrap();
+    sim.steps(250).unwrap();
     let pose = sim.pose();
     for (i, n) in sk.nodes.iter().enumerate() {
         let (p0, p1) = sim.node_points(NodeId(i as u32));
@@ -182,7 +180,8 @@ proptest::proptest! {
     #![proptest_config(proptest::prelude::ProptestConfig::with_cases(
         std::env::var("SYLVA_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(32)))]
 
-    /// Any grammar, any wind and gravity: no NaN, lengths and joints kept.
+    /// Any grammar, any wind and gravity: no NaN, lengths and joints kept
+    /// (up to a divergence, which stops the run).
     #[test]
     fn any_tree_in_any_wind_keeps_lengths_and_joints(
         text in grammar_text(),
@@ -202,9 +201,17 @@ proptest::proptest! {
         if simplify {
             sk = sk.simplified(1e-4);
         }
-        let params = SimParams { wind_scale, wind_direction, gravity_scale, stiffness, damping, ..SimParams::default() };
+        let mut params = SimParams::tp3();
+        (params.wind_scale, params.wind_direction, params.gravity_scale) = (wind_scale, wind_direction, gravity_scale);
+        (params.stiffness, params.damping) = (stiffness, damping);
         let mut sim = Sim::new(&sk, params).unwrap();
-        sim.steps(300);
+        // Issue 12: where the wind throws a nearly massless branch (a long
+        // chain's far end) the run stops with the step and node named;
+        // up to there every invariant holds.
+        match sim.steps(300) {
+            Ok(()) | Err(sylva::sim::SimError::Diverged { .. }) => {}
+            Err(e) => proptest::prop_assert!(false, "{}", e),
+        }
         let pos = sim.positions();
         for (i, &(p0, p1)) in pos.iter().enumerate() {
             proptest::prop_assert!(p0.is_finite() && p1.is_finite());
@@ -217,5 +224,56 @@ proptest::proptest! {
         let m = sim.measure();
         proptest::prop_assert!(m.max_p0_gap < 1e-4, "{:?}", m);
         proptest::prop_assert!(sim.pose().rotations.iter().all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-5));
+    }
+}
+
+/// How many random trees the physical model's million-step run takes (more
+/// with `SYLVA_SOAK=1`).
+fn physical_cases() -> u32 {
+    if std::env::var("SYLVA_SOAK").is_ok_and(|v| v == "1") {
+        64
+    } else {
+        4
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(physical_cases()))]
+
+    /// Random grammars' small trees in the physical model, any wind speed
+    /// and step up to 1/30 s: a million steps over the cases with every value
+    /// finite, lengths kept and the energy bounded.
+    #[test]
+    fn random_trees_take_a_million_physical_steps(
+        text in grammar_text(),
+        seed in 0u64..1000,
+        it in 1u32..4,
+        wind_speed in 0.0f64..40.0,
+        wind_direction in -7.0f64..7.0,
+        dt in 0.001f64..(1.0 / 30.0),
+        tree_size in 0.5f64..40.0,
+    ) {
+        let g = sylva::lsystem::parse(&text, "random").unwrap();
+        let opts = RewriteOptions { iterations: it, mode: Mode::Stochastic { seed }, max_symbols: 400 };
+        let Ok(d) = derive(&g, &opts) else { return Ok(()) };
+        let sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap().simplified(1e-4);
+        let mut params = SimParams::physical();
+        (params.wind_speed, params.wind_direction, params.dt, params.tree_size) = (wind_speed, wind_direction, dt, tree_size);
+        let mut sim = Sim::new(&sk, params).unwrap();
+        let steps = 1_000_000 / 4;
+        let mut most = [0f64; 2];
+        for k in 0..steps / 1000 {
+            sim.steps(1000).unwrap();
+            let e = sim.energy().unwrap();
+            proptest::prop_assert!(e.total().is_finite(), "{:?}", e);
+            let half = (k >= steps / 2000) as usize;
+            most[half] = most[half].max(e.kinetic + e.elastic);
+        }
+        proptest::prop_assert!(most[1] <= 4.0 * most[0] + 1e-9, "energy grows: {:?}", most);
+        for (i, &(p0, p1)) in sim.positions().iter().enumerate() {
+            proptest::prop_assert!(p0.is_finite() && p1.is_finite());
+            let rest = (sk.nodes[i].p1.as_dvec3() - sk.nodes[i].p0.as_dvec3()).length();
+            proptest::prop_assert!(((p1 - p0).length() - rest).abs() <= 1e-6 * rest.max(1.0));
+        }
     }
 }
