@@ -26,6 +26,10 @@ fn simulate_prints_and_writes_per_second_figures() {
     let (out, err) = text(&o);
     assert!(o.status.success(), "{err}");
     assert!(out.contains("max_length_error"), "{out}");
+    assert!(
+        out.contains("model:    physical"),
+        "the default model: {out}"
+    );
     let rows: Vec<&str> = out
         .lines()
         .filter(|l| l.trim_start().starts_with(['1', '2']))
@@ -45,14 +49,78 @@ fn simulate_prints_and_writes_per_second_figures() {
 }
 
 #[test]
+fn simulate_runs_either_model() {
+    let o = sylva(&[
+        "simulate",
+        "small-tree",
+        "-n",
+        "4",
+        "--seconds",
+        "1",
+        "--wind-model",
+        "tp3",
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(out.contains("model:    tp3"), "{out}");
+    let o = sylva(&[
+        "simulate",
+        "small-tree",
+        "-n",
+        "4",
+        "--seconds",
+        "1",
+        "--wind-speed",
+        "20",
+        "--no-gusts",
+        "--tree-size",
+        "5",
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        out.contains("5 m tree") && out.contains("20 m/s steady"),
+        "{out}"
+    );
+}
+
+#[test]
 fn simulate_and_animate_errors_exit_non_zero_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.glb");
     let o = out.to_str().unwrap();
+    let chain = dir.path().join("chain.lsys");
+    std::fs::write(&chain, "axiom: A\nA -> AAAA\n").unwrap();
+    let c = chain.to_str().unwrap();
     for (args, says) in [
         (
             vec!["simulate", "small-tree", "--dt", "-1", "--json", o],
             "dt",
+        ),
+        (
+            vec![
+                "simulate",
+                "small-tree",
+                "--wind-model",
+                "nope",
+                "--json",
+                o,
+            ],
+            "--wind-model",
+        ),
+        (
+            vec!["simulate", "small-tree", "--wind-speed", "500", "--json", o],
+            "wind_speed",
+        ),
+        (
+            vec!["simulate", "small-tree", "--tree-size", "0", "--json", o],
+            "tree_size",
+        ),
+        // Issue 12: the assignment's model on a long chain diverges; it stops
+        // naming the step and the node.
+        (
+            vec!["simulate", c, "-n", "5", "--wind-model", "tp3", "--json", o],
+            "diverged at step",
         ),
         (
             vec!["simulate", "small-tree", "--seconds", "0", "--json", o],

@@ -22,13 +22,13 @@ fn gpu_frames(c: &mut Criterion) {
         let mut off = Offscreen::new(&gpu, 1920, 1080).unwrap();
         let n = trees[0].tree.skeleton().len();
         let mut drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, n).unwrap();
-        let mut anim = Animated::new(&trees[0], &SimParams::default()).unwrap();
+        let mut anim = Animated::new(&trees[0], &SimParams::tp3()).unwrap();
         let mut t = 0.0;
         g.bench_function(id.name(), |b| {
             b.iter(|| {
                 if spec.animated {
                     t += 1.0 / 60.0;
-                    anim.advance_to(t);
+                    anim.advance_to(t).unwrap();
                     drawn.set_pose(&gpu.queue, anim.pose()).unwrap();
                 }
                 drawn.with_frame(&spec, |f| off.draw(&gpu, f)).unwrap();
@@ -69,12 +69,12 @@ fn cpu_frame(c: &mut Criterion) {
             .renderer
             .upload_tree(&gpu.device, &stub_mesh(), n)
             .unwrap();
-        let mut anim = Animated::new(&trees[0], &SimParams::default()).unwrap();
+        let mut anim = Animated::new(&trees[0], &SimParams::tp3()).unwrap();
         let mut t = 0.0;
         g.bench_function(format!("{name}/simulate_and_pose"), |b| {
             b.iter(|| {
                 t += 1.0 / 60.0;
-                anim.advance_to(t);
+                anim.advance_to(t).unwrap();
                 criterion::black_box(anim.pose());
             })
         });
@@ -88,7 +88,7 @@ fn cpu_frame(c: &mut Criterion) {
         g.bench_function(format!("{name}/total"), |b| {
             b.iter(|| {
                 t += 1.0 / 60.0;
-                anim.advance_to(t);
+                anim.advance_to(t).unwrap();
                 tree.set_pose(&gpu.queue, anim.pose()).unwrap();
                 gpu.queue.submit([]);
             })

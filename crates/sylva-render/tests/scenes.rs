@@ -27,8 +27,8 @@ fn render(gpu: &Gpu, id: SceneId, time: Option<f64>) -> Rendered {
     let mut drawn =
         SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, joints).unwrap();
     if let Some(t) = time {
-        let mut a = Animated::new(&trees[0], &SimParams::default()).unwrap();
-        a.advance_to(t);
+        let mut a = Animated::new(&trees[0], &SimParams::tp3()).unwrap();
+        a.advance_to(t).unwrap();
         if spec.has_mesh() {
             drawn.set_pose(&gpu.queue, a.pose()).unwrap();
         } else {

@@ -53,8 +53,8 @@ fn gpu_skinning_matches_cpu_deformation() {
         let trees = spec.grow(5).unwrap();
         let mesh = spec.content(&trees, 5).unwrap().mesh.unwrap();
         let joints = trees[0].tree.skeleton().len();
-        let mut anim = Animated::new(&trees[0], &SimParams::default()).unwrap();
-        anim.advance_to(2.5);
+        let mut anim = Animated::new(&trees[0], &SimParams::tp3()).unwrap();
+        anim.advance_to(2.5).unwrap();
         let pose = anim.pose().clone();
         let rest = Pose::rest(joints);
 
@@ -112,8 +112,8 @@ fn the_shadow_follows_the_pose() {
     let trees = spec.grow(6).unwrap();
     let mesh = spec.content(&trees, 6).unwrap().mesh.unwrap();
     let joints = trees[0].tree.skeleton().len();
-    let mut anim = Animated::new(&trees[0], &SimParams::default()).unwrap();
-    anim.advance_to(3.0);
+    let mut anim = Animated::new(&trees[0], &SimParams::tp3()).unwrap();
+    anim.advance_to(3.0).unwrap();
     let pose = anim.pose().clone();
     let mut off = Offscreen::new(&gpu, 320, 180).unwrap();
     let mut tree = off

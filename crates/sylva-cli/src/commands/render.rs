@@ -250,13 +250,13 @@ pub fn run(mut a: Args) -> Result<()> {
     let joints = trees.first().map_or(1, |t| t.tree.skeleton().len().max(1));
     let mut drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, joints)?;
     let mut anim = match (animated || spec.animated, trees.first()) {
-        (true, Some(t)) => Some(Animated::new(t, &a.wind.params()?)?),
+        (true, Some(t)) => Some(Animated::new(t, &a.wind.params_or(spec.sim.model)?)?),
         _ => None,
     };
     let t0 = a.time.unwrap_or(0.0);
     let pose_at = |anim: &mut Option<Animated>, drawn: &mut SceneGpu, t: f64| -> Result<()> {
         if let Some(an) = anim {
-            an.advance_to(t);
+            an.advance_to(t)?;
             if spec.has_mesh() {
                 drawn.set_pose(&gpu.queue, an.pose())?;
             } else {

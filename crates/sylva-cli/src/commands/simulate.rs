@@ -11,24 +11,60 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use sylva::export::animated::{self, AnimationOptions};
 use sylva::mesh::TreeMesh;
-use sylva::sim::SimParams;
+use sylva::sim::{SimParams, WindModel};
 use sylva::Grown;
+
+/// Which wind model moves the tree (`--wind-model`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WindModelArg {
+    /// The assignment's model (restitution `stiffness * a0 * phi^2`, the
+    /// wind `(u(t), 0, v(t)) / sqrt(mass)`).
+    Tp3,
+    /// Beam physics in SI units in a gusty wind field.
+    Physical,
+}
+
+impl From<WindModelArg> for WindModel {
+    fn from(m: WindModelArg) -> WindModel {
+        match m {
+            WindModelArg::Tp3 => WindModel::Tp3,
+            WindModelArg::Physical => WindModel::Physical,
+        }
+    }
+}
 
 /// The model's options, shared by the commands that animate a tree.
 #[derive(clap::Args, Clone, Debug)]
 pub struct WindArgs {
+    /// Wind model: tp3 (the assignment's) or physical (beam physics in SI
+    /// units). Default: physical, except render's scenes d1 and d2 (tp3).
+    #[arg(long, value_enum)]
+    pub wind_model: Option<WindModelArg>,
     /// Step of simulated time, seconds.
     #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub dt: f64,
-    /// Velocity kept after each step, in [0, 1].
+    /// tp3: velocity kept after each step, in [0, 1].
     #[arg(long, default_value_t = 0.7, allow_negative_numbers = true)]
     pub damping: f64,
-    /// Restitution factor (a bend of phi adds stiffness * a0 * phi^2).
+    /// tp3: restitution factor (a bend of phi adds stiffness * a0 * phi^2).
     #[arg(long, default_value_t = 1000.0, allow_negative_numbers = true)]
     pub stiffness: f64,
-    /// Factor on the wind's strength (0: no wind).
+    /// tp3: factor on the wind's strength (0: no wind).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub wind_scale: f64,
+    /// physical: mean wind speed at 10 m height, m/s (0: no wind).
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    pub wind_speed: f64,
+    /// physical: a steady mean wind, without gusts.
+    #[arg(long)]
+    pub no_gusts: bool,
+    /// physical: seed of the gusts.
+    #[arg(long, default_value_t = 0)]
+    pub wind_seed: u64,
+    /// physical: the tree's size in metres (its rest skeleton's largest
+    /// extent: the height of an upright tree).
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    pub tree_size: f64,
     /// Turn of the wind about +Y, radians.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub wind_direction: f64,
@@ -38,16 +74,26 @@ pub struct WindArgs {
 }
 
 impl WindArgs {
-    /// The checked model parameters.
+    /// The checked model parameters, the physical model unless
+    /// `--wind-model` says otherwise.
     pub fn params(&self) -> Result<SimParams> {
-        let p = SimParams {
-            dt: self.dt,
-            damping: self.damping,
-            stiffness: self.stiffness,
-            wind_scale: self.wind_scale,
-            wind_direction: self.wind_direction,
-            gravity_scale: self.gravity_scale,
-        };
+        self.params_or(WindModel::Physical)
+    }
+
+    /// The checked model parameters, `default` unless `--wind-model` names one.
+    pub fn params_or(&self, default: WindModel) -> Result<SimParams> {
+        let model = self.wind_model.map_or(default, WindModel::from);
+        let mut p = SimParams::physical().with_model(model);
+        p.dt = self.dt;
+        p.damping = self.damping;
+        p.stiffness = self.stiffness;
+        p.wind_scale = self.wind_scale;
+        p.wind_speed = self.wind_speed;
+        p.gusts = !self.no_gusts;
+        p.seed = self.wind_seed;
+        p.tree_size = self.tree_size;
+        p.wind_direction = self.wind_direction;
+        p.gravity_scale = self.gravity_scale;
         p.validate().context("invalid wind/gravity option")?;
         Ok(p)
     }
@@ -200,15 +246,28 @@ pub fn run(a: Args) -> Result<()> {
         grown.iterations,
         grown.skeleton().len()
     );
-    println!(
-        "model:    dt {} s, damping {}, stiffness {}, wind x{} turned {} rad, gravity x{}",
-        params.dt,
-        params.damping,
-        params.stiffness,
-        params.wind_scale,
-        params.wind_direction,
-        params.gravity_scale
-    );
+    match params.model {
+        WindModel::Tp3 => println!(
+            "model:    tp3, dt {} s, damping {}, stiffness {}, wind x{} turned {} rad, gravity x{}",
+            params.dt,
+            params.damping,
+            params.stiffness,
+            params.wind_scale,
+            params.wind_direction,
+            params.gravity_scale
+        ),
+        _ => println!(
+            "model:    physical, dt {} s, {} m tree ({:.4} m per unit, {:.1} kg), wind {} m/s {} turned {} rad, gravity x{}",
+            params.dt,
+            params.tree_size,
+            sim.scale().unwrap_or(1.0),
+            grown.skeleton().roots().map(|r| sim.mass(r)).sum::<f64>(),
+            params.wind_speed,
+            if params.gusts { "gusty" } else { "steady" },
+            params.wind_direction,
+            params.gravity_scale
+        ),
+    }
     println!("second  max_length_error  max_p0_gap  max_bend_deg  max_sway_deg  max_tip_speed");
     let mut seconds: Vec<Second> = Vec::new();
     let mut current = Second {
@@ -233,7 +292,10 @@ pub fn run(a: Args) -> Result<()> {
     };
     for i in 0..steps {
         let t0 = Instant::now();
-        sim.step();
+        if let Err(e) = sim.step() {
+            progress.finish();
+            return Err(e).context(format!("simulating {}", grown.name()));
+        }
         step_time += t0.elapsed().as_secs_f64();
         sim.tips_into(&mut after);
         let speed = after

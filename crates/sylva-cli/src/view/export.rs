@@ -139,27 +139,20 @@ mod tests {
         let b = built(SceneId::C2);
         let m = mesh_of(&b, 3, 0.1, 10).unwrap();
         let glb = dir.path().join("t.glb");
-        export(&glb, &b, &m, false, SimParams::default()).unwrap();
+        export(&glb, &b, &m, false, SimParams::tp3()).unwrap();
         let meshes = sylva::export::read_glb(&std::fs::read(&glb).unwrap()).unwrap();
         assert!(!meshes.is_empty());
         let anim = dir.path().join("a.glb");
-        export(&anim, &b, &m, true, SimParams::default()).unwrap();
+        export(&anim, &b, &m, true, SimParams::tp3()).unwrap();
         assert!(std::fs::metadata(&anim).unwrap().len() > std::fs::metadata(&glb).unwrap().len());
         let obj = dir.path().join("t.obj");
-        let msg = export(&obj, &b, &m, false, SimParams::default()).unwrap();
+        let msg = export(&obj, &b, &m, false, SimParams::tp3()).unwrap();
         assert!(msg.contains("t.mtl"));
         let text = std::fs::read_to_string(&obj).unwrap();
         assert!(text.contains("mtllib t.mtl"));
         assert!(dir.path().join("t.mtl").exists());
-        assert!(export(
-            &dir.path().join("t.stl"),
-            &b,
-            &m,
-            false,
-            SimParams::default()
-        )
-        .is_err());
-        assert!(export(&obj, &b, &m, true, SimParams::default()).is_err());
+        assert!(export(&dir.path().join("t.stl"), &b, &m, false, SimParams::tp3()).is_err());
+        assert!(export(&obj, &b, &m, true, SimParams::tp3()).is_err());
     }
 
     #[test]

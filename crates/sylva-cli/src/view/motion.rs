@@ -69,7 +69,8 @@ impl Motion {
     /// One step of `dt`.
     pub fn step_once(&mut self) {
         for (s, _) in &mut self.sims {
-            s.step();
+            // A diverged simulation stops and keeps why (`Sim::divergence`).
+            let _ = s.step();
         }
         self.clock = self.time();
     }
@@ -93,7 +94,8 @@ impl Motion {
             n = MAX_STEPS_PER_FRAME;
         }
         for (s, _) in &mut self.sims {
-            s.steps(n);
+            // A diverged simulation stops and keeps why (`Sim::divergence`).
+            let _ = s.steps(n);
         }
         if target > self.steps() {
             self.clock = self.time();
@@ -133,7 +135,7 @@ mod tests {
     #[test]
     fn follows_the_clock_in_whole_steps_and_resets() {
         let trees = SceneId::D1.spec().grow(0).unwrap();
-        let mut m = Motion::new(&trees, false, SimParams::default()).unwrap();
+        let mut m = Motion::new(&trees, false, SimParams::tp3()).unwrap();
         assert_eq!(m.advance(0.05, 1.0), 5);
         assert_eq!(m.advance(0.05, 2.0), 10);
         assert_eq!(m.advance(5.0, 1.0), 25, "a long gap counts as 0.25 s");
@@ -148,10 +150,8 @@ mod tests {
             m.lines(),
             sylva::scene::skeleton_lines(&trees, Color::WHITE)
         );
-        let mut calm = SimParams {
-            wind_scale: 0.0,
-            ..SimParams::default()
-        };
+        let mut calm = SimParams::tp3();
+        calm.wind_scale = 0.0;
         m.set_params(calm).unwrap();
         calm.damping = 7.0;
         assert!(m.set_params(calm).unwrap_err().contains("damping"));
@@ -160,7 +160,7 @@ mod tests {
     #[test]
     fn a_mesh_moves_its_first_tree_only() {
         let trees = SceneId::A2.spec().grow(0).unwrap();
-        let mut m = Motion::new(&trees, true, SimParams::default()).unwrap();
+        let mut m = Motion::new(&trees, true, SimParams::tp3()).unwrap();
         assert_eq!(m.lines().len(), 1);
         m.advance(0.1, 1.0);
         assert_eq!(m.pose().len(), trees[0].tree.skeleton().len());
@@ -434,7 +434,7 @@ mod thread_tests {
     #[test]
     fn the_wind_thread_plays_steps_resets_and_stops() {
         let trees = SceneId::D1.spec().grow(0).unwrap();
-        let mut w = WindThread::start(&trees, false, SimParams::default(), || {}).unwrap();
+        let mut w = WindThread::start(&trees, false, SimParams::tp3(), || {}).unwrap();
         // The rest state is published first.
         assert!(until(|| w.take(|_, _| {}).is_some()));
         assert_eq!(w.time_and_steps().1, 0);
@@ -454,15 +454,13 @@ mod thread_tests {
             lines.unwrap(),
             sylva::scene::skeleton_lines(&trees, Color::WHITE)
         );
-        w.set(SimParams::default(), true, 1.0);
+        w.set(SimParams::tp3(), true, 1.0);
         assert!(until(|| w.time_and_steps().1 > 10), "it plays in real time");
-        w.set(SimParams::default(), false, 1.0);
+        w.set(SimParams::tp3(), false, 1.0);
         w.reset();
         assert!(until(|| w.time_and_steps().1 == 0));
-        let bad = SimParams {
-            damping: 9.0,
-            ..SimParams::default()
-        };
+        let mut bad = SimParams::tp3();
+        bad.damping = 9.0;
         w.set(bad, true, 1.0);
         assert!(until(|| w.error().is_some_and(|e| e.contains("damping"))));
         drop(w); // joins the thread
@@ -471,8 +469,8 @@ mod thread_tests {
     #[test]
     fn a_mesh_gets_poses() {
         let trees = SceneId::D2.spec().grow(0).unwrap();
-        let mut w = WindThread::start(&trees, true, SimParams::default(), || {}).unwrap();
-        w.set(SimParams::default(), true, 2.0);
+        let mut w = WindThread::start(&trees, true, SimParams::tp3(), || {}).unwrap();
+        w.set(SimParams::tp3(), true, 2.0);
         let n = trees[0].tree.skeleton().len();
         let mut moved = false;
         assert!(until(|| {

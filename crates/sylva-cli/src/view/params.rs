@@ -149,7 +149,7 @@ pub struct Wind {
 
 impl Default for Wind {
     fn default() -> Self {
-        let s = SimParams::default();
+        let s = SimParams::tp3();
         Wind {
             strength: s.wind_scale,
             direction_degrees: s.wind_direction.to_degrees(),
@@ -165,14 +165,13 @@ impl Default for Wind {
 impl Wind {
     /// The simulation's parameters.
     pub fn sim_params(&self) -> SimParams {
-        SimParams {
-            wind_scale: self.strength,
-            wind_direction: self.direction_degrees.to_radians(),
-            gravity_scale: self.gravity,
-            stiffness: self.stiffness,
-            damping: self.damping,
-            ..SimParams::default()
-        }
+        let mut p = SimParams::tp3();
+        p.wind_scale = self.strength;
+        p.wind_direction = self.direction_degrees.to_radians();
+        p.gravity_scale = self.gravity;
+        p.stiffness = self.stiffness;
+        p.damping = self.damping;
+        p
     }
 }
 
