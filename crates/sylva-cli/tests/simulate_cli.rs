@@ -50,38 +50,21 @@ fn simulate_prints_and_writes_per_second_figures() {
 
 #[test]
 fn simulate_runs_either_model() {
-    let o = sylva(&[
-        "simulate",
-        "small-tree",
-        "-n",
-        "4",
-        "--seconds",
-        "1",
-        "--wind-model",
-        "tp3",
-    ]);
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{err}");
-    assert!(out.contains("model:    tp3"), "{out}");
-    let o = sylva(&[
-        "simulate",
-        "small-tree",
-        "-n",
-        "4",
-        "--seconds",
-        "1",
-        "--wind-speed",
-        "20",
-        "--no-gusts",
-        "--tree-size",
-        "5",
-    ]);
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{err}");
-    assert!(
-        out.contains("5 m tree") && out.contains("20 m/s steady"),
-        "{out}"
-    );
+    let base = ["simulate", "small-tree", "-n", "4", "--seconds", "1"];
+    for (extra, says) in [
+        (&["--wind-model", "tp3"][..], &["model:    tp3"][..]),
+        (
+            &["--wind-speed", "20", "--no-gusts", "--tree-size", "5"],
+            &["model:    physical", "5 m tree", "20 m/s steady"],
+        ),
+    ] {
+        let o = sylva(&[&base[..], extra].concat());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{extra:?}: {err}");
+        for s in says {
+            assert!(out.contains(s), "{extra:?}: {out}");
+        }
+    }
 }
 
 #[test]

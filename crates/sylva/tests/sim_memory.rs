@@ -63,6 +63,11 @@ fn memory_needed_bounds_what_sim_new_allocates() {
         }
     }
     assert_eq!(Sim::memory_needed(0, &SimParams::physical()), 0);
+    eprintln!(
+        "bytes per node: tp3 {}, physical {}",
+        Sim::memory_needed(1000, &SimParams::tp3()) / 1000,
+        Sim::memory_needed(1000, &SimParams::physical()) / 1000
+    );
     // An axiom of 20 M segments: what it needs is known before allocating.
     let big = Sim::memory_needed(20_000_000, &SimParams::physical());
     assert!(big > 5_000_000_000 && big < 40_000_000_000, "{big}");

@@ -195,15 +195,10 @@ fn without_wind_the_tree_comes_to_rest() {
     sim.steps(3000).unwrap();
     let e = sim.energy().unwrap();
     assert!(e.kinetic < 1e-4 * moving, "{e:?} from {moving} J");
-    let before = sim.tips();
-    sim.steps(10).unwrap();
-    let moved = sim
-        .tips()
-        .iter()
-        .zip(&before)
-        .map(|(a, b)| (*a - *b).length())
+    let fastest = (0..sk.len() as u32)
+        .map(|i| sim.velocity(NodeId(i)).length())
         .fold(0.0, f64::max);
-    assert!(moved < 1e-5, "{moved}");
+    assert!(fastest < 1e-3, "a tip still moves at {fastest} units/s");
 }
 
 /// Steps `sim` `steps` times checking every value stays finite and the

@@ -1,5 +1,6 @@
 //! The hand-written grammar format (`.lsys`): `key: value` lines and rules
-//! `X -> successor` or `X (p) -> successor`; `#` starts a comment.
+//! `X -> successor` or `X (p) -> successor`; `#` starts a comment. A file
+//! with `turtle: abop` is the textbook dialect, read by `parse_abop`.
 
 use super::grammar::{
     check_parameter, check_probability, check_probability_sum, is_symbol, Grammar,
@@ -39,8 +40,25 @@ impl fmt::Display for ParseError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParseErrorKind {
     /// A `key:` that the format does not know.
-    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations)")]
+    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations, turtle)")]
     UnknownKey(String),
+    /// A `key:` that the textbook dialect does not know.
+    #[error("unknown key `{key}` (known: {known})")]
+    UnknownKeyIn {
+        /// The key (a short excerpt).
+        key: String,
+        /// The keys of the dialect.
+        known: &'static str,
+    },
+    /// `turtle:` names no known turtle.
+    #[error("unknown turtle `{0}` (known: tp3, abop)")]
+    UnknownTurtle(String),
+    /// A syntax or meaning error of the textbook dialect.
+    #[error("{0}")]
+    Syntax(String),
+    /// Brackets that cannot balance, found at parse time.
+    #[error("{0}")]
+    Unbalanced(String),
     /// The same key twice.
     #[error("`{key}` is given twice (first on line {first_line})")]
     DuplicateKey { key: String, first_line: usize },
@@ -79,14 +97,16 @@ pub enum ParseErrorKind {
     Json(String),
 }
 
-struct Cursor<'a> {
-    source: &'a str,
-    line: usize,
-    text: &'a str,
+/// One line being parsed: where it comes from and its text.
+pub(super) struct Cursor<'a> {
+    pub(super) source: &'a str,
+    pub(super) line: usize,
+    pub(super) text: &'a str,
 }
 
 impl Cursor<'_> {
-    fn err_at(&self, byte: usize, kind: ParseErrorKind) -> ParseError {
+    /// An error at byte `byte` of the line (its column counted in characters).
+    pub(super) fn err_at(&self, byte: usize, kind: ParseErrorKind) -> ParseError {
         let column = self.text[..byte.min(self.text.len())].chars().count() + 1;
         ParseError {
             source_name: self.source.to_string(),
@@ -101,15 +121,64 @@ impl Cursor<'_> {
 }
 
 /// Parses the text format. `source_name` (a file name) is used in errors.
+/// A UTF-8 byte-order mark at the start is skipped; `turtle: abop` anywhere
+/// in the file selects the textbook dialect.
 pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    if dialect(text, source_name)? == Dialect::Abop {
+        return super::parse_abop::parse_abop(text, source_name);
+    }
+    parse_tp3(text, source_name)
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Dialect {
+    Tp3,
+    Abop,
+}
+
+/// The dialect a file's `turtle:` line asks for (tp3 without one).
+fn dialect(text: &str, source_name: &str) -> Result<Dialect, ParseError> {
+    for (i, raw) in text.lines().enumerate() {
+        let content = raw.find('#').map_or(raw, |k| &raw[..k]);
+        if content.contains("->") {
+            continue;
+        }
+        let Some((key, value)) = content.split_once(':') else {
+            continue;
+        };
+        if key.trim() != "turtle" {
+            continue;
+        }
+        return match value.trim() {
+            "tp3" => Ok(Dialect::Tp3),
+            "abop" => Ok(Dialect::Abop),
+            other => {
+                let cur = Cursor {
+                    source: source_name,
+                    line: i + 1,
+                    text: raw,
+                };
+                let at = key.len() + 1 + (value.len() - value.trim_start().len());
+                let kind = ParseErrorKind::UnknownTurtle(super::expr::excerpt(other));
+                Err(cur.err_at(at, kind))
+            }
+        };
+    }
+    Ok(Dialect::Tp3)
+}
+
+fn parse_tp3(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
     let mut g = Grammar {
         name: source_name.to_string(),
+        source: source_name.to_string(),
         ..Grammar::default()
     };
     let mut seen_keys: Vec<(String, usize)> = Vec::new();
     let mut default_line = [0usize; 256];
     let mut stochastic_line = [0usize; 256];
     let mut axiom_seen = false;
+    let mut axiom_place = (0usize, "", 0usize);
 
     for (i, raw) in text.lines().enumerate() {
         let cur = Cursor {
@@ -148,7 +217,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
             cur.offset_of(value_part) + (value_part.len() - value_part.trim_start().len());
         if let Some((_, first)) = seen_keys.iter().find(|(k, _)| k == key) {
             let kind = ParseErrorKind::DuplicateKey {
-                key: key.to_string(),
+                key: super::expr::excerpt(key),
                 first_line: *first,
             };
             return Err(cur.err_at(key_at, kind));
@@ -156,20 +225,23 @@ pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
         seen_keys.push((key.to_string(), cur.line));
         match key {
             "name" => g.name = value.to_string(),
+            "turtle" => {} // `tp3`: checked by `dialect`
             "axiom" => {
                 g.axiom = symbols(&cur, value, value_at)?;
                 if g.axiom.is_empty() {
                     return Err(cur.err_at(value_at, ParseErrorKind::EmptyAxiom));
                 }
                 axiom_seen = true;
+                axiom_place = (cur.line, raw, value_at);
             }
-            "theta" => g.theta = number(&cur, key, value, value_at, true)?,
+            "theta" => g.theta = angle_value(&cur, key, value, value_at)?,
             "alpha" => g.alpha = number(&cur, key, value, value_at, false)?,
             "decay" => g.decay = number(&cur, key, value, value_at, false)?,
             "iterations" => {
                 let n: u64 = value.parse().map_err(|_| {
                     let kind = ParseErrorKind::BadValue(format!(
-                        "`iterations`: `{value}` is not a whole number >= 0"
+                        "`iterations`: `{}` is not a whole number >= 0",
+                        super::expr::excerpt(value)
                     ));
                     cur.err_at(value_at, kind)
                 })?;
@@ -178,7 +250,10 @@ pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
                 }
                 g.iterations = n as u32;
             }
-            _ => return Err(cur.err_at(key_at, ParseErrorKind::UnknownKey(key.to_string()))),
+            _ => {
+                let kind = ParseErrorKind::UnknownKey(super::expr::excerpt(key));
+                return Err(cur.err_at(key_at, kind));
+            }
         }
     }
     if !axiom_seen {
@@ -190,6 +265,16 @@ pub fn parse(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
             kind: ParseErrorKind::MissingAxiom,
         });
     }
+    let (line, raw, at) = axiom_place;
+    check_axiom_brackets(
+        &g,
+        &Cursor {
+            source: source_name,
+            line,
+            text: raw,
+        },
+        at,
+    )?;
     for (&sym, rule) in &g.rules {
         if let Err(message) = check_probability_sum(&rule.stochastic) {
             return Err(ParseError {
@@ -227,7 +312,7 @@ fn parse_rule(
             let p: f64 = inner.trim().parse().map_err(|_| {
                 let kind = ParseErrorKind::BadNumber {
                     key: "probability".into(),
-                    text: inner.into(),
+                    text: super::expr::excerpt(inner),
                 };
                 cur.err_at(at, kind)
             })?;
@@ -238,7 +323,12 @@ fn parse_rule(
     let pred = match pred_text.as_bytes() {
         [b] if is_symbol(*b) => *b,
         [] => return Err(cur.err_at(lhs_at, ParseErrorKind::BadPredecessor(String::new()))),
-        _ => return Err(cur.err_at(lhs_at, ParseErrorKind::BadPredecessor(pred_text.into()))),
+        _ => {
+            return Err(cur.err_at(
+                lhs_at,
+                ParseErrorKind::BadPredecessor(super::expr::excerpt(pred_text)),
+            ))
+        }
     };
     let successor = symbols(cur, succ_part, succ_at)?;
     let rule = g.rules.entry(pred).or_default();
@@ -290,6 +380,45 @@ fn symbols(cur: &Cursor<'_>, text: &str, at: usize) -> Result<Vec<u8>, ParseErro
     Ok(out)
 }
 
+/// When rewriting keeps the axiom's bracket structure, an unmatched `]` or
+/// `[` in the axiom (which starts at byte `at` of its line) is an error here,
+/// at its column, rather than later in the turtle.
+pub(super) fn check_axiom_brackets(
+    g: &Grammar,
+    cur: &Cursor<'_>,
+    at: usize,
+) -> Result<(), ParseError> {
+    let Some((k, close)) = super::grammar::unmatched_bracket(&g.axiom) else {
+        return Ok(());
+    };
+    if !g.brackets_conserved() {
+        return Ok(());
+    }
+    let want = if close { b']' } else { b'[' };
+    let nth = g.axiom[..k].iter().filter(|&&b| b == want).count();
+    let byte = cur.text[at..]
+        .char_indices()
+        .filter(|&(_, c)| c == want as char)
+        .nth(nth)
+        .map_or(at, |(q, _)| at + q);
+    let message = if close {
+        "this `]` of the axiom closes no `[` (no rule can open one before it)"
+    } else {
+        "this `[` of the axiom is never closed (no rule can close it)"
+    };
+    Err(cur.err_at(byte, ParseErrorKind::Unbalanced(message.into())))
+}
+
+/// An angle: radians, or degrees written `18deg` / `18°`.
+pub(super) fn angle_value(
+    cur: &Cursor<'_>,
+    key: &str,
+    value: &str,
+    at: usize,
+) -> Result<f64, ParseError> {
+    number(cur, key, value, at, true)
+}
+
 /// A number: plain (radians for theta) or, for angles, `18deg` / `18°`.
 fn number(
     cur: &Cursor<'_>,
@@ -310,7 +439,7 @@ fn number(
             at,
             ParseErrorKind::BadNumber {
                 key: key.into(),
-                text: value.into(),
+                text: super::expr::excerpt(value),
             },
         )
     })?;
@@ -448,5 +577,48 @@ C ->
     fn sum_within_tolerance_is_accepted() {
         let g = parse("axiom: A\nA (0.3333333) -> B\nA (0.6666667) -> C\n", "t");
         assert!(g.is_ok());
+        // One tolerance either way, its bounds included.
+        for (p, ok) in [
+            (0.499999, true),
+            (0.500001, true),
+            (0.4999989, false),
+            (0.5000011, false),
+        ] {
+            let text = format!("axiom: A\nA (0.5) -> B\nA ({p}) -> C\n");
+            assert_eq!(parse(&text, "t").is_ok(), ok, "0.5 + {p}");
+        }
+    }
+
+    #[test]
+    fn errors_of_issue_12_are_at_their_place() {
+        // A byte-order mark is accepted.
+        assert!(parse("\u{feff}axiom: A\n", "t").is_ok());
+        // An unmatched bracket of the axiom, when no rule can balance it.
+        let e = err("axiom: AB]C\nA -> AB\n");
+        assert_eq!((e.line, e.column), (1, 10), "{e}");
+        assert!(e.to_string().contains("closes no `[`"), "{e}");
+        let e = err("iterations: 2\naxiom: [A][B\n");
+        assert_eq!((e.line, e.column), (2, 11), "{e}");
+        assert!(e.to_string().contains("never closed"), "{e}");
+        // When successors can open or close branches, the turtle decides.
+        assert!(parse("axiom: A]\nA -> [A\n", "t").is_ok());
+        assert!(parse("axiom: A]\n] -> \n", "t").is_ok());
+        // Numbers that would take the tree out of f32.
+        for bad in [
+            "alpha: 3.4e38",
+            "alpha: 1e-320",
+            "decay: 1e-320",
+            "theta: 1e-310",
+            "theta: 1e300",
+        ] {
+            let e = err(&format!("axiom: A\n{bad}\n"));
+            assert_eq!(e.line, 2, "{bad}");
+            assert!(e.to_string().contains("outside"), "{bad}: {e}");
+        }
+        // Messages quote a short excerpt.
+        let e = err(&format!("axiom: A\n{}: 1\n", "k".repeat(1 << 20)));
+        assert!(e.to_string().len() < 200, "{}", e.to_string().len());
+        let e = err(&format!("axiom: A\ntheta: {}\n", "9".repeat(1 << 16) + "x"));
+        assert!(e.to_string().len() < 200);
     }
 }

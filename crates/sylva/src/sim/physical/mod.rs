@@ -454,25 +454,13 @@ impl Physical {
         let top = plan.top() as usize;
         // Inward: the chunks (whole subtrees) in parallel, then what their
         // roots hand up added to the top nodes in chunk order, then the top.
-        let parents_old: Vec<ParentOld> = plan
-            .chunks()
-            .iter()
-            .map(|&(s, _)| {
-                let p = fixed[s as usize].parent;
-                if p == NO_PARENT {
-                    ParentOld::GROUND
-                } else {
-                    let p = p as usize;
-                    ParentOld {
-                        world: state[p].world,
-                        p0: motion[p].p0,
-                        p1: state[p].p1,
-                        omega: motion[p].omega,
-                        vel: state[p].vel,
-                    }
-                }
-            })
-            .collect();
+        let parents_old = per_chunk_parent(plan, fixed, ParentOld::GROUND, |p| ParentOld {
+            world: state[p].world,
+            p0: motion[p].p0,
+            p1: state[p].p1,
+            omega: motion[p].omega,
+            vel: state[p].vel,
+        });
         {
             let ranges = split_ranges(plan, state, motion, slots, accel);
             ranges
@@ -518,25 +506,13 @@ impl Physical {
         kernel::inward_range(&k, &mut top_range, &ParentOld::GROUND, &mut sink);
         // Outward: the top, then the chunks in parallel.
         let mut bad = kernel::outward_range(&k, &mut top_range, &ParentNew::GROUND);
-        let parents_new: Vec<ParentNew> = plan
-            .chunks()
-            .iter()
-            .map(|&(s, _)| {
-                let p = fixed[s as usize].parent;
-                if p == NO_PARENT {
-                    ParentNew::GROUND
-                } else {
-                    let p = p as usize;
-                    ParentNew {
-                        world: state[p].world,
-                        p1: state[p].p1,
-                        omega: motion[p].omega,
-                        vel: state[p].vel,
-                        accel: accel[p],
-                    }
-                }
-            })
-            .collect();
+        let parents_new = per_chunk_parent(plan, fixed, ParentNew::GROUND, |p| ParentNew {
+            world: state[p].world,
+            p1: state[p].p1,
+            omega: motion[p].omega,
+            vel: state[p].vel,
+            accel: accel[p],
+        });
         let ranges = split_ranges(plan, state, motion, slots, accel);
         let chunk_bad = ranges
             .into_par_iter()
@@ -642,6 +618,23 @@ fn wind_spec(params: &SimParams) -> WindSpec {
         shear: ph.shear_exponent,
         reference_height: ph.reference_height,
     }
+}
+
+/// For each chunk of `plan`, `at(p)` of its root's parent `p` (a model
+/// index), or `ground` where the chunk's root is a root of the tree.
+fn per_chunk_parent<T: Copy>(
+    plan: &Plan,
+    fixed: &[Fixed],
+    ground: T,
+    at: impl Fn(usize) -> T,
+) -> Vec<T> {
+    plan.chunks()
+        .iter()
+        .map(|&(s, _)| match fixed[s as usize].parent {
+            NO_PARENT => ground,
+            p => at(p as usize),
+        })
+        .collect()
 }
 
 /// The chunks' own parts of the per-node arrays, with their first index.
