@@ -2,6 +2,9 @@
 //! (SmallTree, deterministic, 14 iterations, simplified) and on D2's tree (7
 //! iterations), one core and all cores, in both wind models.
 
+// `criterion_group!` defines a public function it cannot document.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sylva::lsystem::{derive, Mode, RewriteOptions};
 use sylva::sim::{deform_into, Sim, SimParams};

@@ -286,10 +286,7 @@ fn every_abop_preset_goes_through_the_pipeline() {
         tree.skeleton().check_links().unwrap();
         assert!(tree.skeleton().len() > 10, "{name}");
         for model in [sylva::mesh::Model::Rough, sylva::mesh::Model::Hermite] {
-            let opts = MeshOptions {
-                model,
-                ..MeshOptions::default()
-            };
+            let opts = MeshOptions::new().with_model(model);
             let m = tree.mesh(&opts).unwrap();
             let c = tree.mesh_counts(&opts);
             assert_eq!(m.leaves.vertex_count() as u64, c.leaf_vertices, "{name}");

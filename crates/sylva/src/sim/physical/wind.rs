@@ -140,7 +140,7 @@ impl WindField {
         if !s.gusts || sigma <= 0.0 {
             return;
         }
-        let mut rng = Pcg32::seeded(s.seed ^ 0x5EED_0F_6057);
+        let mut rng = Pcg32::seeded(s.seed ^ 0x005E_ED0F_6057);
         let mut uniform = || rng.next_f32() as f64;
         let speed = s.speed;
         let (lo, hi) = (
