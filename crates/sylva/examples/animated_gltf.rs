@@ -30,7 +30,7 @@ pub fn animated_gltf(path: &Path) -> Result<Recorded, sylva::Error> {
         .simplify(DEFAULT_SIMPLIFY_THRESHOLD)
         .grow()?;
     let mesh = tree.mesh(&MeshOptions::new().with_leaves_density(4))?;
-    let wind = SimParams::default();
+    let wind = SimParams::tp3();
     let (sim, clip) = tree.record(&wind, &AnimationOptions::new(2.0, 24.0))?;
     tree.write_animated_glb(path, &mesh, &clip)?;
     Ok(Recorded {

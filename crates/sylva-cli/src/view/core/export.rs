@@ -121,15 +121,15 @@ mod tests {
         let b = built(SceneId::C2);
         let m = mesh_of(&b, 3, 0.1, 10).unwrap();
         let glb = dir.path().join("t.glb");
-        export(&glb, &b, &m, None, SimParams::default()).unwrap();
+        export(&glb, &b, &m, None, SimParams::tp3()).unwrap();
         let meshes = sylva::export::read_glb(&std::fs::read(&glb).unwrap()).unwrap();
         assert!(!meshes.is_empty());
         let anim = dir.path().join("a.glb");
-        let msg = export(&anim, &b, &m, Some(clip(2.0, 10.0)), SimParams::default()).unwrap();
+        let msg = export(&anim, &b, &m, Some(clip(2.0, 10.0)), SimParams::tp3()).unwrap();
         assert!(msg.contains("2 s of wind at 10 fps"), "{msg}");
         assert!(std::fs::metadata(&anim).unwrap().len() > std::fs::metadata(&glb).unwrap().len());
         let obj = dir.path().join("t.obj");
-        let msg = export(&obj, &b, &m, None, SimParams::default()).unwrap();
+        let msg = export(&obj, &b, &m, None, SimParams::tp3()).unwrap();
         assert!(msg.contains("t.mtl"));
         let text = std::fs::read_to_string(&obj).unwrap();
         assert!(text.contains("mtllib t.mtl"));
@@ -139,10 +139,10 @@ mod tests {
             &b,
             &m,
             None,
-            SimParams::default()
+            SimParams::tp3()
         )
         .is_err());
-        assert!(export(&obj, &b, &m, Some(clip(1.0, 10.0)), SimParams::default()).is_err());
+        assert!(export(&obj, &b, &m, Some(clip(1.0, 10.0)), SimParams::tp3()).is_err());
     }
 
     #[test]
