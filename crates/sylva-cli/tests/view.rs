@@ -795,11 +795,6 @@ fn a_grammar_file_dropped_on_the_window_opens() {
     );
 }
 
-/// The 3D view's region of a window screenshot: right of the panel's widest.
-fn view_region(img: &image::RgbaImage) -> (u32, u32, u32, u32) {
-    (img.width() / 2, 0, img.width(), img.height())
-}
-
 /// Defect 1: a 13-iteration SmallTree no longer freezes the window. The 3D
 /// view draws on its own thread with less detail, the UI keeps its rate,
 /// and the scripted run ends in seconds with the tree in its screenshot.
@@ -1010,7 +1005,7 @@ fn the_camera_stays_above_the_ground() {
 fn the_editor_uses_the_system_clipboard() {
     let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let d = Display::get();
-    let (mut v, win, _) = viewer_with_window(
+    let (mut v, _win, _) = viewer_with_window(
         &d,
         &["--scene", "c1", "--size", "1024x640", "--no-settings"],
     );

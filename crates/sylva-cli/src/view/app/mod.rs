@@ -73,8 +73,6 @@ pub struct ExportForm {
 
 /// Everything the viewer holds.
 pub struct ViewerApp {
-    /// eframe's wgpu state (the window's device: its limits size the trees).
-    pub(super) rs: RenderState,
     pub(super) egui_ctx: egui::Context,
     pub(super) opts: Options,
     /// The tree's parameters and the grammar text (the one source of truth).
@@ -150,7 +148,6 @@ impl ViewerApp {
             editor: Editor::new(&params, path_field),
             builds: Builds::new(ctx, max_vertices, software),
             view: View3d::new(ctx),
-            rs,
             egui_ctx: ctx.clone(),
             params,
             orbit: camera.unwrap_or_default(),

@@ -134,14 +134,7 @@ mod tests {
         let text = std::fs::read_to_string(&obj).unwrap();
         assert!(text.contains("mtllib t.mtl"));
         assert!(dir.path().join("t.mtl").exists());
-        assert!(export(
-            &dir.path().join("t.stl"),
-            &b,
-            &m,
-            None,
-            SimParams::tp3()
-        )
-        .is_err());
+        assert!(export(&dir.path().join("t.stl"), &b, &m, None, SimParams::tp3()).is_err());
         assert!(export(&obj, &b, &m, Some(clip(1.0, 10.0)), SimParams::tp3()).is_err());
     }
 

@@ -96,7 +96,10 @@ impl Motion {
             0.0
         };
         // A diverged simulation stops and keeps why (`Sim::divergence`).
-        let n = self.clock.advance(first, wall * time_scale.max(0.0)).unwrap_or(0) as u64;
+        let n = self
+            .clock
+            .advance(first, wall * time_scale.max(0.0))
+            .unwrap_or(0) as u64;
         for (s, _) in rest {
             let _ = s.steps(n);
         }

@@ -20,9 +20,6 @@ pub enum Key {
 }
 
 impl Key {
-    /// Every key, in the panel's order.
-    pub const ALL: [Key; 4] = [Key::Iterations, Key::Theta, Key::Alpha, Key::Decay];
-
     /// Its name in a `.lsys` file.
     pub fn lsys(self) -> &'static str {
         match self {
