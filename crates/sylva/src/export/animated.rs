@@ -14,7 +14,7 @@
 //! meshes `bark` and `leaves` (root nodes, as skinned meshes must be) carry
 //! `JOINTS_0`/`WEIGHTS_0` from the mesh's blend weights.
 
-use super::glb::{Glb, ARRAY_BUFFER};
+use super::glb::{Gather, Glb, ARRAY_BUFFER, FLOAT, UNSIGNED_SHORT};
 use super::ExportError;
 use crate::color;
 use crate::mesh::{Mesh, TreeMesh};
@@ -28,6 +28,11 @@ use std::io::Write;
 pub const MAX_JOINTS: usize = 65_536;
 /// Most bytes of animation data (joints x frames x 16) one file may hold.
 pub const MAX_ANIMATION_BYTES: u64 = 1 << 30;
+/// Bytes of a recorded [`Clip`] per node and frame (one rotation).
+pub const CLIP_BYTES_PER_NODE: u64 = std::mem::size_of::<Quat>() as u64;
+/// Bytes of a recorded [`Clip`] per frame beyond its rotations (the time,
+/// the step count, the frame's list with the allocator's rounding).
+pub const CLIP_BYTES_PER_FRAME: u64 = 64;
 /// Most seconds of animation.
 pub const MAX_SECONDS: f64 = 3600.0;
 
@@ -232,10 +237,12 @@ fn skin_pair(
 }
 
 /// Adds one skinned mesh (left out when empty) and its node; returns the node.
-fn skinned_mesh(
-    g: &mut Glb,
+/// Every vertex's joints and weights are checked here; they are written
+/// while the file is written, through a bounded buffer.
+fn skinned_mesh<'a>(
+    g: &mut Glb<'a>,
     name: &'static str,
-    mesh: &Mesh,
+    mesh: &'a Mesh,
     colour: color::Color,
     double_sided: bool,
     joints: usize,
@@ -257,20 +264,51 @@ fn skinned_mesh(
     if let Some(&i) = mesh.indices.iter().find(|&&i| i as usize >= n) {
         return Err(bad(format!("index {i} past the last vertex ({n})")));
     }
-    let mut js = Vec::with_capacity(n);
-    let mut ws = Vec::with_capacity(n);
     for v in 0..n {
-        let (j, w) = skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)?;
-        js.push(j);
-        ws.push(w);
+        skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)?;
     }
+    let pair = move |v: usize| {
+        skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)
+            .map_err(|e| std::io::Error::other(e.to_string()))
+    };
     let material = g.material(name, colour, double_sided);
     let mut attributes = g.mesh_attributes(mesh);
-    attributes.insert("JOINTS_0".into(), json!(g.u16x4(&js)));
-    attributes.insert(
-        "WEIGHTS_0".into(),
-        json!(g.floats(&ws, "VEC4", Some(ARRAY_BUFFER), false)),
+    let joints_0 = g.produced(
+        UNSIGNED_SHORT,
+        n,
+        "VEC4",
+        8 * n,
+        Some(ARRAY_BUFFER),
+        Box::new(move |w| {
+            let mut out = Gather::new(w, 8 * n);
+            for v in 0..n {
+                let (j, _) = pair(v)?;
+                let mut b = [0u8; 8];
+                for (k, x) in j.iter().enumerate() {
+                    b[2 * k..2 * k + 2].copy_from_slice(&x.to_le_bytes());
+                }
+                out.put(&b)?;
+            }
+            out.finish()
+        }),
     );
+    attributes.insert("JOINTS_0".into(), json!(joints_0));
+    let weights_0 = g.produced(
+        FLOAT,
+        n,
+        "VEC4",
+        16 * n,
+        Some(ARRAY_BUFFER),
+        Box::new(move |w| {
+            let mut out = Gather::new(w, 16 * n);
+            for v in 0..n {
+                let (_, wt) = pair(v)?;
+                out.put(bytemuck::cast_slice(&wt.map(f32::to_le_bytes)))?;
+            }
+            out.finish()
+        }),
+    );
+    attributes.insert("WEIGHTS_0".into(), json!(weights_0));
     let indices = g.indices(&mesh.indices);
     let m = g.mesh(name, attributes, indices, material);
     // Skinned meshes are scene roots without a transform of their own.
@@ -278,8 +316,40 @@ fn skinned_mesh(
     Ok(Some(node))
 }
 
+/// An animated GLB with every check made, ready to be written: it borrows
+/// the meshes and the clip, and produces the skin data and the rotation
+/// tracks as it is written.
+pub struct AnimatedGlb<'a>(Glb<'a>);
+
+impl AnimatedGlb<'_> {
+    /// Writes the file to `w`, streaming (nothing of the meshes' size is allocated).
+    pub fn write_to(self, w: &mut dyn Write) -> Result<(), ExportError> {
+        self.0.write_to(w)
+    }
+}
+
 /// The animated binary glTF of `skeleton` dressed in `tree`, moving as `clip`.
 pub fn glb(skeleton: &Skeleton, tree: &TreeMesh, clip: &Clip) -> Result<Vec<u8>, AnimatedError> {
+    Ok(encode(skeleton, tree, clip)?.0.finish()?)
+}
+
+/// Writes the animated binary glTF of [`glb`] to `w`, streaming.
+pub fn write_glb(
+    skeleton: &Skeleton,
+    tree: &TreeMesh,
+    clip: &Clip,
+    w: &mut dyn Write,
+) -> Result<(), AnimatedError> {
+    Ok(encode(skeleton, tree, clip)?.write_to(w)?)
+}
+
+/// Checks and lays out the animated binary glTF of `skeleton` dressed in
+/// `tree`, moving as `clip`, for [`AnimatedGlb::write_to`].
+pub fn encode<'a>(
+    skeleton: &'a Skeleton,
+    tree: &'a TreeMesh,
+    clip: &'a Clip,
+) -> Result<AnimatedGlb<'a>, AnimatedError> {
     let n = skeleton.len();
     if n == 0 || tree.bark.vertex_count() == 0 {
         return Err(AnimatedError::Empty);
@@ -343,24 +413,33 @@ pub fn glb(skeleton: &Skeleton, tree: &TreeMesh, clip: &Clip) -> Result<Vec<u8>,
         }]),
     );
     // Animation: shared times, one rotation track per joint (sign-continuous,
-    // so interpolation takes the short way).
+    // so interpolation takes the short way), each written as the file is.
     let times: Vec<[f32; 1]> = clip.times.iter().map(|&t| [t]).collect();
-    let input = g.floats(&times, "SCALAR", None, true);
+    let input = g.owned_floats(&times, "SCALAR", true);
+    let frames = clip.times.len();
     let mut samplers = Vec::with_capacity(n);
     let mut channels = Vec::with_capacity(n);
-    let mut track = Vec::with_capacity(clip.times.len());
     for j in 0..n {
-        track.clear();
-        let mut prev = Quat::IDENTITY;
-        for rot in &clip.rotations {
-            let mut q = rot[j].normalize();
-            if q.dot(prev) < 0.0 {
-                q = -q;
-            }
-            prev = q;
-            track.push(q.to_array());
-        }
-        let output = g.floats(&track, "VEC4", None, false);
+        let output = g.produced(
+            FLOAT,
+            frames,
+            "VEC4",
+            16 * frames,
+            None,
+            Box::new(move |w| {
+                let mut out = Gather::new(w, 16 * frames);
+                let mut prev = Quat::IDENTITY;
+                for rot in &clip.rotations {
+                    let mut q = rot[j].normalize();
+                    if q.dot(prev) < 0.0 {
+                        q = -q;
+                    }
+                    prev = q;
+                    out.put(bytemuck::cast_slice(&q.to_array().map(f32::to_le_bytes)))?;
+                }
+                out.finish()
+            }),
+        );
         samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
         channels.push(json!({ "sampler": j, "target": { "node": joint(j), "path": "rotation" } }));
     }
@@ -368,7 +447,7 @@ pub fn glb(skeleton: &Skeleton, tree: &TreeMesh, clip: &Clip) -> Result<Vec<u8>,
         "animations",
         json!([{ "name": "wind", "samplers": samplers, "channels": channels }]),
     );
-    Ok(g.finish()?)
+    Ok(AnimatedGlb(g))
 }
 
 /// Records `opts.seconds` of `sim` and writes the animated GLB to `w`.
@@ -380,7 +459,6 @@ pub fn write_animated_glb(
     w: &mut dyn Write,
 ) -> Result<Clip, AnimatedError> {
     let clip = record(sim, opts)?;
-    let bytes = glb(skeleton, tree, &clip)?;
-    w.write_all(&bytes).map_err(ExportError::from)?;
+    write_glb(skeleton, tree, &clip, w)?;
     Ok(clip)
 }

@@ -4,6 +4,12 @@
 //! export: meshes `bark` (material 0x8B5A2B) and `leaves` (0x3A5F0B,
 //! double-sided), one node each, with positions, normals and uvs.
 //!
+//! The builder does not copy the meshes: its binary chunk is a list of
+//! [`Part`]s that borrow the meshes' own buffers (written as they are on a
+//! little-endian machine, in one call per buffer) or produce their bytes
+//! while the file is written, through a bounded buffer. So writing a mesh
+//! holds nothing beyond the mesh but the JSON and [`STREAM_BUFFER`] bytes.
+//!
 //! Colours are converted from sRGB to linear, as glTF requires. Empty meshes
 //! are left out (glTF forbids empty accessors).
 
@@ -12,7 +18,7 @@ use crate::color::{self, Color};
 use crate::mesh::{Mesh, TreeMesh};
 use glam::{Mat4, Vec2, Vec3};
 use serde_json::{json, Map, Value};
-use std::io::Write;
+use std::io::{self, Write};
 
 /// glTF `bufferView.target` for vertex attributes.
 pub(crate) const ARRAY_BUFFER: u32 = 34962;
@@ -25,29 +31,135 @@ pub(crate) const UNSIGNED_INT: u32 = 5125;
 /// glTF component type `UNSIGNED_SHORT`.
 pub(crate) const UNSIGNED_SHORT: u32 = 5123;
 
-/// A value written as 4 little-endian bytes.
-pub(crate) trait Word: Copy {
-    /// Its bytes.
-    fn le_bytes(self) -> [u8; 4];
+/// Bytes of the buffer through which produced parts (and, on a big-endian
+/// machine, converted words) are written.
+pub const STREAM_BUFFER: usize = 1 << 16;
+
+/// Writes the bytes of a produced part into the writer it is given.
+pub(crate) type Produce<'a> = Box<dyn Fn(&mut dyn Write) -> io::Result<()> + 'a>;
+
+/// One piece of the binary chunk, written when the file is written.
+pub(crate) enum Part<'a> {
+    /// 32-bit words (floats as their bits, indices), borrowed and written
+    /// little-endian.
+    Words(&'a [u32]),
+    /// 32-bit words the builder owns (small tables: matrices, times).
+    OwnedWords(Vec<u32>),
+    /// `len` bytes written by a function as the file is written.
+    Produced {
+        /// How many bytes it writes.
+        len: usize,
+        /// Writes them.
+        write: Produce<'a>,
+    },
+    /// Zero bytes (alignment).
+    Zeros(usize),
 }
-impl Word for f32 {
-    #[inline]
-    fn le_bytes(self) -> [u8; 4] {
-        self.to_le_bytes()
-    }
-}
-impl Word for u32 {
-    #[inline]
-    fn le_bytes(self) -> [u8; 4] {
-        self.to_le_bytes()
+
+/// Writes `words` little-endian: as they are on a little-endian machine,
+/// else converted through a bounded buffer.
+pub(crate) fn write_words(w: &mut dyn Write, words: &[u32]) -> io::Result<()> {
+    if cfg!(target_endian = "little") {
+        w.write_all(bytemuck::cast_slice(words))
+    } else {
+        let mut buf = Vec::with_capacity(STREAM_BUFFER);
+        for chunk in words.chunks(STREAM_BUFFER / 4) {
+            buf.clear();
+            buf.extend(chunk.iter().flat_map(|v| v.to_le_bytes()));
+            w.write_all(&buf)?;
+        }
+        Ok(())
     }
 }
 
-/// A GLB under construction: one binary buffer and the JSON arrays that
-/// index into it. Methods return the index of what they add.
+/// Gathers small writes into writes of up to [`STREAM_BUFFER`] bytes.
+pub(crate) struct Gather<'w> {
+    out: &'w mut dyn Write,
+    buf: Vec<u8>,
+}
+
+impl<'w> Gather<'w> {
+    /// Gathers writes into `out`, about `len` bytes in all (sizes the buffer).
+    pub(crate) fn new(out: &'w mut dyn Write, len: usize) -> Self {
+        Gather {
+            out,
+            buf: Vec::with_capacity(len.min(STREAM_BUFFER)),
+        }
+    }
+    /// Appends `bytes`.
+    #[inline]
+    pub(crate) fn put(&mut self, bytes: &[u8]) -> io::Result<()> {
+        if self.buf.len() + bytes.len() > STREAM_BUFFER {
+            self.out.write_all(&self.buf)?;
+            self.buf.clear();
+        }
+        self.buf.extend_from_slice(bytes);
+        Ok(())
+    }
+    /// Writes what is left.
+    pub(crate) fn finish(self) -> io::Result<()> {
+        self.out.write_all(&self.buf)
+    }
+}
+
+impl Part<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Part::Words(w) => 4 * w.len(),
+            Part::OwnedWords(w) => 4 * w.len(),
+            Part::Produced { len, .. } => *len,
+            Part::Zeros(n) => *n,
+        }
+    }
+
+    fn write(&self, w: &mut dyn Write) -> io::Result<()> {
+        match self {
+            Part::Words(words) => write_words(w, words),
+            Part::OwnedWords(words) => write_words(w, words),
+            Part::Produced { len, write } => {
+                let mut counted = Counted { out: w, count: 0 };
+                write(&mut counted)?;
+                if counted.count != *len {
+                    return Err(io::Error::other(format!(
+                        "a GLB part wrote {} bytes instead of {len}",
+                        counted.count
+                    )));
+                }
+                Ok(())
+            }
+            Part::Zeros(n) => w.write_all(&[0u8; 3][..*n]),
+        }
+    }
+}
+
+/// Counts the bytes written through it.
+struct Counted<'w> {
+    out: &'w mut dyn Write,
+    count: usize,
+}
+
+impl Write for Counted<'_> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.out.write(buf)?;
+        self.count += n;
+        Ok(n)
+    }
+    fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
+        self.out.write_all(buf)?;
+        self.count += buf.len();
+        Ok(())
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
+/// A GLB under construction: the parts of one binary buffer and the JSON
+/// arrays that index into it. Methods return the index of what they add.
 #[derive(Default)]
-pub(crate) struct Glb {
-    bin: Vec<u8>,
+pub(crate) struct Glb<'a> {
+    parts: Vec<Part<'a>>,
+    bin_len: usize,
     buffer_views: Vec<Value>,
     accessors: Vec<Value>,
     meshes: Vec<Value>,
@@ -57,44 +169,24 @@ pub(crate) struct Glb {
     extra: Map<String, Value>,
 }
 
-impl Glb {
+impl<'a> Glb<'a> {
     /// An empty GLB.
     pub(crate) fn new() -> Self {
         Glb::default()
     }
 
-    /// Appends `bytes` as a buffer view (4-byte aligned) with an optional target.
-    pub(crate) fn view(
-        &mut self,
-        bytes: impl IntoIterator<Item = u8>,
-        target: Option<u32>,
-    ) -> usize {
-        while self.bin.len() % 4 != 0 {
-            self.bin.push(0);
+    /// Appends `part` as a buffer view (4-byte aligned) with an optional target.
+    pub(crate) fn view(&mut self, part: Part<'a>, target: Option<u32>) -> usize {
+        let pad = self.bin_len.next_multiple_of(4) - self.bin_len;
+        if pad > 0 {
+            self.parts.push(Part::Zeros(pad));
+            self.bin_len += pad;
         }
-        let offset = self.bin.len();
-        let bytes = bytes.into_iter();
-        self.bin.reserve(bytes.size_hint().0);
-        self.bin.extend(bytes);
-        self.finish_view(offset, target)
-    }
-
-    /// Appends `values` (each as 4 little-endian bytes) as a buffer view.
-    pub(crate) fn view_words(&mut self, values: &[impl Word], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
-            self.bin.push(0);
-        }
-        let offset = self.bin.len();
-        self.bin.reserve(4 * values.len());
-        for v in values {
-            self.bin.extend_from_slice(&v.le_bytes());
-        }
-        self.finish_view(offset, target)
-    }
-
-    fn finish_view(&mut self, offset: usize, target: Option<u32>) -> usize {
-        let mut v =
-            json!({ "buffer": 0, "byteOffset": offset, "byteLength": self.bin.len() - offset });
+        let offset = self.bin_len;
+        let len = part.len();
+        self.parts.push(part);
+        self.bin_len += len;
+        let mut v = json!({ "buffer": 0, "byteOffset": offset, "byteLength": len });
         if let Some(t) = target {
             v["target"] = json!(t);
         }
@@ -125,59 +217,71 @@ impl Glb {
         self.accessors.len() - 1
     }
 
-    /// Floats, `N` per element, as an accessor of type `ty`, with bounds if asked.
+    /// Floats, `N` per element, borrowed, as an accessor of type `ty`, with
+    /// bounds if asked.
     pub(crate) fn floats<const N: usize>(
         &mut self,
-        data: &[[f32; N]],
+        data: &'a [[f32; N]],
         ty: &str,
         target: Option<u32>,
         with_bounds: bool,
     ) -> usize {
-        let bounds = with_bounds.then(|| {
-            let mut lo = [f32::INFINITY; N];
-            let mut hi = [f32::NEG_INFINITY; N];
-            for e in data {
-                for k in 0..N {
-                    lo[k] = lo[k].min(e[k]);
-                    hi[k] = hi[k].max(e[k]);
-                }
-            }
-            (lo.to_vec(), hi.to_vec())
-        });
-        let view = self.view_words(data.as_flattened(), target);
+        let bounds = with_bounds.then(|| bounds_of(data));
+        let view = self.view(
+            Part::Words(bytemuck::cast_slice(data.as_flattened())),
+            target,
+        );
         self.accessor(view, FLOAT, data.len(), ty, bounds)
     }
 
+    /// Floats, `N` per element, owned by the builder (small tables).
+    pub(crate) fn owned_floats<const N: usize>(
+        &mut self,
+        data: &[[f32; N]],
+        ty: &str,
+        with_bounds: bool,
+    ) -> usize {
+        let bounds = with_bounds.then(|| bounds_of(data));
+        let words = data.as_flattened().iter().map(|f| f.to_bits()).collect();
+        let view = self.view(Part::OwnedWords(words), None);
+        self.accessor(view, FLOAT, data.len(), ty, bounds)
+    }
+
+    /// `count` elements of `ty` produced while writing, `len` bytes in all.
+    pub(crate) fn produced(
+        &mut self,
+        component_type: u32,
+        count: usize,
+        ty: &str,
+        len: usize,
+        target: Option<u32>,
+        write: Produce<'a>,
+    ) -> usize {
+        let view = self.view(Part::Produced { len, write }, target);
+        self.accessor(view, component_type, count, ty, None)
+    }
+
     /// Vertex positions (with the bounds glTF requires) or normals.
-    pub(crate) fn vec3s(&mut self, data: &[Vec3], with_bounds: bool) -> usize {
-        let a: Vec<[f32; 3]> = data.iter().map(|v| v.to_array()).collect();
-        self.floats(&a, "VEC3", Some(ARRAY_BUFFER), with_bounds)
+    pub(crate) fn vec3s(&mut self, data: &'a [Vec3], with_bounds: bool) -> usize {
+        let arrays: &'a [[f32; 3]] = bytemuck::cast_slice(data);
+        self.floats(arrays, "VEC3", Some(ARRAY_BUFFER), with_bounds)
     }
 
     /// Texture coordinates.
-    pub(crate) fn vec2s(&mut self, data: &[Vec2]) -> usize {
-        let a: Vec<[f32; 2]> = data.iter().map(|v| v.to_array()).collect();
-        self.floats(&a, "VEC2", Some(ARRAY_BUFFER), false)
-    }
-
-    /// Four unsigned shorts per vertex (`JOINTS_0`).
-    pub(crate) fn u16x4(&mut self, data: &[[u16; 4]]) -> usize {
-        let view = self.view(
-            data.iter().flatten().flat_map(|v| v.to_le_bytes()),
-            Some(ARRAY_BUFFER),
-        );
-        self.accessor(view, UNSIGNED_SHORT, data.len(), "VEC4", None)
+    pub(crate) fn vec2s(&mut self, data: &'a [Vec2]) -> usize {
+        let arrays: &'a [[f32; 2]] = bytemuck::cast_slice(data);
+        self.floats(arrays, "VEC2", Some(ARRAY_BUFFER), false)
     }
 
     /// 4x4 matrices (inverse bind matrices), no target.
     pub(crate) fn mat4s(&mut self, data: &[Mat4]) -> usize {
         let a: Vec<[f32; 16]> = data.iter().map(|m| m.to_cols_array()).collect();
-        self.floats(&a, "MAT4", None, false)
+        self.owned_floats(&a, "MAT4", false)
     }
 
     /// Triangle indices (`UNSIGNED_INT`).
-    pub(crate) fn indices(&mut self, data: &[u32]) -> usize {
-        let view = self.view_words(data, Some(ELEMENT_ARRAY_BUFFER));
+    pub(crate) fn indices(&mut self, data: &'a [u32]) -> usize {
+        let view = self.view(Part::Words(data), Some(ELEMENT_ARRAY_BUFFER));
         self.accessor(view, UNSIGNED_INT, data.len(), "SCALAR", None)
     }
 
@@ -200,7 +304,7 @@ impl Glb {
     }
 
     /// Accessors for a mesh's positions, normals and uvs, as attributes.
-    pub(crate) fn mesh_attributes(&mut self, m: &Mesh) -> Map<String, Value> {
+    pub(crate) fn mesh_attributes(&mut self, m: &'a Mesh) -> Map<String, Value> {
         let mut attrs = Map::new();
         attrs.insert("POSITION".into(), json!(self.vec3s(&m.positions, true)));
         if m.normals.len() == m.positions.len() {
@@ -248,28 +352,26 @@ impl Glb {
         self.extra.insert(key.to_string(), value);
     }
 
-    /// The finished GLB file.
+    /// The finished GLB file in memory (small files and tests).
     pub(crate) fn finish(self) -> Result<Vec<u8>, ExportError> {
-        let (mut head, bin) = self.into_parts()?;
-        head.reserve_exact(bin.len());
-        head.extend_from_slice(&bin);
-        Ok(head)
+        let (head, parts, bin_len) = self.into_parts()?;
+        let mut out = Vec::with_capacity(head.len() + bin_len.next_multiple_of(4));
+        write_parts(&mut out, &head, &parts, bin_len)?;
+        Ok(out)
     }
 
-    /// Writes the finished GLB file to `w` without copying the binary buffer.
+    /// Writes the finished GLB file to `w`, the parts straight from where
+    /// they are. Every check is made before the first byte is written.
     pub(crate) fn write_to(self, w: &mut dyn Write) -> Result<(), ExportError> {
-        let (head, bin) = self.into_parts()?;
-        w.write_all(&head)?;
-        w.write_all(&bin)?;
+        let (head, parts, bin_len) = self.into_parts()?;
+        write_parts(w, &head, &parts, bin_len)?;
         Ok(())
     }
 
     /// The file up to the BIN chunk's data (header, JSON chunk, BIN chunk
-    /// header), and that data.
-    fn into_parts(mut self) -> Result<(Vec<u8>, Vec<u8>), ExportError> {
-        while self.bin.len() % 4 != 0 {
-            self.bin.push(0);
-        }
+    /// header), the parts of that data and its length before padding.
+    fn into_parts(self) -> Result<(Vec<u8>, Vec<Part<'a>>, usize), ExportError> {
+        let bin_len = self.bin_len.next_multiple_of(4);
         let mut doc = json!({
             "asset": { "version": "2.0", "generator": concat!("sylva ", env!("CARGO_PKG_VERSION")) },
             "scene": 0,
@@ -288,8 +390,8 @@ impl Glb {
         put(&mut doc, "materials", self.materials);
         put(&mut doc, "accessors", self.accessors);
         put(&mut doc, "bufferViews", self.buffer_views);
-        if !self.bin.is_empty() {
-            doc["buffers"] = json!([{ "byteLength": self.bin.len() }]);
+        if bin_len > 0 {
+            doc["buffers"] = json!([{ "byteLength": bin_len }]);
         }
         for (k, v) in self.extra {
             doc[k] = v;
@@ -298,16 +400,12 @@ impl Glb {
         while text.len() % 4 != 0 {
             text.push(b' ');
         }
-        let bin_chunk = if self.bin.is_empty() {
-            0
-        } else {
-            8 + self.bin.len()
-        };
-        let total = 12 + 8 + text.len() + bin_chunk;
-        if total > u32::MAX as usize {
+        let bin_chunk = if bin_len == 0 { 0 } else { 8 + bin_len };
+        let total = 12 + 8 + text.len() as u64 + bin_chunk as u64;
+        if total > u32::MAX as u64 {
             return Err(ExportError::TooLarge {
                 what: "the GLB file",
-                size: total as u64,
+                size: total,
                 limit: u32::MAX as u64,
             });
         }
@@ -318,12 +416,40 @@ impl Glb {
         head.extend_from_slice(&(text.len() as u32).to_le_bytes());
         head.extend_from_slice(b"JSON");
         head.extend_from_slice(&text);
-        if !self.bin.is_empty() {
-            head.extend_from_slice(&(self.bin.len() as u32).to_le_bytes());
+        if bin_len > 0 {
+            head.extend_from_slice(&(bin_len as u32).to_le_bytes());
             head.extend_from_slice(b"BIN\0");
         }
-        Ok((head, self.bin))
+        let mut parts = self.parts;
+        let pad = bin_len - self.bin_len;
+        if pad > 0 {
+            parts.push(Part::Zeros(pad));
+        }
+        Ok((head, parts, bin_len))
     }
+}
+
+/// Writes the head, then every part (`bin_len` bytes in all).
+fn write_parts(w: &mut dyn Write, head: &[u8], parts: &[Part], bin_len: usize) -> io::Result<()> {
+    debug_assert_eq!(parts.iter().map(Part::len).sum::<usize>(), bin_len);
+    w.write_all(head)?;
+    for p in parts {
+        p.write(w)?;
+    }
+    Ok(())
+}
+
+/// Per-component minimum and maximum of `data`.
+fn bounds_of<const N: usize>(data: &[[f32; N]]) -> (Vec<f32>, Vec<f32>) {
+    let mut lo = [f32::INFINITY; N];
+    let mut hi = [f32::NEG_INFINITY; N];
+    for e in data {
+        for k in 0..N {
+            lo[k] = lo[k].min(e[k]);
+            hi[k] = hi[k].max(e[k]);
+        }
+    }
+    (lo.to_vec(), hi.to_vec())
 }
 
 /// The static tree as a GLB file: meshes `bark` and `leaves` (each left
@@ -332,7 +458,7 @@ pub fn glb_bytes(tree: &TreeMesh) -> Result<Vec<u8>, ExportError> {
     static_glb(tree).finish()
 }
 
-fn static_glb(tree: &TreeMesh) -> Glb {
+fn static_glb(tree: &TreeMesh) -> Glb<'_> {
     let mut g = Glb::new();
     for (name, mesh, colour, double_sided) in [
         ("bark", &tree.bark, color::BARK, false),
@@ -351,7 +477,8 @@ fn static_glb(tree: &TreeMesh) -> Glb {
     g
 }
 
-/// Writes the static tree as GLB to `w`.
+/// Writes the static tree as GLB to `w`, streaming from the meshes' own
+/// buffers (nothing of the size of the meshes is allocated).
 pub fn write_glb(tree: &TreeMesh, w: &mut dyn Write) -> Result<(), ExportError> {
     static_glb(tree).write_to(w)
 }
@@ -378,5 +505,41 @@ mod tests {
             bytes.len()
         );
         assert!(crate::export::read_glb(&bytes).unwrap().is_empty());
+    }
+
+    #[test]
+    fn words_are_little_endian_and_parts_are_padded() {
+        let mut out = Vec::new();
+        write_words(&mut out, &[1, 0x0403_0201]).unwrap();
+        assert_eq!(out, [1, 0, 0, 0, 1, 2, 3, 4]);
+        let mut g = Glb::new();
+        let v = g.view(
+            Part::Produced {
+                len: 3,
+                write: Box::new(|w| w.write_all(b"abc")),
+            },
+            None,
+        );
+        let words = [7u32];
+        let v2 = g.view(Part::Words(&words), None);
+        assert_eq!((v, v2), (0, 1));
+        assert_eq!(g.buffer_views[1]["byteOffset"], 4);
+        let bytes = g.finish().unwrap();
+        let bin = &bytes[bytes.len() - 8..];
+        assert_eq!(bin, [b'a', b'b', b'c', 0, 7, 0, 0, 0]);
+    }
+
+    #[test]
+    fn a_part_that_writes_the_wrong_length_is_an_error() {
+        let mut g = Glb::new();
+        g.view(
+            Part::Produced {
+                len: 8,
+                write: Box::new(|w| w.write_all(b"abc")),
+            },
+            None,
+        );
+        let e = g.finish().unwrap_err().to_string();
+        assert!(e.contains("wrote 3 bytes instead of 8"), "{e}");
     }
 }

@@ -149,9 +149,29 @@ struct Reader<'a> {
     budget: std::cell::Cell<u64>,
 }
 
+/// The elements of one accessor, where they are in the BIN chunk.
+struct Elements<'a> {
+    view: &'a [u8],
+    offset: usize,
+    stride: usize,
+    size: usize,
+    count: usize,
+}
+
+impl<'a> Elements<'a> {
+    /// The bytes of each element in turn (each checked to lie in the view).
+    fn iter(&self) -> impl Iterator<Item = &'a [u8]> + '_ {
+        (0..self.count).map(|i| {
+            let at = self.offset + i * self.stride;
+            &self.view[at..at + self.size]
+        })
+    }
+}
+
 impl Reader<'_> {
-    /// The bytes of accessor `a`'s elements: (data, count, element size, stride, component type, type).
-    fn elements(&self, a: usize) -> Result<(Vec<&[u8]>, u64, &str), ReadError> {
+    /// Accessor `a`'s elements, component type and type, every offset
+    /// checked against its buffer view and the view against the BIN chunk.
+    fn elements(&self, a: usize) -> Result<(Elements<'_>, u64, &str), ReadError> {
         let at = format!("accessor {a}");
         let acc = self
             .doc
@@ -240,9 +260,13 @@ impl Reader<'_> {
             ));
         }
         self.budget.set(left - bytes);
-        let data = (0..count)
-            .map(|i| &view_bytes[aoff + i * stride..aoff + i * stride + elem])
-            .collect();
+        let data = Elements {
+            view: view_bytes,
+            offset: aoff,
+            stride,
+            size: elem,
+            count,
+        };
         Ok((data, ctype, ty))
     }
 
