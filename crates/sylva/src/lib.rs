@@ -14,6 +14,7 @@
 //! Every stage is a plain function over plain data; randomness is always
 //! seeded and explicit. No GPU, window, global state or printing here.
 
+pub mod budget;
 pub mod color;
 pub mod curve;
 pub mod export;

@@ -73,6 +73,9 @@ pub enum TurtleError {
     },
 }
 
+/// Bytes of one saved turtle (what each open `[` holds on the stack).
+pub const STATE_BYTES: usize = std::mem::size_of::<State>();
+
 #[derive(Clone, Copy)]
 struct State {
     rot: DMat3,

@@ -45,6 +45,17 @@ pub const MAX_LEAVES_CUTOFF: f32 = 1e6;
 /// The default most vertices of the two meshes together (about 7 GB of mesh).
 pub const DEFAULT_MAX_VERTICES: u64 = 100_000_000;
 
+/// Bytes per mesh vertex: position, normal, uv, two joints and two weights.
+pub const VERTEX_BYTES: u64 = (2 * std::mem::size_of::<glam::Vec3>()
+    + std::mem::size_of::<glam::Vec2>()
+    + std::mem::size_of::<[u32; 2]>()
+    + std::mem::size_of::<[f32; 2]>()) as u64;
+/// Bytes per mesh triangle: three u32 indices.
+pub const TRIANGLE_BYTES: u64 = 3 * std::mem::size_of::<u32>() as u64;
+/// Bytes per vertex the meshers hold beyond their output, at most (the
+/// Hermite rings and frames of the branches being filled).
+pub const SCRATCH_BYTES_PER_VERTEX: u64 = 1;
+
 /// How to dress a skeleton in meshes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeshOptions {
@@ -219,6 +230,25 @@ pub fn leafy_branches(sk: &Skeleton, alpha: f32, cutoff: f32) -> u64 {
 }
 
 impl Counts {
+    /// Vertices of bark and leaves together.
+    pub fn vertices(&self) -> u64 {
+        self.bark_vertices.saturating_add(self.leaf_vertices)
+    }
+
+    /// Triangles of bark and leaves together.
+    pub fn triangles(&self) -> u64 {
+        self.bark_triangles.saturating_add(self.leaf_triangles)
+    }
+
+    /// The bytes the meshes of these counts hold ([`VERTEX_BYTES`] per
+    /// vertex, [`TRIANGLE_BYTES`] per triangle) with the meshers' scratch.
+    pub fn bytes(&self) -> u64 {
+        let per_vertex = VERTEX_BYTES + SCRATCH_BYTES_PER_VERTEX;
+        self.vertices()
+            .saturating_mul(per_vertex)
+            .saturating_add(self.triangles().saturating_mul(TRIANGLE_BYTES))
+    }
+
     /// The counting formula. With `n` nodes, `r` roots, `c` terminal nodes,
     /// `R` radial and `L` length divisions, `f` leafy branches and density `d`:
     ///

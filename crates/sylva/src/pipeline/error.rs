@@ -115,6 +115,17 @@ pub enum Error {
         #[source]
         source: crate::output::OutputError,
     },
+    /// A stage would need more memory than the budget: nothing was allocated for it.
+    #[error("{stage} {grammar}")]
+    Budget {
+        /// The stage (`rewriting`, `reading`, `simplifying`, `meshing`, `recording`).
+        stage: &'static str,
+        /// The grammar's name.
+        grammar: String,
+        /// The figure and the budget.
+        #[source]
+        source: crate::budget::OverBudget,
+    },
     /// The observer asked to stop.
     #[error("cancelled")]
     Cancelled,

@@ -24,13 +24,15 @@ pub use error::Error;
 pub use observer::{Event, Observer, Silent};
 pub use source::MAX_GRAMMAR_FILE;
 
+use crate::budget::{self, Budget, Bytes, Count, Need};
 use crate::export::animated::{self, AnimationOptions, Clip};
 use crate::lsystem::{self, Grammar, Mode, RewriteOptions};
 use crate::mesh::{Counts, MeshOptions, TreeMesh};
+use crate::output::{Output, OutputError, Outputs};
 use crate::sim::{Sim, SimParams};
 use crate::skeleton::Skeleton;
 use crate::turtle::{self, TurtleParams};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// The default simplification threshold, radians: runs straighter than this merge.
@@ -57,6 +59,9 @@ pub struct GrowOptions {
     pub max_symbols: u64,
     /// The most skeleton nodes.
     pub max_nodes: usize,
+    /// The memory budget, bytes; `None` takes the machine's default
+    /// ([`Budget::of_machine`]).
+    pub max_memory: Option<u64>,
 }
 
 impl Default for GrowOptions {
@@ -69,6 +74,7 @@ impl Default for GrowOptions {
             simplify: None,
             max_symbols: lsystem::DEFAULT_MAX_SYMBOLS,
             max_nodes: turtle::DEFAULT_MAX_NODES,
+            max_memory: None,
         }
     }
 }
@@ -112,6 +118,13 @@ impl GrowOptions {
                     "the threshold must be a finite angle >= 0 (radians)".into(),
                 ));
             }
+        }
+        if self.max_memory == Some(0) {
+            return Err(invalid(
+                "max_memory",
+                "0".into(),
+                "the memory budget must be at least 1 byte".into(),
+            ));
         }
         if self.max_symbols > MAX_MAX_SYMBOLS {
             return Err(invalid(
@@ -207,6 +220,11 @@ impl Tree {
         self.options.max_nodes = n;
         self
     }
+    /// The memory budget, bytes (instead of the machine's default).
+    pub fn max_memory(mut self, bytes: u64) -> Self {
+        self.options.max_memory = Some(bytes);
+        self
+    }
     /// All growing options at once.
     pub fn with_options(mut self, options: GrowOptions) -> Self {
         self.options = options;
@@ -239,10 +257,12 @@ impl Tree {
     pub fn derive_with(&self, observer: &mut dyn Observer) -> Result<Derived, Error> {
         self.options.validate()?;
         let iterations = self.iteration_count();
+        let budget = Budget::resolve(self.options.max_memory);
+        let (max_symbols, by_budget) = self.symbol_limit(budget);
         let opts = RewriteOptions {
             iterations,
             mode: self.options.mode(),
-            max_symbols: self.options.max_symbols,
+            max_symbols,
         };
         let start = Instant::now();
         let d = lsystem::derive_with(&self.grammar, &opts, &mut |iteration, symbols| {
@@ -254,6 +274,9 @@ impl Tree {
         })
         .map_err(|source| match source {
             lsystem::RewriteError::Cancelled => Error::Cancelled,
+            lsystem::RewriteError::TooManySymbols {
+                iteration, needed, ..
+            } if by_budget => self.rewrite_over_budget(budget, iteration, needed),
             source => Error::Rewrite {
                 grammar: self.grammar.name.clone(),
                 source,
@@ -265,6 +288,94 @@ impl Tree {
             iterations,
             time: start.elapsed(),
         })
+    }
+
+    /// The growth limit rewriting runs under: the option's, or what the
+    /// budget holds when that is less (then `true`).
+    fn symbol_limit(&self, budget: Budget) -> (u64, bool) {
+        let per_symbol = if self.options.stochastic {
+            budget::STOCHASTIC_BYTES_PER_SYMBOL
+        } else {
+            budget::DETERMINISTIC_BYTES_PER_SYMBOL
+        };
+        let cap = budget.bytes() / per_symbol;
+        if cap < self.options.max_symbols {
+            (cap, true)
+        } else {
+            (self.options.max_symbols, false)
+        }
+    }
+
+    /// The budget's refusal of an iteration that would produce `needed` symbols.
+    fn rewrite_over_budget(&self, budget: Budget, iteration: u32, needed: u64) -> Error {
+        let (per_symbol, held) = if self.options.stochastic {
+            (
+                budget::STOCHASTIC_BYTES_PER_SYMBOL,
+                "with the iteration before it",
+            )
+        } else {
+            (budget::DETERMINISTIC_BYTES_PER_SYMBOL, "the final string")
+        };
+        let need = Need {
+            what: format!(
+                "iteration {iteration}'s string of {} symbols ({held}, {per_symbol} byte(s) per symbol)",
+                Count(needed)
+            ),
+            bytes: needed.saturating_mul(per_symbol),
+        };
+        self.over_budget("rewriting", budget, need)
+    }
+
+    /// [`Error::Budget`] for this tree's grammar.
+    fn over_budget(&self, stage: &'static str, budget: Budget, need: Need) -> Error {
+        over_budget(stage, &self.grammar.name, budget, need)
+    }
+
+    /// Refuses a turtle whose skeleton, with the string it reads, would not
+    /// fit the budget: counts the nodes (letters) and pushes first.
+    fn check_turtle_budget(
+        &self,
+        symbols: &[u8],
+        held: usize,
+        budget: Budget,
+    ) -> Result<(), Error> {
+        let (mut letters, mut pushes) = (0u64, 0u64);
+        for &b in symbols {
+            letters += b.is_ascii_uppercase() as u64;
+            pushes += (b == b'[') as u64;
+        }
+        let pushes = pushes.min(turtle::MAX_DEPTH as u64);
+        let bytes = (held as u64)
+            .saturating_add(letters.saturating_mul(budget::SKELETON_BYTES_PER_NODE))
+            .saturating_add(pushes * budget::TURTLE_BYTES_PER_PUSH);
+        let need = Need {
+            what: format!(
+                "the skeleton of {} nodes x {} bytes, with the string of {} symbols it is read from",
+                Count(letters),
+                budget::SKELETON_BYTES_PER_NODE,
+                Count(symbols.len() as u64)
+            ),
+            bytes,
+        };
+        budget
+            .check(need)
+            .map_err(|e| self.over_budget("reading", budget, e.need))
+    }
+
+    /// Refuses a simplification that would not fit beside the skeleton it reads.
+    fn check_simplify_budget(&self, nodes: usize, budget: Budget) -> Result<(), Error> {
+        let n = nodes as u64;
+        let need = Need {
+            what: format!(
+                "simplifying a skeleton of {} nodes ({} bytes per node, for the skeleton, its copy and the walk)",
+                Count(n),
+                budget::SKELETON_BYTES_PER_NODE + budget::SIMPLIFY_BYTES_PER_NODE
+            ),
+            bytes: n.saturating_mul(budget::SKELETON_BYTES_PER_NODE + budget::SIMPLIFY_BYTES_PER_NODE),
+        };
+        budget
+            .check(need)
+            .map_err(|e| self.over_budget("simplifying", budget, e.need))
     }
 
     /// Grows the tree: rewriting, the turtle, and simplification when asked.
@@ -285,6 +396,8 @@ impl Tree {
             false => Err(Error::Cancelled),
         };
         let symbols = derived.symbols.len() as u64;
+        let budget = Budget::resolve(self.options.max_memory);
+        self.check_turtle_budget(&derived.symbols, derived.symbols.capacity(), budget)?;
         go(observer, Event::Turtle { symbols })?;
         let params = TurtleParams {
             max_nodes: self.options.max_nodes,
@@ -304,6 +417,7 @@ impl Tree {
         };
         let simplified = match self.options.simplify {
             Some(threshold) => {
+                self.check_simplify_budget(raw.len(), budget)?;
                 go(observer, Event::Simplifying { nodes: raw.len() })?;
                 let t = Instant::now();
                 let s = raw.simplified(threshold);
@@ -324,7 +438,17 @@ impl Tree {
             raw,
             simplified,
             times,
+            budget,
         })
+    }
+}
+
+/// [`Error::Budget`]: `stage` of `grammar` would need more than `budget`.
+fn over_budget(stage: &'static str, grammar: &str, budget: Budget, need: Need) -> Error {
+    Error::Budget {
+        stage,
+        grammar: grammar.to_string(),
+        source: budget::OverBudget { need, budget },
     }
 }
 
@@ -393,6 +517,8 @@ pub struct Grown {
     pub simplified: Option<Skeleton>,
     /// Time spent in each stage.
     pub times: StageTimes,
+    /// The memory budget it was grown under, which its later stages keep to.
+    budget: Budget,
 }
 
 impl PartialEq for Grown {
@@ -424,6 +550,33 @@ impl Grown {
     /// The skeleton the later stages use: the simplified one when there is one.
     pub fn skeleton(&self) -> &Skeleton {
         self.simplified.as_ref().unwrap_or(&self.raw)
+    }
+    /// The memory budget it was grown under (meshing and recording keep to it).
+    pub fn budget(&self) -> Budget {
+        self.budget
+    }
+    /// Bytes its skeletons hold (the turtle's and the simplified one).
+    pub fn skeleton_bytes(&self) -> u64 {
+        let nodes = self.raw.len() + self.simplified.as_ref().map_or(0, Skeleton::len);
+        nodes as u64 * budget::SKELETON_BYTES_PER_NODE
+    }
+    /// Refuses meshes of `counts` that would not fit the budget beside the skeletons.
+    pub fn check_mesh_budget(&self, counts: &Counts) -> Result<(), Error> {
+        let held = self.skeleton_bytes();
+        let need = Need {
+            what: format!(
+                "the meshes of {} vertices x {} bytes and {} triangles x {} bytes, with the skeletons' {}",
+                Count(counts.vertices()),
+                crate::mesh::options::VERTEX_BYTES,
+                Count(counts.triangles()),
+                crate::mesh::options::TRIANGLE_BYTES,
+                Bytes(held)
+            ),
+            bytes: counts.bytes().saturating_add(held),
+        };
+        self.budget
+            .check(need)
+            .map_err(|e| over_budget("meshing", &self.grammar.name, self.budget, e.need))
     }
     /// The grammar's segment length, which sizes the leaves and the root radius.
     pub fn alpha(&self) -> f32 {
@@ -463,6 +616,7 @@ impl Grown {
         opts.validate().map_err(mesh_error)?;
         self.require_branches()?;
         let c = self.mesh_counts(opts);
+        self.check_mesh_budget(&c)?;
         if !observer.event(&Event::Meshing {
             vertices: c.bark_vertices + c.leaf_vertices,
         }) {
@@ -492,9 +646,30 @@ impl Grown {
         };
         let frames = opts.frames(params.dt).map_err(anim_error)?;
         animated::check_limits(self.skeleton().len(), frames).map_err(anim_error)?;
+        self.check_clip_budget(frames)?;
         let mut sim = self.simulate(params)?;
         let clip = animated::record(&mut sim, opts).map_err(anim_error)?;
         Ok((sim, clip))
+    }
+
+    /// Refuses a clip of `frames` frames that would not fit the budget
+    /// beside the skeletons.
+    fn check_clip_budget(&self, frames: usize) -> Result<(), Error> {
+        let nodes = self.skeleton().len() as u64;
+        let held = self.skeleton_bytes();
+        let per_frame = nodes * animated::CLIP_BYTES_PER_NODE + animated::CLIP_BYTES_PER_FRAME;
+        let need = Need {
+            what: format!(
+                "the clip of {frames} frames x {nodes} rotations, with the skeletons' {}",
+                Bytes(held)
+            ),
+            bytes: (frames as u64)
+                .saturating_mul(per_frame)
+                .saturating_add(held),
+        };
+        self.budget
+            .check(need)
+            .map_err(|e| over_budget("recording", &self.grammar.name, self.budget, e.need))
     }
 
     /// Writes `mesh` (built from this tree) animated by `clip` as a skinned
@@ -505,61 +680,105 @@ impl Grown {
         mesh: &TreeMesh,
         clip: &Clip,
     ) -> Result<(), Error> {
-        let path = path.as_ref();
-        let bytes =
-            animated::glb(self.skeleton(), mesh, clip).map_err(|source| Error::Animation {
+        let out = check_output(path.as_ref())?;
+        let mut outputs = Outputs::new();
+        self.write_animated_glb_to(&mut outputs, &out, mesh, clip)?;
+        commit(outputs, &out)
+    }
+
+    /// [`Grown::write_animated_glb`] as one of several outputs (moved into
+    /// place by [`Outputs::commit`]), streaming from the meshes and the clip.
+    pub fn write_animated_glb_to(
+        &self,
+        outputs: &mut Outputs,
+        out: &Output,
+        mesh: &TreeMesh,
+        clip: &Clip,
+    ) -> Result<(), Error> {
+        let glb =
+            animated::encode(self.skeleton(), mesh, clip).map_err(|source| Error::Animation {
                 grammar: self.grammar.name.clone(),
                 source,
             })?;
-        crate::output::write_atomic(path, |w| {
-            w.write_all(&bytes).map_err(crate::output::OutputError::Io)
-        })
-        .map_err(|source| Error::Write {
-            path: path.to_path_buf(),
-            source,
-        })
+        outputs
+            .write(out, |w| Ok(glb.write_to(w)?))
+            .map_err(write_error(out.path()))
     }
+}
+
+/// An output path checked before any work, as a pipeline error.
+pub fn check_output(path: &Path) -> Result<Output, Error> {
+    Output::check(path).map_err(write_error(path))
+}
+
+/// [`Error::Write`] of `path`.
+fn write_error(path: &Path) -> impl FnOnce(OutputError) -> Error {
+    let path = path.to_path_buf();
+    move |source| Error::Write { path, source }
+}
+
+/// Commits `outputs`; an error names `first`.
+fn commit(outputs: Outputs, first: &Output) -> Result<(), Error> {
+    outputs.commit().map_err(write_error(first.path()))
 }
 
 impl TreeMesh {
     /// Writes the meshes as glTF 2.0 binary at `path`, whole or not at all.
     pub fn write_glb(&self, path: impl AsRef<Path>) -> Result<(), Error> {
-        let path = path.as_ref();
-        crate::output::write_atomic(path, |w| Ok(crate::export::write_glb(self, w)?)).map_err(
-            |source| Error::Write {
-                path: path.to_path_buf(),
-                source,
-            },
-        )
+        let out = check_output(path.as_ref())?;
+        let mut outputs = Outputs::new();
+        self.write_glb_to(&mut outputs, &out)?;
+        commit(outputs, &out)
+    }
+
+    /// [`TreeMesh::write_glb`] as one of several outputs (moved into place
+    /// by [`Outputs::commit`]), streaming from the meshes' buffers.
+    pub fn write_glb_to(&self, outputs: &mut Outputs, out: &Output) -> Result<(), Error> {
+        outputs
+            .write(out, |w| Ok(crate::export::write_glb(self, w)?))
+            .map_err(write_error(out.path()))
+    }
+
+    /// The `.mtl` path that goes with an `.obj` path (same stem).
+    pub fn mtl_path(obj: impl AsRef<Path>) -> PathBuf {
+        obj.as_ref().with_extension("mtl")
     }
 
     /// Writes the meshes as Wavefront OBJ at `path` with its materials in a
-    /// `.mtl` beside it (same stem); both files or neither.
+    /// `.mtl` beside it ([`TreeMesh::mtl_path`]); both files or neither.
     pub fn write_obj(&self, path: impl AsRef<Path>) -> Result<(), Error> {
         let path = path.as_ref();
-        let write_error = |path: &Path| {
-            let path = path.to_path_buf();
-            move |source| Error::Write { path, source }
-        };
-        let mtl = path.with_extension("mtl");
+        let obj = check_output(path)?;
+        let mtl = check_output(&TreeMesh::mtl_path(path))?;
+        let mut outputs = Outputs::new();
+        self.write_obj_to(&mut outputs, &obj, &mtl)?;
+        commit(outputs, &obj)
+    }
+
+    /// [`TreeMesh::write_obj`] as two of several outputs: the OBJ at `obj`
+    /// naming the materials file `mtl` (by its file name), and that file.
+    pub fn write_obj_to(
+        &self,
+        outputs: &mut Outputs,
+        obj: &Output,
+        mtl: &Output,
+    ) -> Result<(), Error> {
         let mtl_name = mtl
+            .path()
             .file_name()
-            .ok_or_else(|| Error::Write {
-                path: path.to_path_buf(),
-                source: crate::output::OutputError::NotAFile {
-                    path: path.to_path_buf(),
-                },
+            .ok_or_else(|| {
+                write_error(mtl.path())(OutputError::NotAFile {
+                    path: mtl.path().to_path_buf(),
+                })
             })?
             .to_string_lossy()
             .into_owned();
-        crate::output::write_atomic(&mtl, |w| Ok(crate::export::write_mtl(w)?))
-            .map_err(write_error(&mtl))?;
-        crate::output::write_atomic(path, |w| Ok(crate::export::write_obj(self, &mtl_name, w)?))
-            .map_err(|e| {
-                // No .mtl left without its .obj.
-                let _ = std::fs::remove_file(&mtl);
-                write_error(path)(e)
-            })
+        outputs
+            .write(mtl, |w| Ok(crate::export::write_mtl(w)?))
+            .map_err(write_error(mtl.path()))?;
+        outputs
+            .write(obj, |w| Ok(crate::export::write_obj(self, &mtl_name, w)?))
+            .map_err(write_error(obj.path()))
     }
 }
 
