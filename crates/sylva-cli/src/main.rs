@@ -39,6 +39,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Named temporary files (where O_TMPFILE is missing) go on a signal too.
+    sylva::output::remove_temporaries_on_signals();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Presets(a) => commands::presets::run(a),

@@ -31,6 +31,34 @@ pub struct GrowArgs {
     /// Growth limit: the most symbols one iteration may produce.
     #[arg(long, default_value_t = lsystem::DEFAULT_MAX_SYMBOLS)]
     pub max_symbols: u64,
+    #[command(flatten)]
+    pub memory: MemoryArg,
+}
+
+/// `--max-memory SIZE`: the memory budget every stage keeps to.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct MemoryArg {
+    #[arg(long, value_name = "SIZE", value_parser = sylva::budget::parse_size, help = memory_help())]
+    pub max_memory: Option<u64>,
+}
+
+impl MemoryArg {
+    /// The budget in force: the flag's, else the machine's default.
+    pub fn budget(&self) -> sylva::budget::Budget {
+        sylva::budget::Budget::resolve(self.max_memory)
+    }
+}
+
+/// The help of `--max-memory`, with this machine's default.
+fn memory_help() -> String {
+    let b = sylva::budget::Budget::of_machine();
+    format!(
+        "Memory budget (bytes, or with K, M, G, T): every stage refuses beforehand what would not fit. \
+         Default: {}% of the machine's memory (or its cgroup's limit) or of what the address-space \
+         limit (ulimit -v) leaves, whichever is less; here {}",
+        sylva::budget::DEFAULT_SHARE_PERCENT,
+        sylva::budget::Bytes(b.bytes())
+    )
 }
 
 /// `--simplify [THRESHOLD]`: merge straight runs, the optional value the
@@ -50,6 +78,7 @@ impl GrowArgs {
         o.stochastic = self.stochastic;
         o.seed = self.seed;
         o.max_symbols = self.max_symbols;
+        o.max_memory = self.memory.max_memory;
         o.simplify = simplify.simplify;
         o
     }
@@ -67,8 +96,18 @@ pub fn flag_error(e: sylva::Error) -> anyhow::Error {
         sylva::Error::Mesh { grammar, source } => {
             mesh_flag_error(&source).context(format!("building the meshes of {grammar}"))
         }
+        sylva::Error::Budget {
+            stage,
+            grammar,
+            source,
+        } => budget_flag_error(&source).context(format!("{stage} {grammar}")),
         e => e.into(),
     }
+}
+
+/// A refusal of the memory budget in flag terms (`--max-memory`).
+pub fn budget_flag_error(e: &sylva::budget::OverBudget) -> anyhow::Error {
+    anyhow::anyhow!(e.to_string().replace("max_memory", "--max-memory"))
 }
 
 /// A mesh error in flag terms (`--length-divisions = 0: ...`).
@@ -101,10 +140,12 @@ impl TreeArgs {
     pub fn derive(&self) -> Result<(Tree, Derived)> {
         let tree = self.tree(SimplifyArg::default())?;
         let mut progress = Progress::new();
-        let d = tree.derive_with(&mut |e: &Event| {
-            progress.update(&e.to_string());
-            true
-        })?;
+        let d = tree
+            .derive_with(&mut |e: &Event| {
+                progress.update(&e.to_string());
+                true
+            })
+            .map_err(flag_error)?;
         Ok((tree, d))
     }
 }
@@ -112,10 +153,12 @@ impl TreeArgs {
 /// Grows `tree` through the pipeline, showing its stages on a terminal.
 pub fn grow(tree: &Tree) -> Result<Grown> {
     let mut progress = Progress::new();
-    let grown = tree.grow_with(&mut |e: &Event| {
-        progress.update(&e.to_string());
-        true
-    })?;
+    let grown = tree
+        .grow_with(&mut |e: &Event| {
+            progress.update(&e.to_string());
+            true
+        })
+        .map_err(flag_error)?;
     Ok(grown)
 }
 
@@ -132,6 +175,7 @@ mod tests {
                 stochastic: false,
                 seed: 0,
                 max_symbols,
+                memory: MemoryArg::default(),
             },
         };
         // Without the bound, the rewriter sized a string of 10^19 bytes (a panic).

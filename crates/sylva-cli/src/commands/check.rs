@@ -4,7 +4,8 @@
 //! mesh named `bark` is not closed (has boundary edges).
 
 use anyhow::{bail, Context, Result};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use sylva::budget::Budget;
 use sylva::mesh::check::{check, CheckReport};
 
 /// Arguments of `sylva check`.
@@ -15,10 +16,119 @@ pub struct Args {
     /// Print the reports as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub memory: crate::source::MemoryArg,
 }
 
-/// The largest file read.
-const MAX_FILE: u64 = 4 << 30;
+/// The largest file read: a GLB's length field is 32 bits.
+const MAX_FILE: u64 = u32::MAX as u64;
+
+/// Bytes `sylva check` holds per byte of the file it checks, at most: the
+/// file, the meshes read from it and the checks' edge lists and vertex grid
+/// (about 4.4 for a file `sylva generate` wrote).
+pub const BYTES_PER_FILE_BYTE: u64 = 6;
+
+/// What the first bytes say the file is.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Kind {
+    Glb,
+    Obj,
+}
+
+/// Reads the file to check with a bound (the memory budget's share and the
+/// GLB format's own), failing at its first chunk when the content cannot be
+/// what it claims: no `glTF` magic, a GLB longer than its header says, NUL
+/// bytes or bad UTF-8 in an OBJ.
+fn read_mesh_file(path: &Path, budget: Budget) -> Result<(Kind, Vec<u8>)> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let by_budget = budget.bytes() / BYTES_PER_FILE_BYTE;
+    let limit = by_budget.min(MAX_FILE);
+    let over = |size: u64| {
+        anyhow::anyhow!(
+            "{}: {} bytes to check, over the {} that fit the memory budget of {budget} \
+             (checking holds about {BYTES_PER_FILE_BYTE} bytes per byte of the file)",
+            path.display(),
+            size,
+            by_budget
+        )
+    };
+    if let Ok(m) = std::fs::metadata(path) {
+        if m.is_file() && m.len() > by_budget {
+            return Err(over(m.len()));
+        }
+    }
+    let mut kind = None;
+    let mut text_ok = 0usize;
+    let check = &mut |b: &[u8], _: usize| -> Result<(), String> {
+        if kind.is_none() && (b.len() >= 4 || ext.is_some()) {
+            kind = Some(if b.starts_with(b"glTF") || ext.as_deref() == Some("glb") {
+                Kind::Glb
+            } else if ext.as_deref() == Some("obj") {
+                Kind::Obj
+            } else {
+                return Err("not a GLB file and no .obj extension (use .glb or .obj)".into());
+            });
+        }
+        match kind {
+            Some(Kind::Glb) if b.len() >= 4 && !b.starts_with(b"glTF") => {
+                Err("not a GLB file (no `glTF` magic at its start)".into())
+            }
+            Some(Kind::Glb) if b.len() >= 12 => {
+                let declared = u32::from_le_bytes(b[8..12].try_into().expect("4 bytes")) as u64;
+                if declared > limit {
+                    Err(format!(
+                        "its header declares {declared} bytes, over the {limit} that can be checked"
+                    ))
+                } else if b.len() as u64 > declared {
+                    Err(format!(
+                        "more bytes than the {declared} its header declares"
+                    ))
+                } else {
+                    Ok(())
+                }
+            }
+            Some(Kind::Obj) => {
+                if let Some(i) = b[text_ok..].iter().position(|&c| c == 0) {
+                    return Err(format!(
+                        "byte {} is NUL: binary data, not OBJ text",
+                        text_ok + i
+                    ));
+                }
+                match std::str::from_utf8(&b[text_ok..]) {
+                    Ok(_) => text_ok = b.len(),
+                    // A character cut at the chunk's end: checked with the next one.
+                    Err(e) if e.error_len().is_none() => text_ok += e.valid_up_to(),
+                    Err(e) => {
+                        return Err(format!(
+                            "byte {} is not UTF-8: not OBJ text",
+                            text_ok + e.valid_up_to()
+                        ))
+                    }
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    };
+    let bytes = match sylva::output::read_checked(path, limit, "mesh file", check) {
+        Err(sylva::output::ReadError::TooLarge { .. }) if limit == by_budget => {
+            return Err(over(limit + 1).context("reading stopped at the limit"))
+        }
+        r => r?,
+    };
+    let kind = match kind {
+        Some(k) => k,
+        None if bytes.starts_with(b"glTF") || ext.as_deref() == Some("glb") => Kind::Glb,
+        None if ext.as_deref() == Some("obj") => Kind::Obj,
+        None => bail!(
+            "{}: not a GLB file and no .obj extension (use .glb or .obj)",
+            path.display()
+        ),
+    };
+    Ok((kind, bytes))
+}
 
 /// The defects that fail the check, as (name, count).
 fn failures(name: &str, r: &CheckReport) -> Vec<(&'static str, usize)> {
@@ -39,21 +149,14 @@ fn failures(name: &str, r: &CheckReport) -> Vec<(&'static str, usize)> {
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
     let path = &a.file;
-    let bytes = sylva::output::read_limited(path, MAX_FILE, "mesh file")?;
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    let meshes = if bytes.starts_with(b"glTF") || ext.as_deref() == Some("glb") {
-        sylva::export::read_glb(&bytes)
-    } else if ext.as_deref() == Some("obj") {
-        let text = std::str::from_utf8(&bytes)
-            .with_context(|| format!("{} is not UTF-8 text", path.display()))?;
-        sylva::export::read_obj(text)
-    } else {
-        bail!(
-            "{}: not a GLB file and no .obj extension (use .glb or .obj)",
-            path.display()
-        );
+    let (kind, bytes) = read_mesh_file(path, a.memory.budget())?;
+    let meshes = match kind {
+        Kind::Glb => sylva::export::read_glb(&bytes),
+        Kind::Obj => {
+            let text = std::str::from_utf8(&bytes)
+                .with_context(|| format!("{} is not UTF-8 text", path.display()))?;
+            sylva::export::read_obj(text)
+        }
     }
     .with_context(|| format!("reading {}", path.display()))?;
     if meshes.is_empty() {

@@ -1,7 +1,7 @@
 //! `sylva generate`: grammar -> skeleton -> meshes -> a .glb or .obj file,
 //! with the counts and the time of each stage.
 
-use crate::output::write_atomic;
+use crate::output::{keep_stdout_for, Output, Outputs};
 use crate::source::{flag_error, mesh_flag_error, SimplifyArg, TreeArgs};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -26,7 +26,8 @@ pub struct MeshArgs {
     /// Leaves per leafy branch.
     #[arg(long, default_value_t = 10, value_name = "N")]
     pub leaves_density: u32,
-    /// Refuse meshes with more vertices than this (bark and leaves together).
+    /// Refuse meshes with more vertices than this (bark and leaves together); the memory
+    /// budget (--max-memory) also bounds them, at 49 bytes per vertex and 12 per triangle.
     #[arg(long, default_value_t = mesh::options::DEFAULT_MAX_VERTICES)]
     pub max_vertices: u64,
 }
@@ -61,7 +62,8 @@ pub struct Args {
     pub mesh: MeshArgs,
     #[command(flatten)]
     pub animate: super::simulate::AnimateArgs,
-    /// Output file: `.glb` (glTF 2.0 binary) or `.obj` (with a `.mtl` beside it).
+    /// Output file: `.glb` (glTF 2.0 binary) or `.obj` (with a `.mtl` beside it); `-`, a
+    /// device or a FIFO is written directly (as .glb unless named .obj).
     #[arg(long, short = 'o')]
     pub output: PathBuf,
     /// Also render a preview of the tree in the world into this PNG.
@@ -106,11 +108,28 @@ fn ms(d: Duration) -> String {
 
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
-    let format = format_of(&a.output)?;
+    // Every output is checked before any work.
+    let out = Output::check(&a.output)?;
+    let format = match format_of(&a.output) {
+        Err(_) if out.is_direct() => Format::Glb,
+        f => f?,
+    };
+    if format == Format::Obj && out.is_direct() {
+        bail!(
+            "{}: an .obj is written with its .mtl beside it, so it needs a file path",
+            a.output.display()
+        );
+    }
+    let mtl = match format {
+        Format::Obj => Some(Output::check(sylva::TreeMesh::mtl_path(&a.output))?),
+        Format::Glb => None,
+    };
+    let png = a.png.as_deref().map(Output::check).transpose()?;
     let preview_size = match &a.png {
         Some(p) => {
             let is_png = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
-            if !is_png {
+            // A device or FIFO takes the PNG whatever its name.
+            if !is_png && !png.as_ref().is_some_and(Output::is_direct) {
                 bail!(
                     "--png {}: the preview is written as PNG (use a .png name)",
                     p.display()
@@ -120,6 +139,11 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => None,
     };
+    keep_stdout_for(
+        [Some(&out), mtl.as_ref(), png.as_ref()]
+            .into_iter()
+            .flatten(),
+    )?;
     a.animate.options(format == Format::Glb)?;
     let opts = a.mesh.options(a.tree.grow.seed);
     opts.validate().map_err(|e| mesh_flag_error(&e))?;
@@ -145,28 +169,31 @@ pub fn run(a: Args) -> Result<()> {
         preview = Some((path, img, t.elapsed()));
     }
 
+    // All outputs or none: each is moved into place at the commit.
     let t = Instant::now();
+    let mut outputs = Outputs::new();
     let mut written = vec![a.output.clone()];
     let mut animated = None;
-    match format {
-        Format::Glb if a.animate.animate.is_some() => {
-            animated = Some(a.animate.write(&a.output, &grown, &tree)?)
+    match (format, &mtl) {
+        (Format::Glb, _) if a.animate.animate.is_some() => {
+            animated = Some(a.animate.write(&mut outputs, &out, &grown, &tree)?)
         }
-        Format::Glb => tree.write_glb(&a.output)?,
-        Format::Obj => {
-            tree.write_obj(&a.output)?;
-            written.push(a.output.with_extension("mtl"));
+        (Format::Obj, Some(mtl)) => {
+            tree.write_obj_to(&mut outputs, &out, mtl)?;
+            written.push(mtl.path().to_path_buf());
         }
+        _ => tree.write_glb_to(&mut outputs, &out)?,
     }
     let write_time = t.elapsed();
     let mut preview_time = None;
-    if let Some((path, img, d)) = preview {
-        write_atomic(path, |out| {
-            Ok(sylva_render::animation::write_png(out, &img)?)
+    if let (Some((path, img, d)), Some(png)) = (preview, &png) {
+        outputs.write(png, |w| {
+            anyhow::Ok(sylva_render::animation::write_png(w, &img)?)
         })?;
         written.push(path.clone());
         preview_time = Some(d);
     }
+    outputs.commit()?;
 
     println!(
         "grammar:  {} ({} iterations, {} symbols)",
@@ -217,8 +244,11 @@ pub fn run(a: Args) -> Result<()> {
         println!("animated: {line}");
     }
     for p in written {
-        let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
-        println!("wrote     {} ({size} bytes)", p.display());
+        // A device or FIFO has no size to show.
+        match std::fs::metadata(&p) {
+            Ok(m) if m.is_file() => println!("wrote     {} ({} bytes)", p.display(), m.len()),
+            _ => println!("wrote     {}", p.display()),
+        }
     }
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `sylva render`: one of the assignment's scenes, or any tree, drawn by
 //! `sylva-render` into a PNG, or an animation (GIF or APNG) of the tree in the wind.
 
-use crate::output::write_atomic;
+use crate::output::{keep_stdout_for, write_one, Output};
 use crate::progress::Progress;
 use crate::source::flag_error;
 use anyhow::{bail, Context, Result};
@@ -229,6 +229,8 @@ pub fn run(mut a: Args) -> Result<()> {
             None
         }
     };
+    let out = Output::check(&a.output)?;
+    keep_stdout_for([&out])?;
     let start = Instant::now();
     let (spec, trees) = prepare(&mut a, w as f32 / h as f32)?;
     let animated = a.time.is_some() || a.frames.is_some();
@@ -273,7 +275,7 @@ pub fn run(mut a: Args) -> Result<()> {
     let render_start = Instant::now();
     match (a.frames, format) {
         (Some(n), Some(fmt)) => {
-            write_atomic(&a.output, |out| {
+            write_one(&out, |out| {
                 let mut enc = AnimationEncoder::new(out, fmt, w, h, n, a.fps)?;
                 for k in 0..n {
                     pose_at(&mut anim, &mut drawn, t0 + k as f64 / a.fps as f64)?;
@@ -292,7 +294,7 @@ pub fn run(mut a: Args) -> Result<()> {
         }
         _ => {
             let img = drawn.with_frame(&spec, |f| off.render(&gpu, f))?;
-            write_atomic(&a.output, |out| Ok(animation::write_png(out, &img)?))?;
+            write_one(&out, |out| Ok(animation::write_png(out, &img)?))?;
             let what = match &a.source {
                 Some(src) => format!("{src} as {}", a.model),
                 None => format!("scene {} {}", spec.id.name(), spec.title),

@@ -2,12 +2,12 @@
 //! second of simulated time, the numbers that show it is stable (length error,
 //! joint gap, bend, tip speed); `--json` writes them.
 
-use crate::output::write_atomic;
+use crate::output::{keep_stdout_for, write_one, Output, Outputs};
 use crate::progress::Progress;
 use crate::source::{SimplifyArg, TreeArgs};
 use anyhow::{bail, Context, Result};
 use glam::DVec3;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 use sylva::export::animated::{self, AnimationOptions};
 use sylva::mesh::TreeMesh;
@@ -113,13 +113,21 @@ impl AnimateArgs {
     }
 
     /// Simulates and writes the animated .glb of `grown` dressed in `mesh`
-    /// to `path`; returns a line describing the clip.
-    pub fn write(&self, path: &Path, grown: &Grown, mesh: &TreeMesh) -> Result<String> {
+    /// to `out`, one of `outputs`; returns a line describing the clip.
+    pub fn write(
+        &self,
+        outputs: &mut Outputs,
+        out: &Output,
+        grown: &Grown,
+        mesh: &TreeMesh,
+    ) -> Result<String> {
         let (params, opts) = self.options(true)?.context("not animating")?;
         let t = Instant::now();
-        let (sim, clip) = grown.record(&params, &opts)?;
+        let (sim, clip) = grown
+            .record(&params, &opts)
+            .map_err(crate::source::flag_error)?;
         let sim_time = t.elapsed();
-        grown.write_animated_glb(path, mesh, &clip)?;
+        grown.write_animated_glb_to(outputs, out, mesh, &clip)?;
         Ok(format!(
             "{} joints, {} frames over {:.3} s of wind ({} steps, {:.1} ms simulated)",
             grown.skeleton().len(),
@@ -179,6 +187,8 @@ impl Second {
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
     let params = a.wind.params()?;
+    let json_out = a.json.as_deref().map(Output::check).transpose()?;
+    keep_stdout_for(json_out.iter())?;
     let tree = a.tree.tree(a.simplify)?;
     if !(a.seconds.is_finite() && a.seconds > 0.0) {
         bail!("--seconds {}: must be a positive number", a.seconds);
@@ -271,7 +281,7 @@ pub fn run(a: Args) -> Result<()> {
         per_step * 1e3,
         grown.skeleton().len() as f64 / per_step / 1e6
     );
-    if let Some(path) = &a.json {
+    if let Some(out) = &json_out {
         let doc = serde_json::json!({
             "tree": {
                 "grammar": grown.name(),
@@ -283,8 +293,8 @@ pub fn run(a: Args) -> Result<()> {
             "ms_per_step": per_step * 1e3,
             "seconds": seconds.iter().map(|s| s.to_json()).collect::<Vec<_>>(),
         });
-        write_atomic(path, |w| Ok(serde_json::to_writer_pretty(w, &doc)?))?;
-        println!("wrote {}", path.display());
+        write_one(out, |w| Ok(serde_json::to_writer_pretty(w, &doc)?))?;
+        println!("wrote {}", out.path().display());
     }
     Ok(())
 }
@@ -404,9 +414,11 @@ mod tests {
             .grow()
             .unwrap();
         let tree = grown.mesh(&sylva::MeshOptions::default()).unwrap();
+        let mut outputs = Outputs::new();
         let line = animate(&["--animate", "0.5", "--fps", "10"])
-            .write(&out, &grown, &tree)
+            .write(&mut outputs, &Output::check(&out).unwrap(), &grown, &tree)
             .unwrap();
+        outputs.commit().unwrap();
         assert!(line.contains("6 frames"), "{line}");
         let bytes = std::fs::read(&out).unwrap();
         assert_eq!(&bytes[0..4], b"glTF");

@@ -1,6 +1,6 @@
 //! `sylva skeleton`: the turtle's skeleton, its numbers, and JSON for other tools.
 
-use crate::output::write_atomic;
+use crate::output::{keep_stdout_for, write_one, Output};
 use crate::source::{SimplifyArg, TreeArgs};
 use anyhow::Result;
 use std::path::PathBuf;
@@ -20,6 +20,8 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
+    let json_out = a.json.as_deref().map(Output::check).transpose()?;
+    keep_stdout_for(json_out.iter())?;
     let grown = a.tree.grow(a.simplify)?;
     let sk = grown.skeleton();
     let s = sk.stats();
@@ -44,9 +46,9 @@ pub fn run(a: Args) -> Result<()> {
     let [x0, y0, z0] = s.bbox_min;
     let [x1, y1, z1] = s.bbox_max;
     println!("bounding box: ({x0:.4}, {y0:.4}, {z0:.4}) to ({x1:.4}, {y1:.4}, {z1:.4})");
-    if let Some(path) = &a.json {
-        write_atomic(path, |w| Ok(serde_json::to_writer(w, &NodesJson(sk))?))?;
-        println!("wrote {}", path.display());
+    if let Some(out) = &json_out {
+        write_one(out, |w| Ok(serde_json::to_writer(w, &NodesJson(sk))?))?;
+        println!("wrote {}", out.path().display());
     }
     Ok(())
 }
