@@ -79,11 +79,11 @@ fn read_mesh_file(path: &Path, budget: Budget) -> Result<(Kind, Vec<u8>)> {
                 let declared = u32::from_le_bytes(b[8..12].try_into().expect("4 bytes")) as u64;
                 if declared > limit {
                     Err(format!(
-                        "its header declares {declared} bytes, over the {limit} that can be checked"
+                        "invalid GLB: its header declares {declared} bytes, over the {limit} that can be checked"
                     ))
                 } else if b.len() as u64 > declared {
                     Err(format!(
-                        "more bytes than the {declared} its header declares"
+                        "invalid GLB: more bytes than the {declared} its header declares"
                     ))
                 } else {
                     Ok(())
