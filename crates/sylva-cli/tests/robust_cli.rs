@@ -424,6 +424,7 @@ fn no_temporary_file_survives_a_signal_during_the_export() {
     }
 }
 
+/// `sylva check` exits 2 on any error (1 is for meshes with defects).
 #[test]
 fn check_reads_devices_with_a_bound_item_5() {
     for dev in ["/dev/zero", "/dev/urandom"] {
@@ -431,7 +432,7 @@ fn check_reads_devices_with_a_bound_item_5() {
         // Under 512 MB of address space: reading gigabytes would fail.
         let o = sylva_limited(&["check", dev], 512_000);
         let err = text(&o).1;
-        assert_eq!(o.status.code(), Some(1), "{dev}: {err}");
+        assert_eq!(o.status.code(), Some(2), "{dev}: {err}");
         assert!(err.contains("not a GLB file"), "{dev}: {err}");
         assert!(
             start.elapsed() < Duration::from_secs(10),
@@ -448,7 +449,7 @@ fn check_reads_devices_with_a_bound_item_5() {
         std::os::unix::fs::symlink(dev, &link).unwrap();
         let o = sylva_limited(&["check", link.to_str().unwrap()], 512_000);
         let err = text(&o).1;
-        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
         assert!(err.contains(want), "{name}: {err}");
     }
     // A GLB header declaring more than the budget lets check hold.
@@ -471,7 +472,7 @@ fn check_reads_devices_with_a_bound_item_5() {
     };
     let o = sylva(&["check", fifo.to_str().unwrap(), "--max-memory", "64M"]);
     let err = text(&o).1;
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
         err.contains("its header declares 3221225472 bytes"),
         "{err}"

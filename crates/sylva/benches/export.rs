@@ -4,6 +4,9 @@
 //! encoding alone) and into a file in the page cache (`/dev/shm` where
 //! there is one, else `SYLVA_BENCH_DIR` or the temporary folder).
 
+// criterion_group! defines an undocumented function.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::io::Write;
 use std::path::PathBuf;
@@ -16,11 +19,9 @@ fn workload() -> TreeMesh {
         .iterations(14)
         .grow()
         .unwrap();
-    let opts = MeshOptions {
-        length_divisions: 4,
-        radial_divisions: 8,
-        ..MeshOptions::default()
-    };
+    let opts = MeshOptions::new()
+        .with_length_divisions(4)
+        .with_radial_divisions(8);
     grown.mesh(&opts).unwrap()
 }
 

@@ -32,10 +32,20 @@ pub const DETERMINISTIC_BYTES_PER_SYMBOL: u64 = 1;
 /// and the next one's are held together.
 pub const STOCHASTIC_BYTES_PER_SYMBOL: u64 = 2;
 
-/// Bytes per skeleton node: the node itself and, at most, its share of the
-/// children lists (a list of `k` children holds at most `max(32, 8 k + 16)`
-/// bytes with the allocator's rounding, at most 40 bytes per node overall).
-pub const SKELETON_BYTES_PER_NODE: u64 = std::mem::size_of::<crate::Node>() as u64 + 40;
+/// Bytes per module while rewriting a parametric (`turtle: abop`) grammar:
+/// at most [`crate::lsystem::BYTES_PER_SYMBOL`] for the symbol and its
+/// parameters, for one iteration's string and the next one's together.
+pub const PARAMETRIC_BYTES_PER_SYMBOL: u64 = 2 * crate::lsystem::BYTES_PER_SYMBOL;
+
+/// Bytes per skeleton node: the node itself, its colour index (ABOP
+/// strings) and, at most, its share of the children lists (a list of `k`
+/// children holds at most `max(32, 8 k + 16)` bytes with the allocator's
+/// rounding, at most 40 bytes per node overall).
+pub const SKELETON_BYTES_PER_NODE: u64 = std::mem::size_of::<crate::Node>() as u64 + 1 + 40;
+
+/// Bytes per polygon point (`.` of an ABOP string) the turtle may hold:
+/// one position, twice over for the list's growth.
+pub const POLYGON_BYTES_PER_POINT: u64 = 2 * std::mem::size_of::<glam::Vec3>() as u64;
 
 /// Bytes per node of the skeleton being simplified, beyond the skeleton
 /// itself: the new skeleton (sized for every node) and the walk's stacks.

@@ -10,7 +10,7 @@
 //! Bounded for CI: each target runs `SYLVA_FUZZ_SECONDS` seconds (default
 //! 10) or `SYLVA_FUZZ_ITERATIONS` inputs (default 100,000), whichever ends
 //! first; `SYLVA_FUZZ_SEED` picks another sequence of inputs. A longer run:
-//! `SYLVA_FUZZ_SECONDS=3600 SYLVA_FUZZ_SEED=$RANDOM cargo test --release -p sylva --test fuzz -- --nocapture`.
+//! `SYLVA_FUZZ_SECONDS=3600 SYLVA_FUZZ_SEED=$RANDOM cargo test --release -p sylva-trees --test fuzz -- --nocapture`.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -213,11 +213,9 @@ fn grow_and_export(tree: Tree) -> Result<(), String> {
         Ok(g) => g,
         Err(_) => return Ok(()),
     };
-    let opts = MeshOptions {
-        max_vertices: 200_000,
-        leaves_density: 3,
-        ..MeshOptions::default()
-    };
+    let opts = MeshOptions::new()
+        .with_max_vertices(200_000)
+        .with_leaves_density(3);
     let Ok(mesh) = grown.mesh(&opts) else {
         return Ok(());
     };

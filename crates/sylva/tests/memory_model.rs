@@ -148,11 +148,9 @@ fn meshes_hold_what_the_counts_say_and_exports_stream() {
         .unwrap();
     for opts in [
         MeshOptions::default(),
-        MeshOptions {
-            model: sylva::mesh::Model::Rough,
-            radial_divisions: 8,
-            ..MeshOptions::default()
-        },
+        MeshOptions::new()
+            .with_model(sylva::mesh::Model::Rough)
+            .with_radial_divisions(8),
     ] {
         let counts = grown.mesh_counts(&opts);
         let (mesh, used) = peak_of(|| grown.mesh(&opts).unwrap());
@@ -177,10 +175,7 @@ fn recording_holds_the_clip_and_the_animated_export_streams() {
         .grow()
         .unwrap();
     let mesh = grown.mesh(&MeshOptions::default()).unwrap();
-    let opts = AnimationOptions {
-        seconds: 2.0,
-        fps: 30.0,
-    };
+    let opts = AnimationOptions::new(2.0, 30.0);
     let ((sim, clip), used) = peak_of(|| grown.record(&SimParams::default(), &opts).unwrap());
     drop(sim);
     let frames = clip.times.len() as u64;
@@ -201,11 +196,11 @@ fn recording_holds_the_clip_and_the_animated_export_streams() {
         .1
     };
     let fine = grown
-        .mesh(&MeshOptions {
-            radial_divisions: 24,
-            length_divisions: 12,
-            ..MeshOptions::default()
-        })
+        .mesh(
+            &MeshOptions::new()
+                .with_radial_divisions(24)
+                .with_length_divisions(12),
+        )
         .unwrap();
     let (coarse_used, fine_used) = (export_peak(&mesh), export_peak(&fine));
     let grew = fine.bark.vertex_count() as u64 - mesh.bark.vertex_count() as u64;

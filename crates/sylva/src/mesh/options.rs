@@ -57,7 +57,18 @@ pub const TRIANGLE_BYTES: u64 = 3 * std::mem::size_of::<u32>() as u64;
 pub const SCRATCH_BYTES_PER_VERTEX: u64 = 1;
 
 /// How to dress a skeleton in meshes.
+///
+/// Built from [`MeshOptions::new`] (the assignment's settings) and adjusted
+/// with the `with_*` methods; the fields stay public to read and to set.
+///
+/// ```
+/// use sylva::mesh::{MeshOptions, Model};
+/// let opts = MeshOptions::new().with_model(Model::Rough).with_radial_divisions(8).with_seed(3);
+/// assert_eq!((opts.model, opts.radial_divisions, opts.length_divisions), (Model::Rough, 8, 4));
+/// opts.validate().unwrap();
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct MeshOptions {
     /// Bark model.
     pub model: Model,
@@ -137,6 +148,46 @@ fn invalid(option: &'static str, value: impl ToString, reason: impl Into<String>
 }
 
 impl MeshOptions {
+    /// The assignment's settings ([`MeshOptions::default`]).
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// These options with bark model `model`.
+    pub fn with_model(mut self, model: Model) -> Self {
+        self.model = model;
+        self
+    }
+    /// These options with `l` Hermite samples per branch after the first.
+    pub fn with_length_divisions(mut self, l: u32) -> Self {
+        self.length_divisions = l;
+        self
+    }
+    /// These options with `r` points per ring (sides per cylinder).
+    pub fn with_radial_divisions(mut self, r: u32) -> Self {
+        self.radial_divisions = r;
+        self
+    }
+    /// These options with leaves on branches thinner than `alpha * cutoff` at their start.
+    pub fn with_leaves_cutoff(mut self, cutoff: f32) -> Self {
+        self.leaves_cutoff = cutoff;
+        self
+    }
+    /// These options with `density` leaves per leafy branch (0: no leaves).
+    pub fn with_leaves_density(mut self, density: u32) -> Self {
+        self.leaves_density = density;
+        self
+    }
+    /// These options with the leaves placed by `seed`.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+    /// These options with a limit of `n` vertices (bark and leaves together).
+    pub fn with_max_vertices(mut self, n: u64) -> Self {
+        self.max_vertices = n;
+        self
+    }
+
     /// Checks every option against its range; errors name the option.
     pub fn validate(&self) -> Result<(), MeshError> {
         let l = self.length_divisions;
@@ -279,13 +330,18 @@ impl Counts {
         }
     }
 
-    /// The counts of `sk` dressed with `opts` (leaf size and cutoff scale `alpha`).
+    /// The counts of `sk` dressed with `opts` (leaf size and cutoff scale
+    /// `alpha`), its polygons (ABOP `{ . }`) included in the leaves.
     pub fn of(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Counts {
-        Counts::formula(
+        let mut c = Counts::formula(
             Topology::of(sk),
             opts,
             leafy_branches(sk, alpha, opts.leaves_cutoff),
-        )
+        );
+        let (v, t) = super::leaves::polygon_counts(sk);
+        c.leaf_vertices += v;
+        c.leaf_triangles += t;
+        c
     }
 }
 

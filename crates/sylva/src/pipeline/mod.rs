@@ -277,13 +277,22 @@ impl Tree {
             lsystem::RewriteError::TooManySymbols {
                 iteration, needed, ..
             } if by_budget => self.rewrite_over_budget(budget, iteration, needed),
+            // A parametric string's bytes, at most BYTES_PER_SYMBOL per symbol of the cap.
+            lsystem::RewriteError::TooManyBytes {
+                iteration, needed, ..
+            } if by_budget => self.rewrite_over_budget(
+                budget,
+                iteration,
+                needed.div_ceil(lsystem::BYTES_PER_SYMBOL),
+            ),
             source => Error::Rewrite {
-                grammar: self.grammar.name.clone(),
+                grammar: self.grammar.label().to_string(),
                 source,
             },
         })?;
         Ok(Derived {
             symbols: d.symbols,
+            params: d.params,
             lengths: d.lengths,
             iterations,
             time: start.elapsed(),
@@ -293,12 +302,7 @@ impl Tree {
     /// The growth limit rewriting runs under: the option's, or what the
     /// budget holds when that is less (then `true`).
     fn symbol_limit(&self, budget: Budget) -> (u64, bool) {
-        let per_symbol = if self.options.stochastic {
-            budget::STOCHASTIC_BYTES_PER_SYMBOL
-        } else {
-            budget::DETERMINISTIC_BYTES_PER_SYMBOL
-        };
-        let cap = budget.bytes() / per_symbol;
+        let cap = budget.bytes() / self.rewrite_bytes().0;
         if cap < self.options.max_symbols {
             (cap, true)
         } else {
@@ -306,16 +310,26 @@ impl Tree {
         }
     }
 
-    /// The budget's refusal of an iteration that would produce `needed` symbols.
-    fn rewrite_over_budget(&self, budget: Budget, iteration: u32, needed: u64) -> Error {
-        let (per_symbol, held) = if self.options.stochastic {
+    /// Bytes per symbol rewriting holds, and what they hold.
+    fn rewrite_bytes(&self) -> (u64, &'static str) {
+        if self.grammar.abop.is_some() {
+            (
+                budget::PARAMETRIC_BYTES_PER_SYMBOL,
+                "modules and parameters, with the iteration before it",
+            )
+        } else if self.options.stochastic {
             (
                 budget::STOCHASTIC_BYTES_PER_SYMBOL,
                 "with the iteration before it",
             )
         } else {
             (budget::DETERMINISTIC_BYTES_PER_SYMBOL, "the final string")
-        };
+        }
+    }
+
+    /// The budget's refusal of an iteration that would produce `needed` symbols.
+    fn rewrite_over_budget(&self, budget: Budget, iteration: u32, needed: u64) -> Error {
+        let (per_symbol, held) = self.rewrite_bytes();
         let need = Need {
             what: format!(
                 "iteration {iteration}'s string of {} symbols ({held}, {per_symbol} byte(s) per symbol)",
@@ -333,21 +347,18 @@ impl Tree {
 
     /// Refuses a turtle whose skeleton, with the string it reads, would not
     /// fit the budget: counts the nodes (letters) and pushes first.
-    fn check_turtle_budget(
-        &self,
-        symbols: &[u8],
-        held: usize,
-        budget: Budget,
-    ) -> Result<(), Error> {
-        let (mut letters, mut pushes) = (0u64, 0u64);
+    fn check_turtle_budget(&self, symbols: &[u8], held: u64, budget: Budget) -> Result<(), Error> {
+        let (mut letters, mut pushes, mut points) = (0u64, 0u64, 0u64);
         for &b in symbols {
             letters += b.is_ascii_uppercase() as u64;
             pushes += (b == b'[') as u64;
+            points += (b == b'.') as u64;
         }
         let pushes = pushes.min(turtle::MAX_DEPTH as u64);
-        let bytes = (held as u64)
+        let bytes = held
             .saturating_add(letters.saturating_mul(budget::SKELETON_BYTES_PER_NODE))
-            .saturating_add(pushes * budget::TURTLE_BYTES_PER_PUSH);
+            .saturating_add(pushes * budget::TURTLE_BYTES_PER_PUSH)
+            .saturating_add(points * budget::POLYGON_BYTES_PER_POINT);
         let need = Need {
             what: format!(
                 "the skeleton of {} nodes x {} bytes, with the string of {} symbols it is read from",
@@ -397,19 +408,49 @@ impl Tree {
         };
         let symbols = derived.symbols.len() as u64;
         let budget = Budget::resolve(self.options.max_memory);
-        self.check_turtle_budget(&derived.symbols, derived.symbols.capacity(), budget)?;
+        let held = derived.symbols.capacity() as u64
+            + derived.params.as_ref().map_or(0, |p| {
+                lsystem::Params::bytes_of(p.arities.len() as u64, p.values.len() as u64)
+            });
+        self.check_turtle_budget(&derived.symbols, held, budget)?;
         go(observer, Event::Turtle { symbols })?;
-        let params = TurtleParams {
-            max_nodes: self.options.max_nodes,
-            ..TurtleParams::of(&self.grammar)
-        };
         let t = Instant::now();
-        let raw = turtle::interpret(&derived.symbols, &params).map_err(|source| Error::Turtle {
-            grammar: self.grammar.name.clone(),
-            source,
+        let read = match &derived.params {
+            None => {
+                let params = TurtleParams {
+                    max_nodes: self.options.max_nodes,
+                    ..TurtleParams::of(&self.grammar)
+                };
+                turtle::interpret(&derived.symbols, &params)
+            }
+            Some(values) => {
+                let params = turtle::abop::AbopParams {
+                    max_nodes: self.options.max_nodes,
+                    ..turtle::abop::AbopParams::of(&self.grammar)
+                };
+                turtle::abop::interpret(&derived.symbols, values, &params)
+            }
+        };
+        let raw = read.map_err(|source| {
+            // With no rule for `[` or `]`, only successors that close more
+            // than they open (or the axiom, checked when parsed) unbalance the string.
+            let unbalanced = self.grammar.unbalanced_successors();
+            let origin = match source {
+                turtle::TurtleError::UnmatchedPop { .. } if !unbalanced.is_empty() => format!(
+                    " (the `]` comes from a successor that closes more than it opens: {})",
+                    unbalanced.join("; ")
+                ),
+                _ => String::new(),
+            };
+            Error::Turtle {
+                grammar: self.grammar.label().to_string(),
+                origin,
+                source,
+            }
         })?;
         let turtle_time = t.elapsed();
         drop(derived.symbols);
+        drop(derived.params);
         let mut times = StageTimes {
             rewrite: derived.time,
             turtle: turtle_time,
@@ -455,8 +496,10 @@ fn over_budget(stage: &'static str, grammar: &str, budget: Budget, need: Need) -
 /// A derived string: the grammar rewritten, before the turtle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Derived {
-    /// The symbols.
+    /// The symbols (in `turtle: abop`, each module's symbol).
     pub symbols: Vec<u8>,
+    /// The modules' parameters (`turtle: abop`); `None` for the assignment's dialect.
+    pub params: Option<lsystem::Params>,
     /// `lengths[i]`: the length after `i` iterations (`lengths[0]`: the axiom).
     pub lengths: Vec<u64>,
     /// Iterations rewritten.
@@ -466,6 +509,21 @@ pub struct Derived {
 }
 
 impl Derived {
+    /// Writes the string as text: the symbols, or for `turtle: abop` the
+    /// modules with their parameters (`F(1,0.5)`).
+    pub fn write_text(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        match &self.params {
+            None => w.write_all(&self.symbols),
+            Some(params) => {
+                let text = lsystem::Text {
+                    symbols: &self.symbols,
+                    params,
+                };
+                write!(w, "{text}")
+            }
+        }
+    }
+
     /// How many times each symbol occurs.
     pub fn counts(&self) -> [u64; 256] {
         let mut counts = [0u64; 256];
@@ -854,7 +912,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert_eq!(e, "iterations = 65: is over the limit of 64");
-        let e = Tree::parse("axiom: [\n", "x.lsys")
+        let e = Tree::parse("axiom: +\n", "x.lsys")
             .unwrap()
             .max_nodes(10)
             .grow()
@@ -863,6 +921,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("x.lsys: the tree has no branch"), "{e}");
+    }
+
+    #[test]
+    fn turtle_errors_name_the_file_and_the_unbalanced_successor() {
+        let text = "name: pretty\naxiom: A\nA -> B]\nB -> [B\n";
+        let e = Tree::parse(text, "u.lsys")
+            .unwrap()
+            .iterations(1)
+            .grow()
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "reading u.lsys with the turtle (the `]` comes from a successor that closes more than it opens: A -> B]; B -> [B)"
+        );
     }
 
     #[test]
