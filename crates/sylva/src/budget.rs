@@ -307,6 +307,8 @@ mod machine {
         {
             return None;
         }
+        // rlim_t is u64 on Linux, not on every Unix.
+        #[allow(clippy::unnecessary_cast)]
         let limit = r.rlim_cur as u64;
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64 + 1;
         Some((

@@ -741,6 +741,10 @@ pub fn read_limited(path: &Path, limit: u64, what: &'static str) -> Result<Vec<u
     read_checked(path, limit, what, &mut |_, _| Ok(()))
 }
 
+/// A check of what [`read_checked`] read so far: `(bytes, new)` with `new`
+/// where the latest chunk starts; an `Err` stops the read with its message.
+pub type ChunkCheck<'a> = dyn FnMut(&[u8], usize) -> Result<(), String> + 'a;
+
 /// [`read_limited`], calling `check(bytes, new)` after every chunk read
 /// (`bytes`: all read so far, `new`: where the new chunk starts), which stops
 /// the read with its message: a device of the wrong content fails after its
@@ -749,7 +753,7 @@ pub fn read_checked(
     path: &Path,
     limit: u64,
     what: &'static str,
-    check: &mut dyn FnMut(&[u8], usize) -> Result<(), String>,
+    check: &mut ChunkCheck<'_>,
 ) -> Result<Vec<u8>, ReadError> {
     use std::io::Read;
     let io = |source| ReadError::Io {
