@@ -43,7 +43,8 @@ pub struct MeshArgs {
     /// Leaves per leafy branch.
     #[arg(long, default_value_t = 10, value_name = "N")]
     pub leaves_density: u32,
-    /// Refuse meshes with more vertices than this (bark and leaves together).
+    /// Refuse meshes with more vertices than this (bark and leaves together); the memory
+    /// budget (--max-memory) also bounds them, at 49 bytes per vertex and 12 per triangle.
     #[arg(long, default_value_t = mesh::options::DEFAULT_MAX_VERTICES)]
     pub max_vertices: u64,
     /// How Hermite branch points join: `shared` rings (the assignment's) or one

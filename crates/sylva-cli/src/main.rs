@@ -88,6 +88,8 @@ fn default_sigpipe() {
 fn default_sigpipe() {}
 
 fn main() -> ExitCode {
+    // Named temporary files (where O_TMPFILE is missing) go on a signal too.
+    sylva::output::remove_temporaries_on_signals();
     let cli = Cli::parse();
     // The viewer keeps SIGPIPE ignored: a closed display connection must be
     // an error it reports, not a silent death.

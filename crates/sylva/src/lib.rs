@@ -45,6 +45,7 @@
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 
+pub mod budget;
 pub mod color;
 pub mod curve;
 pub mod export;

@@ -2,7 +2,7 @@
 //! with the counts and the time of each stage.
 
 use crate::args::{parse_size, JunctionsArg, MeshArgs, MeshModel, Size};
-use crate::output::write_atomic;
+use crate::output::{keep_stdout_for, Output, Outputs};
 use crate::source::{flag_error, mesh_flag_error, SimplifyArg, TreeArgs};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -24,7 +24,8 @@ pub struct Args {
     #[command(flatten)]
     pub animate: super::simulate::AnimateArgs,
     /// Output file: `.glb` (glTF 2.0 binary), `.obj` (with a `.mtl` beside
-    /// it) or `.stl` (binary STL of the bark, welded, for 3D printing).
+    /// it) or `.stl` (binary STL of the bark, welded, for 3D printing); `-`, a
+    /// device or a FIFO is written directly (as .glb unless named .obj or .stl).
     #[arg(long, short = 'o')]
     pub output: PathBuf,
     /// STL only: scale the tree to this height in millimetres (else 1 unit = 1 mm).
@@ -102,15 +103,38 @@ fn ms(d: Duration) -> String {
 
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
-    let format = format_of(&a.output)?;
-    if let Some(p) = &a.png {
-        if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+    // Every output is checked before any work.
+    let out = Output::check(&a.output)?;
+    let format = match format_of(&a.output) {
+        Err(_) if out.is_direct() => Format::Glb,
+        f => f?,
+    };
+    if format == Format::Obj && out.is_direct() {
+        bail!(
+            "{}: an .obj is written with its .mtl beside it, so it needs a file path",
+            a.output.display()
+        );
+    }
+    let mtl = match format {
+        Format::Obj => Some(Output::check(sylva::TreeMesh::mtl_path(&a.output))?),
+        Format::Glb | Format::Stl => None,
+    };
+    let png = a.png.as_deref().map(Output::check).transpose()?;
+    if let (Some(p), Some(png)) = (&a.png, &png) {
+        // A device or FIFO takes the PNG whatever its name.
+        let is_png = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+        if !is_png && !png.is_direct() {
             bail!(
                 "--png {}: the preview is written as PNG (use a .png name)",
                 p.display()
             );
         }
     }
+    keep_stdout_for(
+        [Some(&out), mtl.as_ref(), png.as_ref()]
+            .into_iter()
+            .flatten(),
+    )?;
     a.animate.options(format == Format::Glb)?;
     let mut opts = a.mesh.options(a.model.into(), a.tree.grow.seed);
     opts.validate().map_err(|e| mesh_flag_error(&e))?;
@@ -171,29 +195,32 @@ pub fn run(a: Args) -> Result<()> {
         preview = Some((path, img, t.elapsed()));
     }
 
+    // All outputs or none: each is moved into place at the commit.
     let t = Instant::now();
+    let mut outputs = Outputs::new();
     let mut written = vec![a.output.clone()];
     let mut animated = None;
-    match format {
-        Format::Glb if a.animate.animate.is_some() => {
-            animated = Some(a.animate.write(&a.output, &grown, &tree)?)
+    match (format, &mtl) {
+        (Format::Glb, _) if a.animate.animate.is_some() => {
+            animated = Some(a.animate.write(&mut outputs, &out, &grown, &tree)?)
         }
-        Format::Glb => tree.write_glb(&a.output)?,
-        Format::Obj => {
-            tree.write_obj(&a.output)?;
-            written.push(a.output.with_extension("mtl"));
+        (Format::Obj, Some(mtl)) => {
+            tree.write_obj_to(&mut outputs, &out, mtl)?;
+            written.push(mtl.path().to_path_buf());
         }
-        Format::Stl => tree.write_stl(&a.output, scale)?,
+        (Format::Stl, _) => tree.write_stl_to(&mut outputs, &out, scale)?,
+        _ => tree.write_glb_to(&mut outputs, &out)?,
     }
     let write_time = t.elapsed();
     let mut preview_time = None;
-    if let Some((path, img, d)) = preview {
-        write_atomic(path, |out| {
-            Ok(sylva_render::animation::write_png(out, &img)?)
+    if let (Some((path, img, d)), Some(png)) = (preview, &png) {
+        outputs.write(png, |w| {
+            anyhow::Ok(sylva_render::animation::write_png(w, &img)?)
         })?;
         written.push(path.clone());
         preview_time = Some(d);
     }
+    outputs.commit()?;
 
     println!(
         "grammar:  {} ({} iterations, {} symbols)",
@@ -254,8 +281,11 @@ pub fn run(a: Args) -> Result<()> {
         println!("animated: {line}");
     }
     for p in written {
-        let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
-        println!("wrote     {} ({size} bytes)", p.display());
+        // A device or FIFO has no size to show.
+        match std::fs::metadata(&p) {
+            Ok(m) if m.is_file() => println!("wrote     {} ({} bytes)", p.display(), m.len()),
+            _ => println!("wrote     {}", p.display()),
+        }
     }
     Ok(())
 }

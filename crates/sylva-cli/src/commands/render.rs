@@ -2,7 +2,7 @@
 //! `sylva-render` into a PNG, or an animation (GIF or APNG) of the tree in the wind.
 
 use crate::args::{parse_size, MeshArgs, SceneArg, Size};
-use crate::output::write_atomic;
+use crate::output::{keep_stdout_for, write_one, Output};
 use crate::progress::Progress;
 use crate::source::{flag_error, mesh_flag_error, GrowArgs, SimplifyArg};
 use anyhow::{bail, Context, Result};
@@ -216,6 +216,8 @@ pub fn run(mut a: Args) -> Result<()> {
             None
         }
     };
+    let out = Output::check(&a.output)?;
+    keep_stdout_for([&out])?;
     let start = Instant::now();
     let aspect = a.size.aspect();
     let (spec, trees) = prepare(&mut a, aspect)?;
@@ -261,7 +263,7 @@ pub fn run(mut a: Args) -> Result<()> {
     let render_start = Instant::now();
     match (a.frames, format) {
         (Some(n), Some(fmt)) => {
-            write_atomic(&a.output, |out| {
+            write_one(&out, |out| {
                 let mut enc = AnimationEncoder::new(out, fmt, w, h, n, a.fps)?;
                 for k in 0..n {
                     pose_at(&mut anim, &mut drawn, t0 + k as f64 / a.fps as f64)?;
@@ -280,7 +282,7 @@ pub fn run(mut a: Args) -> Result<()> {
         }
         _ => {
             let img = drawn.with_frame(&spec, |f| off.render(&gpu, f))?;
-            write_atomic(&a.output, |out| Ok(animation::write_png(out, &img)?))?;
+            write_one(&out, |out| Ok(animation::write_png(out, &img)?))?;
             let what = match &a.source {
                 Some(src) => format!("{src} as {}", a.model),
                 None => format!("scene {} {}", spec.id.name(), spec.title),

@@ -159,7 +159,8 @@ fn find_top(text: &str, start: usize, end: usize, pat: &str) -> Option<usize> {
         match b[k] {
             b'(' => depth += 1,
             b')' => depth -= 1,
-            _ if depth == 0 && text[k..end].starts_with(pat) => return Some(k),
+            // Bytes, not a str slice: `k` may be inside a character.
+            _ if depth == 0 && b[k..end].starts_with(pat.as_bytes()) => return Some(k),
             _ => {}
         }
         k += 1;

@@ -64,6 +64,9 @@ impl AbopParams {
     }
 }
 
+/// Bytes of one saved turtle (what each open `[` holds on the stack).
+pub(super) const STATE_BYTES: usize = std::mem::size_of::<State>();
+
 #[derive(Clone, Copy)]
 struct State {
     h: DVec3,

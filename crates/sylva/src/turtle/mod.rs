@@ -19,6 +19,14 @@ pub const DEFAULT_MAX_NODES: usize = 20_000_000;
 /// The most `[` open at once (each saved turtle takes about 100 bytes).
 pub const MAX_DEPTH: usize = 1 << 20;
 
+/// Bytes of one saved turtle state, the larger of the two turtles' (what
+/// each open `[` holds on the stack).
+pub const STATE_BYTES: usize = if tp3::STATE_BYTES > abop::STATE_BYTES {
+    tp3::STATE_BYTES
+} else {
+    abop::STATE_BYTES
+};
+
 /// Why the turtle could not read a string.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum TurtleError {

@@ -38,6 +38,9 @@ impl TurtleParams {
     }
 }
 
+/// Bytes of one saved turtle (what each open `[` holds on the stack).
+pub(super) const STATE_BYTES: usize = std::mem::size_of::<State>();
+
 #[derive(Clone, Copy)]
 struct State {
     rot: DMat3,
