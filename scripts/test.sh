@@ -32,7 +32,9 @@ if ((${#need_apt[@]})); then
 fi
 
 # The Khronos glTF validator and three.js, for the export tests.
-if [[ -f tests/js/package.json && ! -d tests/js/node_modules ]]; then
+# (again when the lock file is newer than the installed tree: a package was added)
+if [[ -f tests/js/package.json ]] && { [[ ! -f tests/js/node_modules/.package-lock.json ]] ||
+  [[ tests/js/package-lock.json -nt tests/js/node_modules/.package-lock.json ]]; }; then
   npm ci --prefix tests/js --no-audit --no-fund --loglevel=error
 fi
 

@@ -49,8 +49,13 @@ fn help_lists_the_closed_sets_of_values() {
     // The long help describes each value.
     let o = sylva(&["render", "--help"]);
     let out = text(&o).0;
-    assert!(out.contains("segments: Hermite sections"), "{out}");
-    assert!(out.contains("c2: hermite"), "{out}");
+    // (clap aligns the descriptions: compare without the padding)
+    let has = |name: &str, text: &str| {
+        out.lines()
+            .any(|l| l.trim_start().starts_with(&format!("- {name}:")) && l.contains(text))
+    };
+    assert!(has("segments", "Hermite sections"), "{out}");
+    assert!(has("c2", "hermite"), "{out}");
 }
 
 #[test]
@@ -120,7 +125,7 @@ fn bad_values_and_flags_are_usage_errors() {
             png,
         ],
         2,
-        &["cannot be used with", "'--leaves-density <N>'"],
+        &["cannot be used with", "--leaves-density <N>"],
     );
     exits(
         &["presets", "--show", "oak"],
@@ -174,7 +179,7 @@ fn check_exits_1_for_defects_and_2_for_any_error() {
     // Cannot read or parse: 2.
     exits(&["check", &path("none.glb")], 2, &["cannot read"]);
     std::fs::write(path("x.txt"), "hello").unwrap();
-    exits(&["check", &path("x.txt")], 2, &["use .glb or .obj"]);
+    exits(&["check", &path("x.txt")], 2, &["use .glb, .obj or .stl"]);
     std::fs::write(path("bad.glb"), b"glTF\x02\0\0\0\x10\0\0\0garbage!").unwrap();
     exits(&["check", &path("bad.glb")], 2, &["invalid GLB"]);
     std::fs::write(path("empty.obj"), "# nothing\n").unwrap();

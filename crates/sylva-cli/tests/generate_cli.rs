@@ -135,8 +135,8 @@ fn bad_arguments_fail_clearly_and_write_nothing() {
     let s = |p: &PathBuf| p.to_str().unwrap().to_string();
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
-            vec!["small-tree".into(), "-o".into(), s(&path("t.stl"))],
-            "unknown output extension `.stl`",
+            vec!["small-tree".into(), "-o".into(), s(&path("t.ply"))],
+            "unknown output extension `.ply`",
         ),
         (
             vec!["small-tree".into(), "-o".into(), s(&path("noext"))],
@@ -237,7 +237,7 @@ fn bad_arguments_fail_clearly_and_write_nothing() {
     assert!(!o.status.success() && text(&o).1.contains("cannot read"));
     std::fs::write(path("x.txt"), "hello").unwrap();
     let o = sylva(&["check", &s(&path("x.txt"))]);
-    assert!(!o.status.success() && text(&o).1.contains("use .glb or .obj"));
+    assert!(!o.status.success() && text(&o).1.contains("use .glb, .obj or .stl"));
     std::fs::write(path("bad.glb"), b"glTF\x02\0\0\0\x10\0\0\0garbage!").unwrap();
     let o = sylva(&["check", &s(&path("bad.glb"))]);
     assert!(

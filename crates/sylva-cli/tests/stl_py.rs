@@ -79,7 +79,7 @@ fn print_flags_are_checked() {
             vec!["--min-radius", "1", "-o", g],
             "--min-radius: only for .stl",
         ),
-        (vec!["--height", "-3", "-o", s], "--height -3"),
+        (vec!["--height=-3", "-o", s], "--height -3"),
         (vec!["--height", "nan", "-o", s], "--height NaN"),
         (vec!["--min-radius", "0", "-o", s], "--min-radius 0"),
         (vec!["--junctions", "shared", "-o", s], "--junctions shared"),

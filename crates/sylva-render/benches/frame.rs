@@ -3,6 +3,9 @@
 //! (simulate 1/60 s + write the pose + upload the per-node transforms) for D2
 //! and for the mesh issue's large tree (SmallTree, 14 iterations, simplified).
 
+// `criterion_group!` defines a public function it cannot document.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::time::Duration;
 use sylva::mesh::{Mesh, TreeMesh};

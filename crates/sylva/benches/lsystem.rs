@@ -2,6 +2,9 @@
 //! parametric rewriting (`turtle: abop`) of ABOP fig. 2.6's grammar,
 //! context-sensitive and stochastic parametric rewriting, and the ABOP turtle.
 
+// `criterion_group!` defines a public function it cannot document.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sylva::lsystem::{derive, parse, Grammar, Mode, RewriteOptions, Text};
 use sylva::turtle::{abop, interpret, TurtleParams};

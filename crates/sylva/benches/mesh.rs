@@ -4,6 +4,9 @@
 //! junctions on the same tree; plus the peak memory the build uses beyond the
 //! meshes it returns, measured by a counting allocator.
 
+// `criterion_group!` defines a public function it cannot document.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
@@ -80,10 +83,7 @@ fn report_memory(sk: &Skeleton, alpha: f32, opts: &MeshOptions) {
 fn meshes(c: &mut Criterion) {
     let (sk, alpha, opts) = workload();
     report_memory(&sk, alpha, &opts);
-    let welded_opts = MeshOptions {
-        junctions: Junctions::Welded,
-        ..opts
-    };
+    let welded_opts = opts.with_junctions(Junctions::Welded);
     eprint!("welded: ");
     report_memory(&sk, alpha, &welded_opts);
     let (v, t, rep) = welded::counts(&sk, 4, 8);

@@ -125,3 +125,28 @@ proptest! {
         }
     }
 }
+
+/// Issue 12 item 4: a simulation whose state does not fit the memory budget
+/// is refused before `Sim::new` allocates, naming the stage and the figure.
+#[test]
+fn a_simulation_over_the_budget_is_refused_before_it_allocates() {
+    use std::error::Error as _;
+    let text = "axiom: A\niterations: 14\nA -> AA\n";
+    let params = sylva::SimParams::physical();
+    let free = sylva::Tree::parse(text, "chain").unwrap().grow().unwrap();
+    assert!(free.simulate(&params).is_ok());
+    let nodes = free.skeleton().len();
+    let need = sylva::sim::Sim::memory_needed(nodes, &params);
+    // Room for the skeleton and all but one byte of the simulation.
+    let budget = free.skeleton_bytes() + need - 1;
+    let grown = sylva::Tree::parse(text, "chain")
+        .unwrap()
+        .max_memory(budget)
+        .grow()
+        .unwrap();
+    let e = grown.simulate(&params).unwrap_err();
+    assert!(matches!(e, sylva::Error::Budget { .. }), "{e:?}");
+    assert!(e.to_string().starts_with("simulating"), "{e}");
+    let why = e.source().unwrap().to_string();
+    assert!(why.contains(&format!("{nodes} nodes")), "{why}");
+}

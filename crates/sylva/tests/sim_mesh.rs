@@ -142,10 +142,7 @@ fn the_d2_scene_runs_welded_in_the_wind_without_cracks() {
     let trees = spec.grow(0).unwrap();
     let t = &trees[0].tree;
     let sk = t.skeleton();
-    let opts = MeshOptions {
-        junctions: mesh::Junctions::Welded,
-        ..spec.mesh
-    };
+    let opts = spec.mesh.with_junctions(mesh::Junctions::Welded);
     let alpha = preset::get(spec.preset).unwrap().alpha as f32;
     let rest = check::check(&mesh::build(sk, alpha, &opts).unwrap().bark);
     assert_eq!(

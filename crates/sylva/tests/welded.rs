@@ -190,11 +190,9 @@ fn skin_weights_blend_from_parent_to_child_and_name_real_nodes() {
 fn build_dispatches_and_counts_welded_bark() {
     let g = preset::get("ternary").unwrap();
     let sk = grow("ternary", 4, Mode::Deterministic);
-    let o = MeshOptions {
-        junctions: Junctions::Welded,
-        radial_divisions: 6,
-        ..MeshOptions::default()
-    };
+    let o = MeshOptions::default()
+        .with_junctions(Junctions::Welded)
+        .with_radial_divisions(6);
     let t = mesh::build(&sk, g.alpha as f32, &o).unwrap();
     let c = mesh::Counts::of(&sk, g.alpha as f32, &o);
     assert_eq!(
@@ -203,33 +201,14 @@ fn build_dispatches_and_counts_welded_bark() {
     );
     assert_eq!(t.bark, welded::bark(&sk, 4, 6).0);
     // Leaves stay their own mesh, the same as with shared junctions.
-    let shared = mesh::build(
-        &sk,
-        g.alpha as f32,
-        &MeshOptions {
-            junctions: Junctions::Shared,
-            ..o
-        },
-    )
-    .unwrap();
+    let shared = mesh::build(&sk, g.alpha as f32, &o.with_junctions(Junctions::Shared)).unwrap();
     assert_eq!(t.leaves, shared.leaves);
     assert_ne!(t.bark, shared.bark);
     // Thickened branches: no ring thinner than the minimum.
-    let thick = mesh::build(
-        &sk,
-        g.alpha as f32,
-        &MeshOptions {
-            min_radius: 0.05,
-            ..o
-        },
-    )
-    .unwrap();
+    let thick = mesh::build(&sk, g.alpha as f32, &o.with_min_radius(0.05)).unwrap();
     let rep = check::check(&thick.bark);
     assert_eq!((rep.boundary_edges, rep.non_manifold_edges), (0, 0));
-    let bad = MeshOptions {
-        min_radius: -1.0,
-        ..o
-    };
+    let bad = o.with_min_radius(-1.0);
     assert!(mesh::build(&sk, 1.0, &bad)
         .unwrap_err()
         .to_string()

@@ -120,7 +120,7 @@ pub enum Error {
     /// A stage would need more memory than the budget: nothing was allocated for it.
     #[error("{stage} {grammar}")]
     Budget {
-        /// The stage (`rewriting`, `reading`, `simplifying`, `meshing`, `recording`).
+        /// The stage (`rewriting`, `reading`, `simplifying`, `meshing`, `simulating`, `recording`).
         stage: &'static str,
         /// The grammar's name.
         grammar: String,

@@ -683,12 +683,34 @@ impl Grown {
         crate::mesh::build(self.skeleton(), self.alpha(), opts).map_err(mesh_error)
     }
 
-    /// The wind-and-gravity simulation of the skeleton, at rest.
+    /// The wind-and-gravity simulation of the skeleton, at rest; refused
+    /// beforehand when its state would not fit the budget.
     pub fn simulate(&self, params: &SimParams) -> Result<Sim, Error> {
+        self.check_sim_budget(params)?;
         Sim::new(self.skeleton(), *params).map_err(|source| Error::Sim {
             grammar: self.grammar.name.clone(),
             source,
         })
+    }
+
+    /// Refuses a simulation whose state ([`Sim::memory_needed`]) would not
+    /// fit the budget beside the skeletons.
+    fn check_sim_budget(&self, params: &SimParams) -> Result<(), Error> {
+        let nodes = self.skeleton().len();
+        let held = self.skeleton_bytes();
+        let state = Sim::memory_needed(nodes, params);
+        let need = Need {
+            what: format!(
+                "the simulation of {} nodes ({}), with the skeletons' {}",
+                Count(nodes as u64),
+                Bytes(state),
+                Bytes(held)
+            ),
+            bytes: state.saturating_add(held),
+        };
+        self.budget
+            .check(need)
+            .map_err(|e| over_budget("simulating", &self.grammar.name, self.budget, e.need))
     }
 
     /// Simulates `opts.seconds` of wind from rest and samples the clip of an

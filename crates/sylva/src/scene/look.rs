@@ -36,14 +36,18 @@ impl Camera {
         }
     }
     /// The assignment's camera looking along -Z at the box `lo..hi`, far
-    /// enough that the box's bounding sphere fits the view at `aspect`.
+    /// enough that the box's bounding sphere fits the view at `aspect`; its
+    /// far plane moves out past the sphere when the box is too big for
+    /// the assignment's 1000 (ABOP trees are hundreds of units tall).
     pub fn framing(lo: Vec3, hi: Vec3, aspect: f32) -> Camera {
         let centre = (lo + hi) * 0.5;
         let r = ((hi - lo).length() * 0.5).max(1e-3);
         let half_v = 37.5f32.to_radians();
         let half_h = (half_v.tan() * aspect.max(1e-3)).atan();
         let d = r / half_v.min(half_h).sin();
-        Camera::looking(centre + Vec3::new(0.0, 0.0, d), centre)
+        let mut c = Camera::looking(centre + Vec3::new(0.0, 0.0, d), centre);
+        c.far = c.far.max(2.0 * (d + r));
+        c
     }
     /// World to view transform.
     pub fn view(&self) -> Mat4 {

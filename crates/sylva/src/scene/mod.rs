@@ -107,17 +107,25 @@ mod tests {
 
     #[test]
     fn framing_fits_the_box_and_covering_widens_the_shadow() {
-        let (lo, hi) = (Vec3::new(-3.0, 0.0, -1.0), Vec3::new(3.0, 8.0, 1.0));
-        let c = Camera::framing(lo, hi, 16.0 / 9.0);
-        let m = c.view_projection(16.0 / 9.0);
-        for x in [lo.x, hi.x] {
-            for y in [lo.y, hi.y] {
-                for z in [lo.z, hi.z] {
-                    let p = m.project_point3(Vec3::new(x, y, z));
-                    assert!(
-                        p.x.abs() <= 1.0 && p.y.abs() <= 1.0 && p.z > 0.0 && p.z < 1.0,
-                        "{p}"
-                    );
+        // The assignment's size, and an ABOP tree's (ternary-2.8 a: 1,100 units).
+        for (lo, hi) in [
+            (Vec3::new(-3.0, 0.0, -1.0), Vec3::new(3.0, 8.0, 1.0)),
+            (
+                Vec3::new(-544.0, 0.0, -479.0),
+                Vec3::new(501.0, 1123.0, 510.0),
+            ),
+        ] {
+            let c = Camera::framing(lo, hi, 16.0 / 9.0);
+            let m = c.view_projection(16.0 / 9.0);
+            for x in [lo.x, hi.x] {
+                for y in [lo.y, hi.y] {
+                    for z in [lo.z, hi.z] {
+                        let p = m.project_point3(Vec3::new(x, y, z));
+                        assert!(
+                            p.x.abs() <= 1.0 && p.y.abs() <= 1.0 && p.z > 0.0 && p.z < 1.0,
+                            "{p}"
+                        );
+                    }
                 }
             }
         }

@@ -473,8 +473,18 @@ mod tests {
             read("F!(1e300)F", &params(0.0)),
             Err(TurtleError::BadWidth { position: 1 })
         );
+        // The parser finds an axiom's stray `]` at its column; a string that
+        // rewriting made unbalanced reaches the turtle, which names the place.
+        assert!(crate::lsystem::parse("turtle: abop\naxiom: F]\n", "t").is_err());
+        let g = crate::lsystem::parse("turtle: abop\naxiom: FA\n", "t").unwrap();
+        let mut unbalanced = g.axiom.clone();
+        unbalanced[1] = b']';
         assert_eq!(
-            read("F]", &params(0.0)),
+            interpret(
+                &unbalanced,
+                g.abop.as_ref().unwrap().axiom_params(),
+                &params(0.0)
+            ),
             Err(TurtleError::UnmatchedPop { position: 1 })
         );
     }
