@@ -16,7 +16,7 @@
 //! non-root follows (parent, own node) with weights `(1 - t, t)`; a `t = 1`
 //! ring, every ring of a root, and the caps follow their own node with weight 1.
 
-use super::fill::{fill, prefix};
+use super::fill::{fill, prefix, Slices};
 use super::Mesh;
 use crate::curve::{any_perpendicular, bezier, hermite_to_bezier, rmf_step};
 use crate::skeleton::{NodeId, Skeleton};
@@ -422,31 +422,11 @@ pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, me
                 v += ru;
             }
             let last = prev;
-            let cap = |out: &mut super::fill::Slices<'_>,
-                       v: &mut usize,
-                       ti: &mut usize,
-                       ring: u32,
-                       at: Vec3,
-                       normal: Vec3,
-                       vcoord: f32,
-                       start: bool| {
-                let c = vblock + *v as u32;
-                out.vertex(*v, at, normal, Vec2::new(0.5, vcoord), [id, id], [1.0, 0.0]);
-                *v += 1;
-                for j in 0..rd {
-                    let j1 = if j + 1 == rd { 0 } else { j + 1 };
-                    let tri = if start {
-                        [c, ring + j1, ring + j]
-                    } else {
-                        [c, ring + j, ring + j1]
-                    };
-                    out.indices[*ti..*ti + 3].copy_from_slice(&tri);
-                    *ti += 3;
-                }
-            };
             if root {
                 let (x, tan, _) = fr.get(i, 0);
-                cap(&mut out, &mut v, &mut ti, voff[i], x, -tan, v_start, true);
+                cap(
+                    &mut out, &mut v, &mut ti, vblock, voff[i], x, -tan, v_start, id, rd, true,
+                );
             }
             if node.children.is_empty() {
                 let (x, tan, _) = fr.get(i, lu);
@@ -454,15 +434,50 @@ pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, me
                     &mut out,
                     &mut v,
                     &mut ti,
+                    vblock,
                     last,
                     x,
                     tan,
                     v_start + len,
+                    id,
+                    rd,
                     false,
                 );
             }
         }
     });
+}
+
+/// A cap: one centre vertex at `at` (vertex `v` of the block starting at
+/// `vblock`) and a fan over the `rd` points of `ring`, wound outward for a
+/// start cap (`start`) or an end cap; shared with the welded mesher.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn cap(
+    out: &mut Slices<'_>,
+    v: &mut usize,
+    ti: &mut usize,
+    vblock: u32,
+    ring: u32,
+    at: Vec3,
+    normal: Vec3,
+    vcoord: f32,
+    id: u32,
+    rd: u32,
+    start: bool,
+) {
+    let c = vblock + *v as u32;
+    out.vertex(*v, at, normal, Vec2::new(0.5, vcoord), [id, id], [1.0, 0.0]);
+    *v += 1;
+    for j in 0..rd {
+        let j1 = if j + 1 == rd { 0 } else { j + 1 };
+        let tri = if start {
+            [c, ring + j1, ring + j]
+        } else {
+            [c, ring + j, ring + j1]
+        };
+        out.indices[*ti..*ti + 3].copy_from_slice(&tri);
+        *ti += 3;
+    }
 }
 
 #[cfg(test)]

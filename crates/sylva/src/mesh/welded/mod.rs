@@ -27,6 +27,7 @@ pub(crate) mod plan;
 pub use plan::WeldReport;
 
 use super::fill::{fill, prefix, Slices};
+use super::hermite::cap;
 use super::Mesh;
 use crate::curve::rmf_step;
 use crate::skeleton::Skeleton;
@@ -368,35 +369,5 @@ fn quads(out: &mut [u32], prev: u32, cur: u32, rd: u32) {
             cur + j1,
             cur + j,
         ]);
-    }
-}
-
-/// A cap: one centre vertex at `at` and a fan over `ring`.
-#[allow(clippy::too_many_arguments)]
-fn cap(
-    out: &mut Slices<'_>,
-    v: &mut usize,
-    ti: &mut usize,
-    vblock: u32,
-    ring: u32,
-    at: Vec3,
-    normal: Vec3,
-    vcoord: f32,
-    id: u32,
-    rd: u32,
-    start: bool,
-) {
-    let c = vblock + *v as u32;
-    out.vertex(*v, at, normal, Vec2::new(0.5, vcoord), [id, id], [1.0, 0.0]);
-    *v += 1;
-    for j in 0..rd {
-        let j1 = if j + 1 == rd { 0 } else { j + 1 };
-        let tri = if start {
-            [c, ring + j1, ring + j]
-        } else {
-            [c, ring + j, ring + j1]
-        };
-        out.indices[*ti..*ti + 3].copy_from_slice(&tri);
-        *ti += 3;
     }
 }
