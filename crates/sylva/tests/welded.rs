@@ -231,6 +231,11 @@ proptest! {
         if simplify {
             sk = sk.simplified(1e-4);
         }
+        // A grammar that erases everything leaves no bark to judge (the
+        // pipeline refuses such a tree with "no branch to mesh").
+        if sk.is_empty() {
+            return Ok(());
+        }
         if let Err(e) = assert_welded(&sk, l, r) {
             return Err(TestCaseError::fail(e));
         }
