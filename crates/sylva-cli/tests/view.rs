@@ -1146,7 +1146,24 @@ fn the_text_and_the_fields_agree() {
             "1024x640",
         ],
     );
-    v.click(&d, &win, "field-theta");
+    // A slider moves while the button is down during a frame: a click whose
+    // press and release land in one slow frame (llvmpipe under load) leaves
+    // it where it was, so the button stays down a while.
+    let (tx, ty) = v.widget("field-theta");
+    d.tool(
+        "xdotool",
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            &tx.to_string(),
+            &ty.to_string(),
+            "mousedown",
+            "1",
+        ],
+    );
+    std::thread::sleep(Duration::from_millis(600));
+    d.tool("xdotool", &["mouseup", "1"]);
     v.wait_for("tree 2:", 30);
     std::thread::sleep(Duration::from_millis(1500));
     let text = read()["params"]["text"].as_str().unwrap().to_string();

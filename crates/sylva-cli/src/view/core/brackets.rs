@@ -169,7 +169,11 @@ mod tests {
 
     #[test]
     fn a_stray_bracket_in_the_axiom_is_found_at_its_column() {
-        let text = "axiom: FF]A\nA -> F[+A]A\n";
+        // With balanced successors the parser itself finds it.
+        let e = sylva::lsystem::parse("axiom: FF]A\nA -> F[+A]A\n", "t").unwrap_err();
+        assert_eq!((e.line, e.column), (1, 10), "{e}");
+        // An unbalanced successor leaves it to the turtle, traced back here.
+        let text = "axiom: FF]A\nA -> F[+A]A\nB -> F]\n";
         let s = stray(text, 3).unwrap();
         assert_eq!((s.line, s.column), (1, 10), "{s:?}");
         assert!(s.message.contains("never opened"), "{}", s.message);

@@ -456,8 +456,8 @@ mod tests {
         let weed = sylva::preset::get("weed").unwrap();
         p.take_grammar_mode(&weed);
         assert!(p.stochastic && p.reseedable(weed.is_stochastic()));
-        let fan = sylva::preset::get("fan-tree").unwrap();
-        p.take_grammar_mode(&fan);
+        let ternary = sylva::preset::get("ternary").unwrap();
+        p.take_grammar_mode(&ternary);
         assert!(!p.stochastic);
     }
 

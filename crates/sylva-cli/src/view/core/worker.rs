@@ -584,7 +584,9 @@ mod tests {
             .to_string();
         assert!(e.contains("no branch"), "{e}");
         let mut stray = Params::of_scene(SceneId::A1);
-        stray.text = "axiom: F]A\nA -> FA\niterations: 2\n".into();
+        // An unbalanced successor (`B -> F]`) leaves the axiom's stray `]`
+        // to the turtle (the parser finds it only when every successor is balanced).
+        stray.text = "axiom: F]A\nA -> FA\nB -> F]\niterations: 2\n".into();
         match build(&job(&stray, 1), &|| true, &mut |_, _| {}).unwrap_err() {
             Failure::StrayPop { position, .. } => assert_eq!(position, 1),
             e => panic!("{e:?}"),

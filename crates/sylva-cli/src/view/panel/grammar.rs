@@ -153,6 +153,17 @@ impl ViewerApp {
             .request_repaint_after(std::time::Duration::from_millis(200));
     }
 
+    /// The grammar file's path field, `width` wide.
+    fn file_field(&mut self, ui: &mut egui::Ui, width: f32) -> egui::Response {
+        let field = ui.add(
+            egui::TextEdit::singleline(&mut self.editor.path_field)
+                .hint_text("grammar file (.lsys, .json, FILE.json:NAME)")
+                .desired_width(width),
+        );
+        self.place("file-field", &field);
+        field
+    }
+
     pub(super) fn grammar_section(&mut self, ui: &mut egui::Ui) {
         let preset_now = match &self.params.source {
             Source::Preset(n) => n.clone(),
@@ -176,13 +187,29 @@ impl ViewerApp {
         if let Some(n) = chosen {
             self.pick_preset(n);
         }
+        // The field takes what the buttons leave of the row, or a row of
+        // its own in a narrow panel: a row wider than the panel scrolls.
+        let in_window = no_native_dialog(|k| std::env::var(k).ok()).is_none();
+        let gap = ui.spacing().item_spacing.x;
+        let buttons = super::button_width(ui, "Open", false)
+            + super::button_width(ui, "Browse…", false)
+            + if in_window {
+                super::button_width(ui, "in window", true) + gap
+            } else {
+                0.0
+            }
+            + 2.0 * gap;
+        let beside = ui.available_width() - buttons;
+        let own_row = beside < 100.0;
+        let mut field = None;
+        if own_row {
+            field = Some(self.file_field(ui, ui.available_width()));
+        }
         ui.horizontal(|ui| {
-            let field = ui.add(
-                egui::TextEdit::singleline(&mut self.editor.path_field)
-                    .hint_text("grammar file (.lsys, .json, FILE.json:NAME)")
-                    .desired_width((ui.available_width() - 120.0).max(60.0)),
-            );
-            self.place("file-field", &field);
+            let field = match field {
+                Some(f) => f,
+                None => self.file_field(ui, beside),
+            };
             let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
             let open = ui
                 .button("Open")
@@ -201,7 +228,7 @@ impl ViewerApp {
             if browse.clicked() {
                 self.browse(false, false);
             }
-            if no_native_dialog(|k| std::env::var(k).ok()).is_none()
+            if in_window
                 && ui
                     .small_button("in window")
                     .on_hover_text("browse in this window instead of the desktop's dialog")
@@ -381,7 +408,11 @@ impl ViewerApp {
                             name.clone()
                         };
                         let r = ui.selectable_label(false, label);
-                        placed.push((name.clone(), r.clone()));
+                        // A window's first frame only measures it: nothing
+                        // in it takes a click yet, so it is not placed.
+                        if !ui.is_sizing_pass() {
+                            placed.push((name.clone(), r.clone()));
+                        }
                         if r.clicked() {
                             let p = b.dir.join(name);
                             if *is_dir {

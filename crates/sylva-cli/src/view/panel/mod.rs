@@ -48,6 +48,40 @@ fn slider<'a, T: egui::emath::Numeric>(
         .update_while_editing(false)
 }
 
+/// The widest label of the panel's grids.
+const WIDEST_LABEL: &str = "leaves density";
+
+/// A slider's value box at its widest (a theta in radians, say).
+const WIDEST_VALUE: &str = "0.00001 rad";
+
+/// The width `text` takes as a button (`small`: an [`egui::Button::small`] one).
+pub(super) fn button_width(ui: &egui::Ui, text: &str, small: bool) -> f32 {
+    let (style, pad) = if small {
+        (egui::TextStyle::Body, 0.0)
+    } else {
+        (egui::TextStyle::Button, ui.spacing().button_padding.x)
+    };
+    let galley = egui::WidgetText::from(text).into_galley(
+        ui,
+        Some(egui::TextWrapMode::Extend),
+        f32::INFINITY,
+        style,
+    );
+    // A pixel to spare for rounding.
+    galley.size().x + 2.0 * pad + 1.0
+}
+
+/// Narrows the sliders so that a grid row (label, slider, value) fits the
+/// panel's width: content wider than the panel would otherwise need
+/// scrolling sideways.
+fn fit_sliders(ui: &mut egui::Ui) {
+    let label = button_width(ui, WIDEST_LABEL, true);
+    let value = button_width(ui, WIDEST_VALUE, false);
+    let gap = ui.spacing().item_spacing.x;
+    let room = ui.available_width() - label - value - 2.0 * gap;
+    ui.spacing_mut().slider_width = room.clamp(40.0, 100.0);
+}
+
 /// The side panel's pages, below the scene picker. One page is laid out per
 /// frame: egui lays out every widget shown on every frame, so a panel with
 /// all ~90 widgets open costs the UI thread over a millisecond per frame on
@@ -156,9 +190,14 @@ const KEY_FIELDS: [KeyField; 4] = [
 impl ViewerApp {
     /// Draws the side panel.
     pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) {
-        egui::ScrollArea::vertical()
+        // Scrolling both ways keeps the panel at the width it was given (or
+        // dragged to): a vertical-only area widens to fit its content, and
+        // the panel keeps that width from one frame to the next, so a row
+        // wider than the panel grew it, frame after frame, up to its maximum.
+        egui::ScrollArea::both()
             .auto_shrink([false, false])
             .show(ui, |ui| {
+                fit_sliders(ui);
                 ui.add_space(4.0);
                 ui.heading("Sylva");
                 ui.label(egui::RichText::new(keys::hint()).weak());
