@@ -169,19 +169,19 @@ impl fmt::Display for Budget {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", Bytes(self.bytes))?;
         match self.origin {
-            Origin::Given => write!(f, " (--max-memory, or max_memory in the library)"),
+            Origin::Given => write!(f, " (max_memory)"),
             Origin::Memory { total } => write!(
                 f,
-                " ({DEFAULT_SHARE_PERCENT} % of the machine's {}; raise it with --max-memory, or max_memory in the library)",
+                " ({DEFAULT_SHARE_PERCENT} % of the machine's {}; raise it with max_memory)",
                 Bytes(total)
             ),
             Origin::AddressSpace { limit, used } => write!(
                 f,
-                " ({DEFAULT_SHARE_PERCENT} % of what the address-space limit (ulimit -v) of {} leaves after {} in use; raise it with --max-memory, or max_memory in the library)",
+                " ({DEFAULT_SHARE_PERCENT} % of what the address-space limit (ulimit -v) of {} leaves after {} in use; raise it with max_memory)",
                 Bytes(limit),
                 Bytes(used)
             ),
-            Origin::Fallback => write!(f, " (the default where the machine's memory is unknown; set it with --max-memory, or max_memory in the library)"),
+            Origin::Fallback => write!(f, " (the default where the machine's memory is unknown; set it with max_memory)"),
         }
     }
 }
@@ -368,7 +368,7 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            "the meshes would need 3.00 MiB, over the memory budget of 1.00 MiB (--max-memory, or max_memory in the library)"
+            "the meshes would need 3.00 MiB, over the memory budget of 1.00 MiB (max_memory)"
         );
         assert_eq!(Bytes(100).to_string(), "100 B");
         assert_eq!(Bytes(5_900_000_000).to_string(), "5.49 GiB");
