@@ -49,7 +49,7 @@ B(x) : x >= 1 -> B(x-1)
 fn the_signal_of_section_1_8() {
     let text = "turtle: abop\naxiom: baaaaaaaa\nb < a -> b\nb -> a\n";
     for n in 0..9u32 {
-        let mut want = vec![b'a'; 9];
+        let mut want = [b'a'; 9];
         want[n as usize] = b'b';
         assert_eq!(
             string(text, n, Mode::Deterministic).as_bytes(),

@@ -450,7 +450,7 @@ fn mutate_glb_json(input: &mut Vec<u8>, rng: &mut Rng, target: &Target) -> bool 
             json.drain(i..i + n);
         }
     }
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut out = input[..20].to_vec();

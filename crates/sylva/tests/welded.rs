@@ -51,7 +51,7 @@ fn assert_welded(sk: &Skeleton, l: u32, r: u32) -> Result<(usize, welded::WeldRe
             sk.len()
         )
     };
-    if rep.failed_hubs != 0 || m.triangle_count() == 0 && sk.len() > 0 {
+    if rep.failed_hubs != 0 || m.triangle_count() == 0 && !sk.is_empty() {
         return Err(format!("failed hubs: {}", ctx()));
     }
     if !(solid.closed_manifold

@@ -13,6 +13,9 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+/// A 3D frame request's inputs: scene id, camera, size, resolution scale, pose version.
+type Asked = (u64, sylva::scene::Camera, (u32, u32), f32, u64);
+
 /// What the UI knows of the 3D view.
 pub struct View3d {
     thread: RenderThread,
@@ -23,7 +26,7 @@ pub struct View3d {
     /// The last frame shown: scene id, size drawn, scale, vertex-bound.
     shown: Option<(u64, (u32, u32), f32, bool)>,
     /// The last request's inputs, to skip identical ones.
-    asked: Option<(u64, sylva::scene::Camera, (u32, u32), f32, u64)>,
+    asked: Option<Asked>,
     /// Recent 3D frame times, seconds.
     recent: VecDeque<f64>,
     totals: (u64, f64),

@@ -296,7 +296,7 @@ fn check_mesh(m: &Mesh, what: &'static str, joints: usize) -> Result<(), RenderE
             ),
         });
     }
-    if m.indices.len() % 3 != 0 {
+    if !m.indices.len().is_multiple_of(3) {
         return Err(RenderError::Mesh {
             mesh: what,
             problem: format!("{} indices is not a multiple of 3", m.indices.len()),

@@ -397,7 +397,7 @@ impl<'a> Glb<'a> {
             doc[k] = v;
         }
         let mut text = serde_json::to_vec(&doc).expect("JSON of plain values");
-        while text.len() % 4 != 0 {
+        while !text.len().is_multiple_of(4) {
             text.push(b' ');
         }
         let bin_chunk = if bin_len == 0 { 0 } else { 8 + bin_len };

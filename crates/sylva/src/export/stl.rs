@@ -98,9 +98,11 @@ mod tests {
 
     #[test]
     fn a_mesh_round_trips_scaled_and_welded() {
-        let mut m = Mesh::default();
-        m.positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
-        m.indices = vec![0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3];
+        let m = Mesh {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z],
+            indices: vec![0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3],
+            ..Mesh::default()
+        };
         let mut out = Vec::new();
         write_stl(&mut out, &m, 10.0).unwrap();
         assert_eq!(out.len(), 84 + 4 * RECORD);

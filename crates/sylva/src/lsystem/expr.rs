@@ -931,7 +931,7 @@ fn affine(ast: &Ast) -> Option<(u8, f64, f64)> {
                 (Op::Sub, None, Some(k)) => affine(a).map(|(p, m, c)| (p, m, c - k)),
                 (Op::Sub, Some(k), None) => affine(b).map(|(p, m, c)| (p, -m, k - c)),
                 // Division by a constant is kept exact (x / k, not x * (1 / k)).
-                (Op::Div { .. }, None, Some(k)) if k == 1.0 => affine(a),
+                (Op::Div { .. }, None, Some(1.0)) => affine(a),
                 _ => None,
             }
         }

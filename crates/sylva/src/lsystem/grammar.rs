@@ -238,10 +238,8 @@ pub(crate) fn unmatched_bracket(s: &[u8]) -> Option<(usize, bool)> {
     for (k, &b) in s.iter().enumerate() {
         match b {
             b'[' => open.push(k),
-            b']' => {
-                if open.pop().is_none() {
-                    return Some((k, true));
-                }
+            b']' if open.pop().is_none() => {
+                return Some((k, true));
             }
             _ => {}
         }
