@@ -5,7 +5,7 @@
 //! double-sided), one node each, with positions, normals and uvs.
 //!
 //! The builder does not copy the meshes: its binary chunk is a list of
-//! [`Part`]s that borrow the meshes' own buffers (written as they are on a
+//! `Part`s that borrow the meshes' own buffers (written as they are on a
 //! little-endian machine, in one call per buffer) or produce their bytes
 //! while the file is written, through a bounded buffer. So writing a mesh
 //! holds nothing beyond the mesh but the JSON and [`STREAM_BUFFER`] bytes.

@@ -3,9 +3,9 @@
 //! oriented 2-manifold (every edge in two faces, one sphere-like component
 //! per root).
 //!
-//! Skeleton -> [`plan`] (tubes, hubs, ports, collars; zero-length branches
+//! Skeleton -> `plan` (tubes, hubs, ports, collars; zero-length branches
 //! skipped, branches equal to a sibling welded into it, coincident ports
-//! pulled apart) -> [`hull`] (each hub's triangles) -> [`Mesh`], filled in
+//! pulled apart) -> `hull` (each hub's triangles) -> [`Mesh`], filled in
 //! parallel. A node with one child continues into it through a shared ring,
 //! as in [`crate::mesh::hermite`]; a node with several children ends in a
 //! collar ring short of its end, each child starts from a collar ring of its
