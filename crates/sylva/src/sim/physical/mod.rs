@@ -435,18 +435,14 @@ impl Physical {
             ..
         } = self;
         let n = state.len();
+        let shared = Shared {
+            fixed,
+            offsets,
+            bodies,
+            wind,
+        };
         let Some(plan) = plan else {
-            let mut range = Range {
-                fixed,
-                offsets,
-                bodies,
-                wind,
-                start: 0,
-                state: &mut state[..n],
-                motion: &mut motion[..n],
-                slots: &mut slots[..n],
-                accel: &mut accel[..n],
-            };
+            let mut range = shared.range(prefix(n, state, motion, slots, accel));
             let mut sink = [0.0; ACC];
             kernel::inward_range(&k, &mut range, &ParentOld::GROUND, &mut sink);
             return kernel::outward_range(&k, &mut range, &ParentNew::GROUND);
@@ -467,19 +463,9 @@ impl Physical {
                 .into_par_iter()
                 .zip(chunk_out.par_iter_mut())
                 .zip(parents_old.par_iter())
-                .for_each(|(((start, st, mo, sl, ac), out), parent)| {
+                .for_each(|((parts, out), parent)| {
                     *out = [0.0; ACC];
-                    let mut range = Range {
-                        fixed,
-                        offsets,
-                        bodies,
-                        wind,
-                        start,
-                        state: st,
-                        motion: mo,
-                        slots: sl,
-                        accel: ac,
-                    };
+                    let mut range = shared.range(parts);
                     kernel::inward_range(&k, &mut range, parent, out);
                 });
         }
@@ -491,17 +477,7 @@ impl Physical {
                 }
             }
         }
-        let mut top_range = Range {
-            fixed,
-            offsets,
-            bodies,
-            wind,
-            start: 0,
-            state: &mut state[..top],
-            motion: &mut motion[..top],
-            slots: &mut slots[..top],
-            accel: &mut accel[..top],
-        };
+        let mut top_range = shared.range(prefix(top, state, motion, slots, accel));
         let mut sink = [0.0; ACC];
         kernel::inward_range(&k, &mut top_range, &ParentOld::GROUND, &mut sink);
         // Outward: the top, then the chunks in parallel.
@@ -517,18 +493,9 @@ impl Physical {
         let chunk_bad = ranges
             .into_par_iter()
             .zip(parents_new.par_iter())
-            .filter_map(|((start, st, mo, sl, ac), parent)| {
-                let mut range = Range {
-                    fixed,
-                    offsets,
-                    bodies,
-                    wind,
-                    start,
-                    state: st,
-                    motion: mo,
-                    slots: sl,
-                    accel: ac,
-                };
+            .filter_map(|(parts, parent)| {
+                let start = parts.0;
+                let mut range = shared.range(parts);
                 kernel::outward_range(&k, &mut range, parent).map(|i| start + i)
             })
             .min();
@@ -637,21 +604,66 @@ fn per_chunk_parent<T: Copy>(
         .collect()
 }
 
+/// A range's own parts of the per-node arrays, with its first index.
+type Parts<'a> = (
+    usize,
+    &'a mut [Dynamic],
+    &'a mut [Motion],
+    &'a mut [Slot],
+    &'a mut [[f64; 6]],
+);
+
+/// What every range of one step reads and none writes.
+#[derive(Clone, Copy)]
+struct Shared<'a> {
+    fixed: &'a [Fixed],
+    offsets: &'a [DVec3],
+    bodies: &'a [Body],
+    wind: &'a WindField,
+}
+
+impl<'a> Shared<'a> {
+    /// The kernel's range over `parts`.
+    fn range(self, (start, state, motion, slots, accel): Parts<'a>) -> Range<'a> {
+        Range {
+            fixed: self.fixed,
+            offsets: self.offsets,
+            bodies: self.bodies,
+            wind: self.wind,
+            start,
+            state,
+            motion,
+            slots,
+            accel,
+        }
+    }
+}
+
+/// The first `n` nodes' parts of the per-node arrays.
+fn prefix<'a>(
+    n: usize,
+    state: &'a mut [Dynamic],
+    motion: &'a mut [Motion],
+    slots: &'a mut [Slot],
+    accel: &'a mut [[f64; 6]],
+) -> Parts<'a> {
+    (
+        0,
+        &mut state[..n],
+        &mut motion[..n],
+        &mut slots[..n],
+        &mut accel[..n],
+    )
+}
+
 /// The chunks' own parts of the per-node arrays, with their first index.
-#[allow(clippy::type_complexity)]
 fn split_ranges<'a>(
     plan: &Plan,
     state: &'a mut [Dynamic],
     motion: &'a mut [Motion],
     slots: &'a mut [Slot],
     accel: &'a mut [[f64; 6]],
-) -> Vec<(
-    usize,
-    &'a mut [Dynamic],
-    &'a mut [Motion],
-    &'a mut [Slot],
-    &'a mut [[f64; 6]],
-)> {
+) -> Vec<Parts<'a>> {
     let mut out = Vec::with_capacity(plan.chunks().len());
     let (mut st, mut mo, mut sl, mut ac) = (state, motion, slots, accel);
     let mut consumed = 0usize;
