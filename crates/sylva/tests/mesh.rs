@@ -9,15 +9,10 @@ use sylva::{preset, Skeleton};
 
 /// A preset's skeleton through the pipeline (either dialect) and its alpha.
 fn grow(name: &str, iterations: u32, mode: Mode) -> (Skeleton, f32) {
-    let (stochastic, seed) = match mode {
-        Mode::Deterministic => (false, 0),
-        Mode::Stochastic { seed } => (true, seed),
-    };
     let t = sylva::Tree::from_preset(name)
         .unwrap()
         .iterations(iterations)
-        .stochastic(stochastic)
-        .seed(seed)
+        .with_mode(mode)
         .grow()
         .unwrap();
     (t.raw.clone(), t.alpha())

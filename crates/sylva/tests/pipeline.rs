@@ -8,15 +8,10 @@ use sylva::{preset, Skeleton};
 
 /// A preset's string length and skeleton through the pipeline (either dialect).
 fn skeleton(name: &str, iterations: u32, mode: Mode) -> (usize, Skeleton) {
-    let (stochastic, seed) = match mode {
-        Mode::Deterministic => (false, 0),
-        Mode::Stochastic { seed } => (true, seed),
-    };
     let t = sylva::Tree::from_preset(name)
         .unwrap()
         .iterations(iterations)
-        .stochastic(stochastic)
-        .seed(seed)
+        .with_mode(mode)
         .grow()
         .unwrap();
     (t.string.symbols as usize, t.raw)

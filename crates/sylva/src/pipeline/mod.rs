@@ -204,6 +204,14 @@ impl Tree {
         self.options.seed = seed;
         self
     }
+    /// Deterministic, or stochastic with a seed, in one call (the inverse of
+    /// [`GrowOptions::mode`]).
+    pub fn with_mode(self, mode: Mode) -> Self {
+        match mode {
+            Mode::Deterministic => self.stochastic(false),
+            Mode::Stochastic { seed } => self.stochastic(true).seed(seed),
+        }
+    }
     /// Simplify the skeleton with this angle threshold, radians
     /// ([`DEFAULT_SIMPLIFY_THRESHOLD`] is the usual one).
     pub fn simplify(mut self, threshold: f32) -> Self {
