@@ -628,21 +628,32 @@ impl Grown {
     }
     /// Refuses meshes of `counts` that would not fit the budget beside the skeletons.
     pub fn check_mesh_budget(&self, counts: &Counts) -> Result<(), Error> {
+        let what = format!(
+            "the meshes of {} vertices x {} bytes and {} triangles x {} bytes",
+            Count(counts.vertices()),
+            crate::mesh::options::VERTEX_BYTES,
+            Count(counts.triangles()),
+            crate::mesh::options::TRIANGLE_BYTES,
+        );
+        self.check_beside_skeletons("meshing", what, counts.bytes())
+    }
+
+    /// Refuses `stage`'s `bytes` (for `what`) when they would not fit the
+    /// budget beside the skeletons it holds already.
+    fn check_beside_skeletons(
+        &self,
+        stage: &'static str,
+        what: String,
+        bytes: u64,
+    ) -> Result<(), Error> {
         let held = self.skeleton_bytes();
         let need = Need {
-            what: format!(
-                "the meshes of {} vertices x {} bytes and {} triangles x {} bytes, with the skeletons' {}",
-                Count(counts.vertices()),
-                crate::mesh::options::VERTEX_BYTES,
-                Count(counts.triangles()),
-                crate::mesh::options::TRIANGLE_BYTES,
-                Bytes(held)
-            ),
-            bytes: counts.bytes().saturating_add(held),
+            what: format!("{what}, with the skeletons' {}", Bytes(held)),
+            bytes: bytes.saturating_add(held),
         };
         self.budget
             .check(need)
-            .map_err(|e| over_budget("meshing", &self.grammar.name, self.budget, e.need))
+            .map_err(|e| over_budget(stage, &self.grammar.name, self.budget, e.need))
     }
     /// The grammar's segment length, which sizes the leaves and the root radius.
     pub fn alpha(&self) -> f32 {
@@ -705,20 +716,13 @@ impl Grown {
     /// fit the budget beside the skeletons.
     fn check_sim_budget(&self, params: &SimParams) -> Result<(), Error> {
         let nodes = self.skeleton().len();
-        let held = self.skeleton_bytes();
         let state = Sim::memory_needed(nodes, params);
-        let need = Need {
-            what: format!(
-                "the simulation of {} nodes ({}), with the skeletons' {}",
-                Count(nodes as u64),
-                Bytes(state),
-                Bytes(held)
-            ),
-            bytes: state.saturating_add(held),
-        };
-        self.budget
-            .check(need)
-            .map_err(|e| over_budget("simulating", &self.grammar.name, self.budget, e.need))
+        let what = format!(
+            "the simulation of {} nodes ({})",
+            Count(nodes as u64),
+            Bytes(state)
+        );
+        self.check_beside_skeletons("simulating", what, state)
     }
 
     /// Simulates `opts.seconds` of wind from rest and samples the clip of an
@@ -744,20 +748,9 @@ impl Grown {
     /// beside the skeletons.
     fn check_clip_budget(&self, frames: usize) -> Result<(), Error> {
         let nodes = self.skeleton().len() as u64;
-        let held = self.skeleton_bytes();
         let per_frame = nodes * animated::CLIP_BYTES_PER_NODE + animated::CLIP_BYTES_PER_FRAME;
-        let need = Need {
-            what: format!(
-                "the clip of {frames} frames x {nodes} rotations, with the skeletons' {}",
-                Bytes(held)
-            ),
-            bytes: (frames as u64)
-                .saturating_mul(per_frame)
-                .saturating_add(held),
-        };
-        self.budget
-            .check(need)
-            .map_err(|e| over_budget("recording", &self.grammar.name, self.budget, e.need))
+        let what = format!("the clip of {frames} frames x {nodes} rotations");
+        self.check_beside_skeletons("recording", what, (frames as u64).saturating_mul(per_frame))
     }
 
     /// Writes `mesh` (built from this tree) animated by `clip` as a skinned
