@@ -45,7 +45,7 @@ mod renderer;
 mod scene;
 
 pub use gpu::{describe, Gpu, NO_ADAPTER_HINT};
-pub use offscreen::{read_rows, Offscreen, MAX_PIXELS, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
+pub use offscreen::{Offscreen, MAX_PIXELS, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
 pub use renderer::{
     srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTree, Joint, Renderer, Targets, TextureTarget,
     DEPTH_FORMAT, MAX_JOINTS, SHADOW_FORMAT,

@@ -158,41 +158,28 @@ impl Offscreen {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(RenderError::Gpu(e.to_string()));
         }
-        let pixels = read_rows(&gpu.device, &self.readback, self.padded_row, (w, h))?;
+        let slice = self.readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        gpu.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Gpu(e.to_string()))?
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        let mut pixels = Vec::with_capacity((w * h * 4) as usize);
+        {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Gpu(e.to_string()))?;
+            for row in data.chunks_exact(self.padded_row as usize) {
+                pixels.extend_from_slice(&row[..(w * 4) as usize]);
+            }
+        }
+        self.readback.unmap();
         image::RgbaImage::from_raw(w, h, pixels)
             .ok_or_else(|| RenderError::Gpu("readback has the wrong size".into()))
     }
-}
-
-/// Maps `buffer` (a copy of a `w x h` RGBA8 texture whose rows are
-/// `padded_row` bytes apart, as wgpu's copy alignment asks), waits for it,
-/// and returns the pixels without the row padding; the buffer is unmapped
-/// again.
-pub fn read_rows(
-    device: &wgpu::Device,
-    buffer: &wgpu::Buffer,
-    padded_row: u32,
-    (w, h): (u32, u32),
-) -> Result<Vec<u8>, RenderError> {
-    let gpu_error = |e: &dyn std::fmt::Display| RenderError::Gpu(e.to_string());
-    let slice = buffer.slice(..padded_row as u64 * h as u64);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| gpu_error(&e))?;
-    rx.recv()
-        .map_err(|e| gpu_error(&e))?
-        .map_err(|e| gpu_error(&e))?;
-    let mut pixels = Vec::with_capacity((w * h * 4) as usize);
-    {
-        let data = slice.get_mapped_range().map_err(|e| gpu_error(&e))?;
-        for row in data.chunks_exact(padded_row as usize) {
-            pixels.extend_from_slice(&row[..(w * 4) as usize]);
-        }
-    }
-    buffer.unmap();
-    Ok(pixels)
 }

@@ -323,7 +323,28 @@ impl Drawer {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(RenderError::Gpu(e.to_string()));
         }
-        sylva_render::read_rows(device, buffer, row, (w, h))
+        let slice = buffer.slice(..need);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |m| {
+            let _ = tx.send(m);
+        });
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Gpu(e.to_string()))?
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        let mut pixels = Vec::with_capacity((w * h * 4) as usize);
+        {
+            let mapped = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Gpu(e.to_string()))?;
+            for line in mapped.chunks_exact(row as usize) {
+                pixels.extend_from_slice(&line[..(w * 4) as usize]);
+            }
+        }
+        buffer.unmap();
+        Ok(pixels)
     }
 }
 
