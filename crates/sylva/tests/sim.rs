@@ -242,7 +242,10 @@ proptest::proptest! {
 
     /// Random grammars' small trees in the physical model, any wind speed
     /// and step up to 1/30 s: a million steps over the cases with every value
-    /// finite, lengths kept and the energy bounded.
+    /// finite, lengths kept and the energy bounded (the mechanical energy above
+    /// the rest pose, `total`: elastic alone is negative while gravity's sag is
+    /// held by the preloaded springs, which once made a first half's largest
+    /// kinetic + elastic 0).
     #[test]
     fn random_trees_take_a_million_physical_steps(
         text in grammar_text(),
@@ -267,7 +270,7 @@ proptest::proptest! {
             let e = sim.energy().unwrap();
             proptest::prop_assert!(e.total().is_finite(), "{:?}", e);
             let half = (k >= steps / 2000) as usize;
-            most[half] = most[half].max(e.kinetic + e.elastic);
+            most[half] = most[half].max(e.total());
         }
         proptest::prop_assert!(most[1] <= 4.0 * most[0] + 1e-9, "energy grows: {:?}", most);
         for (i, &(p0, p1)) in sim.positions().iter().enumerate() {
@@ -276,4 +279,42 @@ proptest::proptest! {
             proptest::prop_assert!(((p1 - p0).length() - rest).abs() <= 1e-6 * rest.max(1.0));
         }
     }
+}
+
+/// The case the property test above once rejected: a tree whose springs hold
+/// its sag, in a 37 m/s wind, for 250,000 steps of 8 ms. Its mechanical
+/// energy stays bounded (kinetic + elastic alone was negative all through the
+/// first half, so the old bound compared against 0).
+#[test]
+fn a_sagging_tree_s_energy_stays_bounded_in_a_strong_wind() {
+    let text = "axiom: BA\ntheta: 1.3906897125680204\nA -> -[^A][+B]\nB (0.5) -> [A]_/+\nB (0.5) -> B/\nC -> /\n";
+    let g = sylva::lsystem::parse(text, "random").unwrap();
+    let opts = RewriteOptions {
+        iterations: 3,
+        mode: Mode::Stochastic { seed: 753 },
+        max_symbols: 400,
+    };
+    let d = derive(&g, &opts).unwrap();
+    let sk = interpret(&d.symbols, &TurtleParams::of(&g))
+        .unwrap()
+        .simplified(1e-4);
+    let mut params = SimParams::physical();
+    (
+        params.wind_speed,
+        params.wind_direction,
+        params.dt,
+        params.tree_size,
+    ) = (36.82, -2.349, 0.00814, 10.59);
+    let mut sim = Sim::new(&sk, params).unwrap();
+    let mut most = [0f64; 2];
+    for k in 0..250 {
+        sim.steps(1000).unwrap();
+        let e = sim.energy().unwrap();
+        assert!(e.total().is_finite(), "{e:?}");
+        most[(k >= 125) as usize] = most[(k >= 125) as usize].max(e.total());
+    }
+    assert!(
+        most[0] > 0.0 && most[1] <= 4.0 * most[0],
+        "energy grows: {most:?}"
+    );
 }

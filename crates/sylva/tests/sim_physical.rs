@@ -202,8 +202,11 @@ fn without_wind_the_tree_comes_to_rest() {
 }
 
 /// Steps `sim` `steps` times checking every value stays finite and the
-/// energy bounded: the second half's largest kinetic plus elastic energy no
-/// more than four times the first half's (a runaway grows without bound).
+/// energy bounded: the second half's largest mechanical energy above the
+/// rest pose (kinetic + elastic + gravitational; the springs' preload holds
+/// the grown shape against gravity, so elastic alone goes negative as a branch
+/// sags) no more than four times the first half's (a runaway grows without
+/// bound).
 fn bounded(sim: &mut Sim, steps: u64) {
     let mut most = [0f64; 2];
     for k in 0..steps / 10 {
@@ -211,7 +214,7 @@ fn bounded(sim: &mut Sim, steps: u64) {
         let e = sim.energy().unwrap();
         assert!(e.total().is_finite(), "{e:?}");
         let half = (k >= steps / 20) as usize;
-        most[half] = most[half].max(e.kinetic + e.elastic);
+        most[half] = most[half].max(e.total());
     }
     assert!(sim
         .positions()
