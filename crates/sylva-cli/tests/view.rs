@@ -1334,3 +1334,27 @@ fn a_small_window_keeps_room_for_the_view() {
     let dark = fraction(&img, (200, 0, 500, 400), |p| p[0].max(p[1]).max(p[2]) < 40);
     assert!(dark < 0.05, "the panel covers {dark:.3} of x >= 200");
 }
+
+/// The wind page offers both models: D2 starts with the assignment's, a
+/// preset with the physical one, and the picker switches the running tree.
+#[test]
+fn the_wind_page_picks_the_model() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let said = |v: &Viewer, what: &str| v.seen.iter().any(|l| l.contains(what));
+    let (d2, _, _) = viewer_with_window(
+        &d,
+        &["--scene", "d2", "--size", "1024x640", "--no-settings"],
+    );
+    assert!(said(&d2, "wind model tp3"), "{}", d2.seen.join("\n"));
+    drop(d2);
+    let (mut v, win, _) =
+        viewer_with_window(&d, &["small-tree", "--size", "1024x640", "--no-settings"]);
+    assert!(said(&v, "wind model physical"), "{}", v.seen.join("\n"));
+    v.click(&d, &win, "tab-wind");
+    // The page's grid settles its columns over its first frames.
+    v.wait_for("widget wind-model-tp3 at", 30);
+    std::thread::sleep(Duration::from_millis(800));
+    v.click(&d, &win, "wind-model-tp3");
+    v.wait_for("wind model tp3 picked", 30);
+}

@@ -6,7 +6,9 @@
 use super::model::SimError;
 
 /// Which model moves the tree.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum WindModel {
     /// The assignment's model (TP3): restitution `stiffness * a0 * phi^2`,

@@ -165,6 +165,7 @@ impl ViewerApp {
                 Ok(mut m) => {
                     m.set(w.sim_params(), w.playing, w.time_scale);
                     self.wind.motion = Some(m);
+                    self.log(&format!("wind model {}", w.model.name()));
                 }
                 Err(e) => self.wind.error = Some(e),
             }

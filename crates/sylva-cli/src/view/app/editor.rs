@@ -135,7 +135,7 @@ impl ViewerApp {
             self.fail(format!("no preset `{name}`"));
             return;
         };
-        self.params.scene = None;
+        self.params.leave_scene();
         self.params.source = Source::Preset(name.to_string());
         self.params.text = text.to_string();
         if let Ok(g) = self.params.parse() {
@@ -153,7 +153,7 @@ impl ViewerApp {
             Ok(r) => r,
             Err(e) => return self.fail(format!("cannot open {spec}: {e:#}")),
         };
-        self.params.scene = None;
+        self.params.leave_scene();
         self.params.source = source;
         self.params.text = text;
         self.editor.json_presets = names;

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use sylva::lsystem::{self, Grammar};
 use sylva::mesh;
 use sylva::scene::{SceneId, SceneSpec, View};
-use sylva::sim::SimParams;
+use sylva::sim::{SimParams, WindModel};
 
 /// How the tree is shown: the assignment's five pictures.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -146,15 +146,22 @@ impl Source {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Wind {
-    /// Factor on the wind's strength (1: the assignment's).
+    /// Which model moves the tree (the scene's: tp3 for D1 and D2, physical
+    /// elsewhere).
+    pub model: WindModel,
+    /// physical: mean wind speed, m/s.
+    pub speed: f64,
+    /// physical: gusts on (a steady mean wind when off).
+    pub gusts: bool,
+    /// tp3: factor on the wind's strength (1: the assignment's).
     pub strength: f64,
     /// Turn of the wind about +Y, degrees.
     pub direction_degrees: f64,
     /// Factor on gravity.
     pub gravity: f64,
-    /// Restitution factor.
+    /// tp3: restitution factor.
     pub stiffness: f64,
-    /// Velocity kept per step.
+    /// tp3: velocity kept per step.
     pub damping: f64,
     /// Simulated seconds per wall-clock second.
     pub time_scale: f64,
@@ -164,8 +171,17 @@ pub struct Wind {
 
 impl Default for Wind {
     fn default() -> Self {
-        let s = SimParams::tp3();
+        Wind::of(&SimParams::physical())
+    }
+}
+
+impl Wind {
+    /// The controls set to `s` (paused, time at its pace).
+    pub fn of(s: &SimParams) -> Wind {
         Wind {
+            model: s.model,
+            speed: s.wind_speed,
+            gusts: s.gusts,
             strength: s.wind_scale,
             direction_degrees: s.wind_direction.to_degrees(),
             gravity: s.gravity_scale,
@@ -175,12 +191,12 @@ impl Default for Wind {
             playing: false,
         }
     }
-}
 
-impl Wind {
     /// The simulation's parameters.
     pub fn sim_params(&self) -> SimParams {
-        let mut p = SimParams::tp3();
+        let mut p = SimParams::physical().with_model(self.model);
+        p.wind_speed = self.speed;
+        p.gusts = self.gusts;
         p.wind_scale = self.strength;
         p.wind_direction = self.direction_degrees.to_radians();
         p.gravity_scale = self.gravity;
@@ -263,8 +279,16 @@ impl Params {
             leaves_density: leaves.leaves_density,
             wind: Wind {
                 playing: spec.animated,
-                ..Wind::default()
+                ..Wind::of(&spec.sim)
             },
+        }
+    }
+
+    /// Leaves the scene picked, if any, for a preset or a file: the scene's
+    /// wind model gives way to the one used outside the scenes (physical).
+    pub fn leave_scene(&mut self) {
+        if self.scene.take().is_some() {
+            self.wind.model = Wind::default().model;
         }
     }
 
@@ -382,6 +406,7 @@ impl Params {
         self.leaves_density = self.leaves_density.min(100);
         let w = &mut self.wind;
         let d = Wind::default();
+        w.speed = finite(w.speed, d.speed).clamp(0.0, sylva::sim::params::MAX_WIND_SPEED);
         w.strength = finite(w.strength, d.strength).clamp(-100.0, 100.0);
         w.direction_degrees = finite(w.direction_degrees, 0.0).clamp(-360.0, 360.0);
         w.gravity = finite(w.gravity, d.gravity).clamp(-100.0, 100.0);
@@ -420,6 +445,7 @@ mod tests {
             assert_eq!(spec.camera, want.camera, "{id:?}");
             assert_eq!(spec.tree_offsets.len(), want.tree_offsets.len(), "{id:?}");
             assert_eq!(p.wind.playing, want.animated, "{id:?}");
+            assert_eq!(p.wind.sim_params(), want.sim, "{id:?}");
             assert_eq!(g.axiom, sylva::preset::get("small-tree").unwrap().axiom);
             // The editor's text says the scene's iterations.
             assert_eq!(Some(g.iterations), want.grow.iterations, "{id:?}");

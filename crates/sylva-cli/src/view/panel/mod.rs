@@ -13,6 +13,7 @@ use super::core::params::ViewModel;
 use super::core::text::{self, Key};
 use eframe::egui;
 use sylva::scene::SceneId;
+use sylva::sim::WindModel;
 
 /// A number row: label, then the widget, in a two-column grid; the widget's response.
 fn row_with(
@@ -134,7 +135,7 @@ impl Tab {
     fn hint(self) -> &'static str {
         match self {
             Tab::Tree => "iterations, angles, simplification, model, divisions, leaves",
-            Tab::Wind => "play, pause, step, rest; wind, gravity, stiffness, damping, time scale",
+            Tab::Wind => "play, pause, step, rest; wind model, speed, gusts, gravity, time scale",
             Tab::Grammar => "preset, grammar file, the grammar editor (Ctrl+E)",
             Tab::Numbers => "nodes, vertices, triangles, stage times, frame time, fps, adapter",
             Tab::Export => ".glb (static or animated), .obj, PNG",
@@ -461,15 +462,39 @@ impl ViewerApp {
             ),
         };
         let w = &mut self.params.wind;
+        let mut pickers = Vec::new();
         egui::Grid::new("wind-grid")
             .num_columns(2)
             .striped(true)
             .show(ui, |ui| {
+                ui.label("model").on_hover_text(MODEL_HINT);
+                ui.horizontal(|ui| {
+                    for m in WindModel::ALL {
+                        let r = ui
+                            .radio_value(&mut w.model, m, m.name())
+                            .on_hover_text(MODEL_HINT);
+                        pickers.push((m, r));
+                    }
+                });
+                ui.end_row();
+                let physical = w.model == WindModel::Physical;
+                row(
+                    ui,
+                    "wind speed",
+                    "physical: mean wind speed (a 10 m tree; 0: no wind)",
+                    |ui| ui.add_enabled(physical, slider(&mut w.speed, 0.0..=40.0).suffix(" m/s")),
+                );
+                row(
+                    ui,
+                    "gusts",
+                    "physical: seeded gusts that vary in time and space (off: a steady wind)",
+                    |ui| ui.add_enabled(physical, egui::Checkbox::without_text(&mut w.gusts)),
+                );
                 row(
                     ui,
                     "strength",
-                    "factor on the wind (1: the assignment's)",
-                    |ui| ui.add(slider(&mut w.strength, 0.0..=5.0)),
+                    "tp3: factor on the wind (1: the assignment's)",
+                    |ui| ui.add_enabled(!physical, slider(&mut w.strength, 0.0..=5.0)),
                 );
                 row(ui, "direction", "turn of the wind about +Y", |ui| {
                     ui.add(slider(&mut w.direction_degrees, -180.0..=180.0).suffix("°"))
@@ -480,28 +505,47 @@ impl ViewerApp {
                 row(
                     ui,
                     "stiffness",
-                    "restitution towards rest (at 0 nothing holds the branches up)",
+                    "tp3: restitution towards rest (at 0 nothing holds the branches up)",
                     |ui| {
-                        ui.add(
+                        ui.add_enabled(
+                            !physical,
                             slider(&mut w.stiffness, 1.0..=100_000.0)
                                 .logarithmic(true)
                                 .max_decimals(0),
                         )
                     },
                 );
-                row(ui, "damping", "velocity kept per step", |ui| {
-                    ui.add(slider(&mut w.damping, 0.0..=1.0))
+                row(ui, "damping", "tp3: velocity kept per step", |ui| {
+                    ui.add_enabled(!physical, slider(&mut w.damping, 0.0..=1.0))
                 });
                 row(ui, "time scale", "simulated seconds per second", |ui| {
                     ui.add(slider(&mut w.time_scale, 0.0..=4.0))
                 });
             });
-        if self.params.wind.stiffness < 1.0 {
+        for (m, r) in pickers {
+            self.place(model_widget(m), &r);
+            if r.changed() {
+                self.log(&format!("wind model {} picked", m.name()));
+            }
+        }
+        if self.params.wind.model == WindModel::Tp3 && self.params.wind.stiffness < 1.0 {
             ui.colored_label(
                 egui::Color32::LIGHT_YELLOW,
                 "stiffness below 1: the branches barely spring back and sag through the ground",
             );
         }
+    }
+}
+
+/// The wind model picker's hint.
+const MODEL_HINT: &str = "tp3: the assignment's model (D1 and D2 use it); \
+physical: beam physics in SI units, a 10 m tree in a gusty wind";
+
+/// The logged name of a wind model's radio button.
+fn model_widget(m: WindModel) -> &'static str {
+    match m {
+        WindModel::Tp3 => "wind-model-tp3",
+        WindModel::Physical => "wind-model-physical",
     }
 }
 
