@@ -53,6 +53,26 @@ if [[ ! -x tests/py/.venv/bin/python ]]; then
   }
   tests/py/.venv/bin/pip install -q manifold3d trimesh numpy
 fi
+# Blender 5 as a Python module (bpy 5.0.1 is built for Python 3.11), for the
+# glTF import check (crates/sylva-cli/tests/blender_py.rs runs
+# tests/py/check_gltf_blender.py); it loads libSM, libXi and libxkbcommon.
+if ! tests/py/.venv/bin/python -c 'import bpy' >/dev/null 2>&1; then
+  need_bpy_libs=()
+  for lib in libSM.so.6 libXi.so.6 libxkbcommon.so.0; do
+    ldconfig -p 2>/dev/null | grep -q "$lib" || need_bpy_libs+=("$lib")
+  done
+  if ((${#need_bpy_libs[@]})); then
+    if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
+      apt-get update -qq
+      DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends libsm6 libxi6 libxkbcommon0 >/dev/null
+    else
+      echo "scripts/test.sh: Blender's module needs ${need_bpy_libs[*]}; install them with:" >&2
+      echo "  sudo apt-get install -y --no-install-recommends libsm6 libxi6 libxkbcommon0" >&2
+      exit 1
+    fi
+  fi
+  tests/py/.venv/bin/pip install -q bpy==5.0.1
+fi
 export SYLVA_TEST_PYTHON="$PWD/tests/py/.venv/bin/python"
 
 cargo test --workspace "$@"

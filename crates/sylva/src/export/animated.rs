@@ -15,8 +15,8 @@
 //! `JOINTS_0`/`WEIGHTS_0` from the mesh's blend weights.
 
 use super::glb::{Gather, Glb, ARRAY_BUFFER, FLOAT, UNSIGNED_SHORT};
+use super::materials::{Surface, TexturePngs};
 use super::ExportError;
-use crate::color;
 use crate::mesh::{Mesh, TreeMesh};
 use crate::sim::{Sim, SimError};
 use crate::skeleton::Skeleton;
@@ -265,12 +265,12 @@ fn skin_pair(
 /// while the file is written, through a bounded buffer.
 fn skinned_mesh<'a>(
     g: &mut Glb<'a>,
-    name: &'static str,
+    surface: Surface,
     mesh: &'a Mesh,
-    colour: color::Color,
-    double_sided: bool,
+    pngs: Option<&'a TexturePngs>,
     joints: usize,
 ) -> Result<Option<usize>, AnimatedError> {
+    let name = surface.name();
     let n = mesh.vertex_count();
     if n == 0 || mesh.indices.is_empty() {
         return Ok(None);
@@ -295,8 +295,8 @@ fn skinned_mesh<'a>(
         skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)
             .map_err(|e| std::io::Error::other(e.to_string()))
     };
-    let material = g.material(name, colour, double_sided);
-    let mut attributes = g.mesh_attributes(mesh);
+    let material = g.surface_material(surface, pngs);
+    let mut attributes = g.mesh_attributes(mesh, surface.is_textured(pngs));
     let joints_0 = g.produced(
         UNSIGNED_SHORT,
         n,
@@ -352,9 +352,10 @@ impl AnimatedGlb<'_> {
     }
 }
 
-/// The animated binary glTF of `skeleton` dressed in `tree`, moving as `clip`.
+/// The animated binary glTF of `skeleton` dressed in `tree`, moving as
+/// `clip`, in flat colours.
 pub fn glb(skeleton: &Skeleton, tree: &TreeMesh, clip: &Clip) -> Result<Vec<u8>, AnimatedError> {
-    Ok(encode(skeleton, tree, clip)?.0.finish()?)
+    Ok(encode(skeleton, tree, clip, None)?.0.finish()?)
 }
 
 /// Writes the animated binary glTF of [`glb`] to `w`, streaming.
@@ -364,15 +365,17 @@ pub fn write_glb(
     clip: &Clip,
     w: &mut dyn Write,
 ) -> Result<(), AnimatedError> {
-    Ok(encode(skeleton, tree, clip)?.write_to(w)?)
+    Ok(encode(skeleton, tree, clip, None)?.write_to(w)?)
 }
 
 /// Checks and lays out the animated binary glTF of `skeleton` dressed in
-/// `tree`, moving as `clip`, for [`AnimatedGlb::write_to`].
+/// `tree`, moving as `clip`, for [`AnimatedGlb::write_to`]; its materials
+/// textured by `pngs` when given (the same materials as the static export).
 pub fn encode<'a>(
     skeleton: &'a Skeleton,
     tree: &'a TreeMesh,
     clip: &'a Clip,
+    pngs: Option<&'a TexturePngs>,
 ) -> Result<AnimatedGlb<'a>, AnimatedError> {
     let n = skeleton.len();
     if n == 0 || tree.bark.vertex_count() == 0 {
@@ -412,11 +415,9 @@ pub fn encode<'a>(
         let id = g.node(j);
         debug_assert_eq!(id, joint(i));
     }
-    for (name, mesh, colour, double_sided) in [
-        ("bark", &tree.bark, color::BARK, false),
-        ("leaves", &tree.leaves, color::LEAVES, true),
-    ] {
-        if let Some(node) = skinned_mesh(&mut g, name, mesh, colour, double_sided, n)? {
+    for surface in Surface::ALL {
+        let mesh = surface.mesh(tree);
+        if let Some(node) = skinned_mesh(&mut g, surface, mesh, pngs, n)? {
             g.root(node);
         }
     }

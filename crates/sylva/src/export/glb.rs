@@ -13,8 +13,9 @@
 //! Colours are converted from sRGB to linear, as glTF requires. Empty meshes
 //! are left out (glTF forbids empty accessors).
 
+use super::materials::{Surface, TexturePngs};
 use super::ExportError;
-use crate::color::{self, Color};
+use crate::color::Color;
 use crate::mesh::{Mesh, TreeMesh};
 use glam::{Mat4, Vec2, Vec3};
 use serde_json::{json, Map, Value};
@@ -30,6 +31,23 @@ pub(crate) const FLOAT: u32 = 5126;
 pub(crate) const UNSIGNED_INT: u32 = 5125;
 /// glTF component type `UNSIGNED_SHORT`.
 pub(crate) const UNSIGNED_SHORT: u32 = 5123;
+/// glTF sampler filter `LINEAR`.
+const LINEAR: u32 = 9729;
+/// glTF sampler filter `LINEAR_MIPMAP_LINEAR` (trilinear).
+const LINEAR_MIPMAP_LINEAR: u32 = 9987;
+/// glTF sampler wrap `REPEAT`.
+const REPEAT: u32 = 10497;
+/// glTF sampler wrap `CLAMP_TO_EDGE`.
+const CLAMP_TO_EDGE: u32 = 33071;
+
+/// How a texture wraps outside [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Wrap {
+    /// Tiles (bark: around the tube and along it).
+    Repeat,
+    /// Holds the edge texel (a leaf atlas: no bleeding from the next cell).
+    Clamp,
+}
 
 /// Bytes of the buffer through which produced parts (and, on a big-endian
 /// machine, converted words) are written.
@@ -52,6 +70,8 @@ pub(crate) enum Part<'a> {
         /// Writes them.
         write: Produce<'a>,
     },
+    /// Bytes borrowed and written as they are (PNG images).
+    Bytes(&'a [u8]),
     /// Zero bytes (alignment).
     Zeros(usize),
 }
@@ -108,6 +128,7 @@ impl Part<'_> {
             Part::Words(w) => 4 * w.len(),
             Part::OwnedWords(w) => 4 * w.len(),
             Part::Produced { len, .. } => *len,
+            Part::Bytes(b) => b.len(),
             Part::Zeros(n) => *n,
         }
     }
@@ -127,6 +148,7 @@ impl Part<'_> {
                 }
                 Ok(())
             }
+            Part::Bytes(b) => w.write_all(b),
             Part::Zeros(n) => w.write_all(&[0u8; 3][..*n]),
         }
     }
@@ -164,6 +186,9 @@ pub(crate) struct Glb<'a> {
     accessors: Vec<Value>,
     meshes: Vec<Value>,
     materials: Vec<Value>,
+    images: Vec<Value>,
+    samplers: Vec<Value>,
+    textures: Vec<Value>,
     nodes: Vec<Value>,
     scene_nodes: Vec<usize>,
     extra: Map<String, Value>,
@@ -285,6 +310,40 @@ impl<'a> Glb<'a> {
         self.accessor(view, UNSIGNED_INT, data.len(), "SCALAR", None)
     }
 
+    /// A PNG image (borrowed into the binary chunk) as a texture sampled
+    /// with `wrap`, linear filtering and mipmaps; returns the texture.
+    pub(crate) fn png_texture(&mut self, name: &str, png: &'a [u8], wrap: Wrap) -> usize {
+        let view = self.view(Part::Bytes(png), None);
+        self.images
+            .push(json!({ "name": name, "bufferView": view, "mimeType": "image/png" }));
+        let mode = match wrap {
+            Wrap::Repeat => REPEAT,
+            Wrap::Clamp => CLAMP_TO_EDGE,
+        };
+        let sampler = json!({
+            "magFilter": LINEAR,
+            "minFilter": LINEAR_MIPMAP_LINEAR,
+            "wrapS": mode,
+            "wrapT": mode,
+        });
+        let sampler = match self.samplers.iter().position(|s| *s == sampler) {
+            Some(i) => i,
+            None => {
+                self.samplers.push(sampler);
+                self.samplers.len() - 1
+            }
+        };
+        self.textures
+            .push(json!({ "sampler": sampler, "source": self.images.len() - 1 }));
+        self.textures.len() - 1
+    }
+
+    /// Adds a material (any glTF material object).
+    pub(crate) fn push_material(&mut self, material: Value) -> usize {
+        self.materials.push(material);
+        self.materials.len() - 1
+    }
+
     /// A metallic-roughness material of an sRGB colour, rough and not metallic.
     pub(crate) fn material(&mut self, name: &str, colour: Color, double_sided: bool) -> usize {
         let [r, g, b] = colour.to_linear();
@@ -303,8 +362,9 @@ impl<'a> Glb<'a> {
         self.materials.len() - 1
     }
 
-    /// Accessors for a mesh's positions, normals and uvs, as attributes.
-    pub(crate) fn mesh_attributes(&mut self, m: &'a Mesh) -> Map<String, Value> {
+    /// Accessors for a mesh's positions, normals and uvs, as attributes
+    /// (`textured`: the uvs and tangents a textured material needs).
+    pub(crate) fn mesh_attributes(&mut self, m: &'a Mesh, textured: bool) -> Map<String, Value> {
         let mut attrs = Map::new();
         attrs.insert("POSITION".into(), json!(self.vec3s(&m.positions, true)));
         if m.normals.len() == m.positions.len() {
@@ -388,6 +448,9 @@ impl<'a> Glb<'a> {
         put(&mut doc, "nodes", self.nodes);
         put(&mut doc, "meshes", self.meshes);
         put(&mut doc, "materials", self.materials);
+        put(&mut doc, "textures", self.textures);
+        put(&mut doc, "images", self.images);
+        put(&mut doc, "samplers", self.samplers);
         put(&mut doc, "accessors", self.accessors);
         put(&mut doc, "bufferViews", self.buffer_views);
         if bin_len > 0 {
@@ -453,22 +516,27 @@ fn bounds_of<const N: usize>(data: &[[f32; N]]) -> (Vec<f32>, Vec<f32>) {
 }
 
 /// The static tree as a GLB file: meshes `bark` and `leaves` (each left
-/// out when empty), one node each, with their materials.
+/// out when empty), one node each, with their flat-coloured materials.
 pub fn glb_bytes(tree: &TreeMesh) -> Result<Vec<u8>, ExportError> {
-    static_glb(tree).finish()
+    static_glb(tree, None).finish()
 }
 
-fn static_glb(tree: &TreeMesh) -> Glb<'_> {
+/// [`glb_bytes`] with the materials textured by `pngs` when given (flat
+/// colours for a surface they leave out).
+pub fn glb_bytes_with(tree: &TreeMesh, pngs: Option<&TexturePngs>) -> Result<Vec<u8>, ExportError> {
+    static_glb(tree, pngs).finish()
+}
+
+fn static_glb<'a>(tree: &'a TreeMesh, pngs: Option<&'a TexturePngs>) -> Glb<'a> {
     let mut g = Glb::new();
-    for (name, mesh, colour, double_sided) in [
-        ("bark", &tree.bark, color::BARK, false),
-        ("leaves", &tree.leaves, color::LEAVES, true),
-    ] {
+    for surface in Surface::ALL {
+        let mesh = surface.mesh(tree);
         if mesh.positions.is_empty() || mesh.indices.is_empty() {
             continue;
         }
-        let material = g.material(name, colour, double_sided);
-        let attributes = g.mesh_attributes(mesh);
+        let name = surface.name();
+        let material = g.surface_material(surface, pngs);
+        let attributes = g.mesh_attributes(mesh, surface.is_textured(pngs));
         let indices = g.indices(&mesh.indices);
         let m = g.mesh(name, attributes, indices, material);
         let n = g.node(json!({ "name": name, "mesh": m }));
@@ -480,12 +548,22 @@ fn static_glb(tree: &TreeMesh) -> Glb<'_> {
 /// Writes the static tree as GLB to `w`, streaming from the meshes' own
 /// buffers (nothing of the size of the meshes is allocated).
 pub fn write_glb(tree: &TreeMesh, w: &mut dyn Write) -> Result<(), ExportError> {
-    static_glb(tree).write_to(w)
+    write_glb_with(tree, None, w)
+}
+
+/// [`write_glb`] with the materials textured by `pngs` when given.
+pub fn write_glb_with(
+    tree: &TreeMesh,
+    pngs: Option<&TexturePngs>,
+    w: &mut dyn Write,
+) -> Result<(), ExportError> {
+    static_glb(tree, pngs).write_to(w)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::color;
 
     #[test]
     fn colours_are_linear() {

@@ -10,12 +10,14 @@
 pub mod animated;
 pub mod glb;
 mod glb_read;
+pub mod materials;
 pub mod obj;
 pub mod stl;
 
-pub use glb::{glb_bytes, write_glb};
+pub use glb::{glb_bytes, glb_bytes_with, write_glb, write_glb_with};
 pub use glb_read::read_glb;
-pub use obj::{read_obj, write_mtl, write_obj};
+pub use materials::{BarkPngs, TexturePngs};
+pub use obj::{read_obj, write_mtl, write_mtl_with, write_obj, MtlImages};
 pub use stl::{read_stl, write_stl};
 
 use crate::mesh::Mesh;

@@ -1,12 +1,16 @@
 //! Wavefront OBJ + MTL: objects `bark` and `leaves` with positions, uvs and
 //! normals, materials of the same names in the MTL file (colours as sRGB
-//! `Kd`, the convention of OBJ viewers). Floats are written in their
-//! shortest exact form, so a file read back gives the same positions.
+//! `Kd`, the convention of OBJ viewers; textured materials name their PNG
+//! files beside the MTL: `map_Kd`, `norm` for the bark's normal map, `map_d`
+//! for the leaves' alpha). Texture coordinates are written bottom-up
+//! (`vt u 1-v`), OBJ's convention, from the meshes' glTF-style top-down uvs.
+//! Floats are written in their shortest exact form, so a file read back
+//! gives the same positions.
 //! The reader takes `v`, `vn`, `f` (any of `v`, `v/t`, `v//n`, `v/t/n`,
 //! negative indices, polygons fanned into triangles) and `o`/`g` objects.
 
+use super::materials::{Surface, BARK_ROUGHNESS, LEAF_ROUGHNESS};
 use super::{ExportError, NamedMesh, ReadError};
-use crate::color;
 use crate::mesh::{Mesh, TreeMesh};
 use glam::Vec3;
 use std::io::Write;
@@ -17,7 +21,8 @@ pub fn write_obj(tree: &TreeMesh, mtl_file: &str, w: &mut dyn Write) -> Result<(
     writeln!(w, "# sylva {}", env!("CARGO_PKG_VERSION"))?;
     writeln!(w, "mtllib {mtl_file}")?;
     let mut base = 1u64;
-    for (name, m) in [("bark", &tree.bark), ("leaves", &tree.leaves)] {
+    for surface in Surface::ALL {
+        let (name, m) = (surface.name(), surface.mesh(tree));
         if m.positions.is_empty() {
             continue;
         }
@@ -30,7 +35,7 @@ pub fn write_obj(tree: &TreeMesh, mtl_file: &str, w: &mut dyn Write) -> Result<(
         let with_n = m.normals.len() == m.positions.len();
         if with_uv {
             for t in &m.uvs {
-                writeln!(w, "vt {} {}", t.x, t.y)?;
+                writeln!(w, "vt {} {}", t.x, 1.0 - t.y)?;
             }
         }
         if with_n {
@@ -53,16 +58,48 @@ pub fn write_obj(tree: &TreeMesh, mtl_file: &str, w: &mut dyn Write) -> Result<(
     Ok(())
 }
 
-/// Writes the MTL file of [`write_obj`]'s materials.
+/// The image files a textured MTL names, relative to the MTL file (a
+/// surface without its files keeps its flat colour).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct MtlImages {
+    /// The bark's base colour and normal map.
+    pub bark: Option<(String, String)>,
+    /// The leaf atlas: base colour, its alpha the leaves' outline.
+    pub leaves: Option<String>,
+}
+
+/// Writes the MTL file of [`write_obj`]'s materials in flat colours.
 pub fn write_mtl(w: &mut dyn Write) -> Result<(), ExportError> {
+    write_mtl_with(w, &MtlImages::default())
+}
+
+/// Writes the MTL file of [`write_obj`]'s materials, textured by `images`.
+pub fn write_mtl_with(w: &mut dyn Write, images: &MtlImages) -> Result<(), ExportError> {
     writeln!(w, "# sylva {}", env!("CARGO_PKG_VERSION"))?;
-    for (name, colour) in [("bark", color::BARK), ("leaves", color::LEAVES)] {
-        let [r, g, b] = colour.to_array();
+    for surface in Surface::ALL {
+        let name = surface.name();
+        let maps = match surface {
+            Surface::Bark => images.bark.as_ref().map(|(base, normal)| {
+                format!("Pr {BARK_ROUGHNESS}\nPm 0\nmap_Kd {base}\nnorm {normal}\n")
+            }),
+            Surface::Leaves => images
+                .leaves
+                .as_ref()
+                .map(|atlas| format!("Pr {LEAF_ROUGHNESS}\nPm 0\nmap_Kd {atlas}\nmap_d {atlas}\n")),
+        };
+        let [r, g, b] = match maps {
+            // The image carries the colour; Kd multiplies it.
+            Some(_) => [1.0; 3],
+            None => surface.colour().to_array(),
+        };
         writeln!(w, "newmtl {name}")?;
         writeln!(w, "Ka 0 0 0")?;
         writeln!(w, "Kd {r:.6} {g:.6} {b:.6}")?;
         writeln!(w, "Ks 0 0 0")?;
         writeln!(w, "illum 1")?;
+        if let Some(maps) = maps {
+            w.write_all(maps.as_bytes())?;
+        }
     }
     Ok(())
 }

@@ -776,11 +776,12 @@ impl Grown {
         mesh: &TreeMesh,
         clip: &Clip,
     ) -> Result<(), Error> {
-        let glb =
-            animated::encode(self.skeleton(), mesh, clip).map_err(|source| Error::Animation {
+        let glb = animated::encode(self.skeleton(), mesh, clip, None).map_err(|source| {
+            Error::Animation {
                 grammar: self.grammar.name.clone(),
                 source,
-            })?;
+            }
+        })?;
         outputs
             .write(out, |w| Ok(glb.write_to(w)?))
             .map_err(write_error(out.path()))
