@@ -60,6 +60,7 @@ pub mod rng;
 pub mod scene;
 pub mod sim;
 pub mod skeleton;
+pub mod texture;
 pub mod turtle;
 
 pub use mesh::{MeshOptions, TreeMesh};

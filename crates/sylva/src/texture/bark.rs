@@ -1,0 +1,229 @@
+//! Bark: a height field and a base colour from tileable noise per style,
+//! and the normal map from the same height field (Sobel on the torus).
+
+use super::noise::{hash01, mix, scale, smoothstep, to_rgba8, Fbm, Worley};
+use super::{validate_size, BarkMaps, BarkStyle, Image};
+use rayon::prelude::*;
+
+/// One style's pattern over texture coordinates, period 1 in both.
+trait Pattern: Sync {
+    /// Height (about 0 in the deepest crack to 1 on top) and sRGB colour.
+    fn at(&self, u: f32, v: f32) -> (f32, [f32; 3]);
+    /// Relief depth: height 1 in texture widths, which sets the normals' slope.
+    fn depth(&self) -> f32;
+}
+
+/// The bark maps of `style`, `size x size` pixels, tileable in both
+/// directions, made from `seed`.
+///
+/// Panics unless `size` passes [`validate_size`].
+pub fn bark(style: BarkStyle, size: u32, seed: u64) -> BarkMaps {
+    if let Err(e) = validate_size("size", size) {
+        panic!("{e}");
+    }
+    let pattern: Box<dyn Pattern> = match style {
+        BarkStyle::Smooth => Box::new(Smooth::new(seed)),
+        BarkStyle::Furrowed => Box::new(Furrowed::new(seed)),
+        BarkStyle::Plated => Box::new(Plated::new(seed)),
+    };
+    let n = size as usize;
+    let inv = 1.0 / size as f32;
+    let mut height = vec![0f32; n * n];
+    let mut color = vec![[0u8; 4]; n * n];
+    height
+        .par_chunks_mut(n)
+        .zip(color.par_chunks_mut(n))
+        .enumerate()
+        .for_each(|(y, (hrow, crow))| {
+            let v = (y as f32 + 0.5) * inv;
+            for (x, (h, c)) in hrow.iter_mut().zip(crow.iter_mut()).enumerate() {
+                let (hh, cc) = pattern.at((x as f32 + 0.5) * inv, v);
+                *h = hh;
+                *c = to_rgba8(cc, 1.0);
+            }
+        });
+    BarkMaps {
+        base_color: Image {
+            width: size,
+            height: size,
+            pixels: color,
+        },
+        normal: normal_map(&height, size, pattern.depth()),
+    }
+}
+
+/// The tangent-space normal map (glTF convention, see the module) of a
+/// square, tileable height field of `size x size`, `depth` texture widths
+/// deep at height 1; the Sobel kernel wraps at the edges.
+fn normal_map(height: &[f32], size: u32, depth: f32) -> Image {
+    let n = size as usize;
+    let mask = n - 1;
+    // Sobel's sum weighs 8 pixel steps; one pixel is 1 / size of the texture.
+    let k = depth * size as f32 / 8.0;
+    let mut pixels = vec![[0u8; 4]; n * n];
+    pixels.par_chunks_mut(n).enumerate().for_each(|(y, row)| {
+        let up = &height[((y + n - 1) & mask) * n..][..n];
+        let mid = &height[y * n..][..n];
+        let down = &height[((y + 1) & mask) * n..][..n];
+        for (x, p) in row.iter_mut().enumerate() {
+            let (l, r) = ((x + n - 1) & mask, (x + 1) & mask);
+            let du = (up[r] + 2.0 * mid[r] + down[r]) - (up[l] + 2.0 * mid[l] + down[l]);
+            let dv = (down[l] + 2.0 * down[x] + down[r]) - (up[l] + 2.0 * up[x] + up[r]);
+            // Surface z = depth * h; +Y is toward -v, so its slope flips sign.
+            let (nx, ny) = (-k * du, k * dv);
+            let len = (nx * nx + ny * ny + 1.0).sqrt().recip();
+            let q = |c: f32| ((c * len * 0.5 + 0.5) * 255.0 + 0.5) as u8;
+            *p = [q(nx), q(ny), q(1.0), 255];
+        }
+    });
+    Image {
+        width: size,
+        height: size,
+        pixels,
+    }
+}
+
+/// Beech: smooth grey bark, mottled, with small horizontal lenticels.
+struct Smooth {
+    mottle: Fbm,
+    patches: Fbm,
+    lenticels: Worley,
+    bands: Fbm,
+    grain: Fbm,
+}
+
+impl Smooth {
+    fn new(seed: u64) -> Smooth {
+        Smooth {
+            mottle: Fbm::new(2, 2, 5, seed, 101),
+            patches: Fbm::new(4, 4, 3, seed, 102),
+            lenticels: Worley::new(16, 32, 0.8, seed, 103),
+            bands: Fbm::new(2, 16, 2, seed, 104),
+            grain: Fbm::new(32, 32, 2, seed, 105),
+        }
+    }
+}
+
+impl Pattern for Smooth {
+    fn at(&self, u: f32, v: f32) -> (f32, [f32; 3]) {
+        let m = self.mottle.at(u, v);
+        let mut col = mix(
+            [0.47, 0.48, 0.46],
+            [0.70, 0.71, 0.69],
+            (0.5 + 0.8 * m).clamp(0.0, 1.0),
+        );
+        let p = self.patches.at(u, v);
+        col = mix(col, [0.52, 0.56, 0.45], 0.6 * smoothstep(0.2, 0.45, p));
+        col = mix(col, [0.36, 0.37, 0.35], 0.5 * smoothstep(0.3, 0.55, -p));
+        let c = self.lenticels.at(u, v, 5.0);
+        let lent = if hash01(c.id, 3) < 0.6 {
+            let r = 0.15 + 0.15 * hash01(c.id, 4);
+            1.0 - smoothstep(0.6 * r, r, c.f1)
+        } else {
+            0.0
+        };
+        col = mix(col, [0.30, 0.28, 0.26], 0.75 * lent);
+        let b = self.bands.at(u, v);
+        let g = self.grain.at(u, v);
+        col = scale(col, 1.0 + 0.04 * g + 0.05 * b);
+        (0.5 + 0.2 * m + 0.12 * b + 0.25 * lent + 0.04 * g, col)
+    }
+    fn depth(&self) -> f32 {
+        0.004
+    }
+}
+
+/// Oak: deep vertical furrows between long ridges broken by small cross cracks.
+struct Furrowed {
+    warp: Fbm,
+    ridges: Worley,
+    cracks: Fbm,
+    fibre: Fbm,
+    mottle: Fbm,
+}
+
+impl Furrowed {
+    fn new(seed: u64) -> Furrowed {
+        Furrowed {
+            warp: Fbm::new(4, 2, 3, seed, 201),
+            ridges: Worley::new(16, 4, 0.9, seed, 202),
+            cracks: Fbm::new(4, 16, 2, seed, 203),
+            fibre: Fbm::new(32, 4, 3, seed, 204),
+            mottle: Fbm::new(2, 2, 3, seed, 205),
+        }
+    }
+}
+
+impl Pattern for Furrowed {
+    fn at(&self, u: f32, v: f32) -> (f32, [f32; 3]) {
+        let uu = u + 0.025 * self.warp.at(u, v);
+        let vv = v + 0.06 * self.warp.at(u + 0.5, v + 0.5);
+        let c = self.ridges.at(uu, vv, 1.0);
+        let s = ((c.f2 - c.f1) / 0.7).min(1.0);
+        let ridge = 1.0 - (1.0 - s) * (1.0 - s);
+        let crack = 1.0 - smoothstep(0.0, 0.07, self.cracks.at(uu, vv).abs());
+        let f = self.fibre.at(uu, vv);
+        let h = (ridge * (1.0 - 0.4 * crack * ridge) + 0.08 * f).clamp(0.0, 1.0);
+        let mut col = if h < 0.5 {
+            mix([0.15, 0.12, 0.10], [0.36, 0.31, 0.26], h * 2.0)
+        } else {
+            mix([0.36, 0.31, 0.26], [0.53, 0.51, 0.47], h * 2.0 - 1.0)
+        };
+        let m = self.mottle.at(u, v);
+        col = mix(
+            col,
+            [0.45, 0.48, 0.40],
+            0.5 * smoothstep(0.25, 0.5, m) * ridge,
+        );
+        (h, scale(col, 0.92 + 0.12 * m + 0.1 * f))
+    }
+    fn depth(&self) -> f32 {
+        0.03
+    }
+}
+
+/// Pine: irregular flaky plates, reddish-brown, between dark cracks.
+struct Plated {
+    warp: Fbm,
+    plates: Worley,
+    layers: Fbm,
+    grain: Fbm,
+    mottle: Fbm,
+}
+
+impl Plated {
+    fn new(seed: u64) -> Plated {
+        Plated {
+            warp: Fbm::new(4, 4, 3, seed, 301),
+            plates: Worley::new(8, 4, 1.0, seed, 302),
+            layers: Fbm::new(8, 8, 3, seed, 303),
+            grain: Fbm::new(32, 16, 2, seed, 304),
+            mottle: Fbm::new(4, 4, 2, seed, 305),
+        }
+    }
+}
+
+impl Pattern for Plated {
+    fn at(&self, u: f32, v: f32) -> (f32, [f32; 3]) {
+        let uu = u + 0.03 * self.warp.at(u, v);
+        let vv = v + 0.03 * self.warp.at(u + 0.5, v + 0.5);
+        let c = self.plates.at(uu, vv, 1.0);
+        let e = c.f2 - c.f1;
+        let crack = 1.0 - smoothstep(0.03, 0.12, e);
+        let rim = smoothstep(0.03, 0.4, e);
+        let layer = 3.0 * (self.layers.at(uu, vv) + hash01(c.id, 1));
+        let step = layer.floor();
+        let edge = smoothstep(0.0, 0.12, layer - step);
+        let g = self.grain.at(uu, vv);
+        let h = (0.2 + 0.55 * rim + 0.08 * (step + edge) + 0.05 * g) * (1.0 - crack);
+        let tone = hash01(c.id, 2);
+        let mut col = mix([0.48, 0.26, 0.16], [0.66, 0.40, 0.25], tone);
+        let grey = smoothstep(0.0, 0.4, self.mottle.at(uu, vv) + 0.3 * (tone - 0.5));
+        col = mix(col, [0.46, 0.41, 0.37], 0.7 * grey);
+        col = scale(col, (0.7 + 0.3 * edge) * (1.0 + 0.08 * g));
+        (h, mix(col, [0.09, 0.06, 0.05], crack))
+    }
+    fn depth(&self) -> f32 {
+        0.02
+    }
+}
