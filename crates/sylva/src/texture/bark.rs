@@ -108,15 +108,15 @@ impl Pattern for Smooth {
     fn at(&self, u: f32, v: f32) -> (f32, [f32; 3]) {
         let m = self.mottle.at(u, v);
         let mut col = mix(
-            [0.47, 0.48, 0.46],
-            [0.70, 0.71, 0.69],
-            (0.5 + 0.8 * m).clamp(0.0, 1.0),
+            [0.42, 0.43, 0.41],
+            [0.72, 0.72, 0.70],
+            (0.55 + 1.1 * m).clamp(0.0, 1.0),
         );
         let p = self.patches.at(u, v);
         col = mix(col, [0.52, 0.56, 0.45], 0.6 * smoothstep(0.2, 0.45, p));
         col = mix(col, [0.36, 0.37, 0.35], 0.5 * smoothstep(0.3, 0.55, -p));
         let c = self.lenticels.at(u, v, 5.0);
-        let lent = if hash01(c.id, 3) < 0.6 {
+        let lent = if hash01(c.id, 3) < 0.4 {
             let r = 0.15 + 0.15 * hash01(c.id, 4);
             1.0 - smoothstep(0.6 * r, r, c.f1)
         } else {
@@ -133,11 +133,13 @@ impl Pattern for Smooth {
     }
 }
 
-/// Oak: deep vertical furrows between long ridges broken by small cross cracks.
+/// Oak: deep vertical furrows between long ridges that split and merge,
+/// broken by small cross cracks.
 struct Furrowed {
     warp: Fbm,
-    ridges: Worley,
+    ridges: Fbm,
     cracks: Fbm,
+    breaks: Fbm,
     fibre: Fbm,
     mottle: Fbm,
 }
@@ -145,10 +147,13 @@ struct Furrowed {
 impl Furrowed {
     fn new(seed: u64) -> Furrowed {
         Furrowed {
-            warp: Fbm::new(4, 2, 3, seed, 201),
-            ridges: Worley::new(16, 4, 0.9, seed, 202),
-            cracks: Fbm::new(4, 16, 2, seed, 203),
-            fibre: Fbm::new(32, 4, 3, seed, 204),
+            warp: Fbm::new(4, 4, 3, seed, 201),
+            // Eight times as many cells across as down: the zero lines of
+            // this noise, the furrows, run along the branch.
+            ridges: Fbm::new(16, 2, 3, seed, 202),
+            cracks: Fbm::new(4, 32, 2, seed, 203),
+            breaks: Fbm::new(8, 8, 2, seed, 206),
+            fibre: Fbm::new(64, 4, 3, seed, 204),
             mottle: Fbm::new(2, 2, 3, seed, 205),
         }
     }
@@ -156,37 +161,42 @@ impl Furrowed {
 
 impl Pattern for Furrowed {
     fn at(&self, u: f32, v: f32) -> (f32, [f32; 3]) {
-        let uu = u + 0.025 * self.warp.at(u, v);
-        let vv = v + 0.06 * self.warp.at(u + 0.5, v + 0.5);
-        let c = self.ridges.at(uu, vv, 1.0);
-        let s = ((c.f2 - c.f1) / 0.7).min(1.0);
-        let ridge = 1.0 - (1.0 - s) * (1.0 - s);
-        let crack = 1.0 - smoothstep(0.0, 0.07, self.cracks.at(uu, vv).abs());
+        let uu = u + 0.012 * self.warp.at(u, v);
+        let vv = v + 0.03 * self.warp.at(u + 0.5, v + 0.5);
+        let r = self.ridges.at(uu, vv).abs();
+        let s = smoothstep(0.02, 0.3, r);
+        let ridge = 1.0 - (1.0 - s) * (1.0 - s) * (1.0 - s);
+        // Cross cracks: zero lines of a noise stretched across, only in places.
+        let open = smoothstep(0.0, 0.3, self.breaks.at(uu, vv));
+        let crack = open * (1.0 - smoothstep(0.0, 0.06, self.cracks.at(uu, vv).abs()));
         let f = self.fibre.at(uu, vv);
-        let h = (ridge * (1.0 - 0.4 * crack * ridge) + 0.08 * f).clamp(0.0, 1.0);
+        let h = (ridge * (1.0 - 0.55 * crack * ridge) + 0.07 * f).clamp(0.0, 1.0);
         let mut col = if h < 0.5 {
-            mix([0.15, 0.12, 0.10], [0.36, 0.31, 0.26], h * 2.0)
+            mix([0.13, 0.11, 0.09], [0.34, 0.29, 0.24], h * 2.0)
         } else {
-            mix([0.36, 0.31, 0.26], [0.53, 0.51, 0.47], h * 2.0 - 1.0)
+            mix([0.34, 0.29, 0.24], [0.54, 0.52, 0.48], h * 2.0 - 1.0)
         };
         let m = self.mottle.at(u, v);
         col = mix(
             col,
-            [0.45, 0.48, 0.40],
-            0.5 * smoothstep(0.25, 0.5, m) * ridge,
+            [0.44, 0.47, 0.39],
+            0.45 * smoothstep(0.2, 0.5, m) * ridge,
         );
-        (h, scale(col, 0.92 + 0.12 * m + 0.1 * f))
+        (h, scale(col, 0.92 + 0.12 * m + 0.12 * f))
     }
     fn depth(&self) -> f32 {
-        0.03
+        0.025
     }
 }
 
-/// Pine: irregular flaky plates, reddish-brown, between dark cracks.
+/// Pine: irregular plates, elongated along the branch, between dark cracks
+/// of varying width; each plate is a stack of flakes, weathered grey on top
+/// and reddish-orange where a flake has come off.
 struct Plated {
     warp: Fbm,
     plates: Worley,
-    layers: Fbm,
+    flakes: Worley,
+    width: Fbm,
     grain: Fbm,
     mottle: Fbm,
 }
@@ -196,8 +206,9 @@ impl Plated {
         Plated {
             warp: Fbm::new(4, 4, 3, seed, 301),
             plates: Worley::new(8, 4, 1.0, seed, 302),
-            layers: Fbm::new(8, 8, 3, seed, 303),
-            grain: Fbm::new(32, 16, 2, seed, 304),
+            flakes: Worley::new(32, 16, 1.0, seed, 303),
+            width: Fbm::new(8, 8, 2, seed, 306),
+            grain: Fbm::new(64, 16, 2, seed, 304),
             mottle: Fbm::new(4, 4, 2, seed, 305),
         }
     }
@@ -205,23 +216,28 @@ impl Plated {
 
 impl Pattern for Plated {
     fn at(&self, u: f32, v: f32) -> (f32, [f32; 3]) {
-        let uu = u + 0.03 * self.warp.at(u, v);
-        let vv = v + 0.03 * self.warp.at(u + 0.5, v + 0.5);
-        let c = self.plates.at(uu, vv, 1.0);
+        let uu = u + 0.035 * self.warp.at(u, v);
+        let vv = v + 0.035 * self.warp.at(u + 0.5, v + 0.5);
+        let c = self.plates.at(uu, vv, 0.7);
         let e = c.f2 - c.f1;
-        let crack = 1.0 - smoothstep(0.03, 0.12, e);
-        let rim = smoothstep(0.03, 0.4, e);
-        let layer = 3.0 * (self.layers.at(uu, vv) + hash01(c.id, 1));
-        let step = layer.floor();
-        let edge = smoothstep(0.0, 0.12, layer - step);
+        let cw = 0.06 + 0.1 * (0.5 + 0.5 * self.width.at(uu, vv)).clamp(0.0, 1.0);
+        let crack = 1.0 - smoothstep(0.3 * cw, cw, e);
+        let rim = smoothstep(0.3 * cw, 0.45, e);
+        let fl = self.flakes.at(uu + 0.013 * c.id as f32, vv, 0.8);
+        let layer = hash01(fl.id, 7);
+        let step = smoothstep(0.0, 0.08, fl.f2 - fl.f1);
         let g = self.grain.at(uu, vv);
-        let h = (0.2 + 0.55 * rim + 0.08 * (step + edge) + 0.05 * g) * (1.0 - crack);
+        let h = (0.25 + 0.5 * rim + 0.2 * layer * step + 0.04 * g) * (1.0 - crack);
         let tone = hash01(c.id, 2);
-        let mut col = mix([0.48, 0.26, 0.16], [0.66, 0.40, 0.25], tone);
-        let grey = smoothstep(0.0, 0.4, self.mottle.at(uu, vv) + 0.3 * (tone - 0.5));
-        col = mix(col, [0.46, 0.41, 0.37], 0.7 * grey);
-        col = scale(col, (0.7 + 0.3 * edge) * (1.0 + 0.08 * g));
-        (h, mix(col, [0.09, 0.06, 0.05], crack))
+        let fresh = mix([0.56, 0.28, 0.15], [0.74, 0.42, 0.24], tone);
+        let weathered = mix([0.42, 0.35, 0.30], [0.55, 0.48, 0.42], tone);
+        let grey = smoothstep(0.1, 0.6, self.mottle.at(uu, vv) + 0.25 * (layer - 0.5));
+        let mut col = mix(fresh, weathered, 0.8 * grey);
+        col = scale(
+            col,
+            (0.82 + 0.18 * step) * (0.94 + 0.12 * layer) * (1.0 + 0.1 * g) * (0.8 + 0.25 * rim),
+        );
+        (h, mix(col, [0.08, 0.05, 0.04], crack))
     }
     fn depth(&self) -> f32 {
         0.02

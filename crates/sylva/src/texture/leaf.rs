@@ -106,6 +106,9 @@ struct Blade {
     margin: Margin,
     /// Phase of the margin and of the veins on each side (left, right).
     phase: [f32; 2],
+    /// How far the margin's features point forward: a point `x` out from
+    /// the midrib takes the outline of `s - shear * x`.
+    shear: f32,
     veins: f32,
     vein_slope: f32,
     green: [f32; 3],
@@ -148,6 +151,7 @@ impl Blade {
                 depth: 0.035,
             },
             phase: [rng.next_f32(), rng.next_f32()],
+            shear: 0.0,
             veins: rng.range_f32(7.0, 9.5),
             vein_slope: rng.range_f32(0.35, 0.5),
             green: mix([0.18, 0.34, 0.08], [0.27, 0.44, 0.12], t),
@@ -164,7 +168,7 @@ impl Blade {
             rng.range_f32(1.0, 1.3),
             rng.range_f32(0.45, 0.6),
         );
-        let count = [4.0, 4.5, 5.0][(rng.next_u32() % 3) as usize];
+        let count = [3.5, 4.0, 4.5][(rng.next_u32() % 3) as usize];
         let left = rng.range_f32(0.0, 0.2);
         let t = rng.next_f32();
         Blade {
@@ -177,11 +181,13 @@ impl Blade {
             bend: rng.range_f32(-0.03, 0.03),
             margin: Margin::Lobed {
                 count,
-                depth: rng.range_f32(0.45, 0.6),
+                depth: rng.range_f32(0.6, 0.72),
             },
             phase: [left, left + rng.range_f32(0.25, 0.45)],
+            shear: 0.3,
             veins: count,
-            vein_slope: 0.6 / count,
+            // Along the line of the lobes' tips (see `shade`).
+            vein_slope: 0.3 * width,
             green: mix([0.15, 0.29, 0.08], [0.23, 0.38, 0.10], t),
             light: [0.50, 0.58, 0.27],
         }
@@ -201,8 +207,8 @@ impl Blade {
             Margin::Lobed { count, depth } => {
                 let g = 0.5 - 0.5 * (std::f32::consts::TAU * (count * s + self.phase[side])).cos();
                 // Shallower sinuses near the base and the tip.
-                let fade = smoothstep(0.0, 0.25, s) * (1.0 - smoothstep(0.8, 1.0, s));
-                env * (1.0 - depth * fade * g * g * g.sqrt())
+                let fade = smoothstep(0.0, 0.2, s) * (1.0 - smoothstep(0.85, 1.0, s));
+                env * (1.0 - depth * fade * g * g.sqrt())
             }
         }
     }
@@ -222,7 +228,7 @@ impl Blade {
         } else {
             f32::MAX
         };
-        let w = self.half_width(s, side);
+        let w = self.half_width(s - self.shear * ax, side);
         let d_blade = if w > 0.0 { ax - w } else { f32::MAX };
         let d = d_stalk.min(d_blade);
         if d > 3.0 * at.pixel {
