@@ -23,6 +23,10 @@ mod custom_grammar;
 #[path = "../examples/plain_arrays.rs"]
 mod plain_arrays;
 
+#[allow(dead_code)]
+#[path = "../examples/textures.rs"]
+mod textures;
+
 /// A fresh folder for one test, removed by the test when it passes.
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("sylva-examples-{}-{name}", std::process::id()));
@@ -116,4 +120,28 @@ fn plain_arrays_hold_the_meshes_flat() {
             .chunks(2)
             .all(|w| (w[0] + w[1] - 1.0).abs() < 1e-6));
     }
+}
+
+#[test]
+fn textures_make_a_contact_sheet() {
+    let sheet = textures::contact_sheet(32, 1);
+    assert_eq!((sheet.width, sheet.height), (96, 128));
+    assert!(sheet.pixels.iter().all(|p| p[3] == 255));
+    // Each bark row holds its colour map as made.
+    let smooth = sylva::texture::bark(sylva::texture::BarkStyle::Smooth, 32, 1);
+    assert_eq!(sheet.get(5, 7), smooth.base_color.get(5, 7));
+    assert_eq!(sheet.get(32 + 5, 7), smooth.normal.get(5, 7));
+    // The tube is lit: its left (toward the light) is brighter than its right.
+    let lum = |x: u32| {
+        (0..32)
+            .map(|y| sheet.get(64 + x, 32 + y)[1] as u32)
+            .sum::<u32>()
+    };
+    assert!(lum(6) > lum(25), "{} {}", lum(6), lum(25));
+    let dir = scratch("textures");
+    let path = dir.join("sheet.png");
+    textures::write_sheet(&path).unwrap();
+    let back = sylva::texture::Image::load(&path).unwrap();
+    assert_eq!((back.width, back.height), (1536, 2048));
+    std::fs::remove_dir_all(&dir).unwrap();
 }

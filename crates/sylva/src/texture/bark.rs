@@ -243,3 +243,34 @@ impl Pattern for Plated {
         0.02
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normals_follow_the_gltf_convention_and_wrap() {
+        let n = 64usize;
+        let wave = |t: usize| (std::f32::consts::TAU * t as f32 / n as f32).sin();
+        // Rising toward +u at column 0: the normal leans toward -u (red below 128).
+        let across: Vec<f32> = (0..n * n).map(|i| wave(i % n)).collect();
+        let img = normal_map(&across, n as u32, 0.1);
+        let [r, g, b, _] = img.get(0, 10);
+        assert!(
+            r < 110 && (126..=130).contains(&g) && b > 200,
+            "{r} {g} {b}"
+        );
+        // Its mirror at the wrap: falling at column n/2, leaning toward +u.
+        assert!(img.get(n as u32 / 2, 10)[0] > 146);
+        // Rising toward +v (down the rows) at row 0: leaning toward -v, which
+        // is +Y, so green above 128.
+        let down: Vec<f32> = (0..n * n).map(|i| wave(i / n)).collect();
+        let [r, g, _, _] = normal_map(&down, n as u32, 0.1).get(10, 0);
+        assert!(g > 146 && (126..=130).contains(&r), "{r} {g}");
+        // A flat field points straight out.
+        assert_eq!(
+            normal_map(&vec![0.3; n * n], n as u32, 0.01).get(5, 5),
+            [128, 128, 255, 255]
+        );
+    }
+}

@@ -61,6 +61,20 @@ impl Image {
         if !bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
             return Err(bad("not a PNG file (no PNG signature)".into()));
         }
+        // The header chunk comes first: its sizes are checked before the
+        // decoder sees them.
+        if bytes.len() >= 24 && &bytes[12..16] == b"IHDR" {
+            let be =
+                |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+            let (w, h) = (be(16), be(20));
+            if w == 0 || h == 0 || w > MAX_SIZE || h > MAX_SIZE {
+                return Err(TextureError::PngSize {
+                    what: what.to_string(),
+                    width: w,
+                    height: h,
+                });
+            }
+        }
         let mut dec = png::Decoder::new(std::io::Cursor::new(bytes));
         dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
         let (w, h) = {

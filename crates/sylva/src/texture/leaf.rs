@@ -282,7 +282,8 @@ const SHEATH: f32 = 0.06;
 
 impl Fascicle {
     fn new(rng: &mut Pcg32) -> Fascicle {
-        let count = 5 + (rng.next_u32() % 3) as usize;
+        // Odd, so that one needle stands on the centre line.
+        let count = 5 + 2 * (rng.next_u32() % 2) as usize;
         let spread = rng.range_f32(0.22, 0.32);
         let needles = (0..count)
             .map(|i| {
