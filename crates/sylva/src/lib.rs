@@ -41,7 +41,8 @@
 //! printing here (`sylva-trees-render` draws; the `sylva` binary is the
 //! command line). The crate is published as `sylva-trees` and imported as
 //! `sylva`; `examples/` has a tree exported, an animated glTF, a grammar
-//! from a string and a mesh as plain arrays.
+//! from a string, a mesh as plain arrays and the procedural textures
+//! ([`texture`]) on a contact sheet.
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 

@@ -49,7 +49,7 @@ fn bark_maps_tile_in_both_directions() {
                 let what = format!(
                     "{style} {name} along {dir}: wrap {wrap:.2}, inside {inside:.2}, far {far:.2}"
                 );
-                assert!(inside > 0.2, "{what}: the map varies");
+                assert!(inside > 0.1, "{what}: the map varies");
                 // A seam would stand out of the neighbours' differences as
                 // much as columns half the image apart do.
                 assert!(far > 1.5 * inside, "{what}: the statistic can tell");

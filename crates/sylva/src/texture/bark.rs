@@ -1,7 +1,7 @@
 //! Bark: a height field and a base colour from tileable noise per style,
 //! and the normal map from the same height field (Sobel on the torus).
 
-use super::noise::{hash01, mix, scale, smoothstep, to_rgba8, Fbm, Worley};
+use super::noise::{hash01, mix, scale, smoothstep, to_rgba8, Fbm, Grid, Worley};
 use super::{validate_size, BarkMaps, BarkStyle, Image};
 use rayon::prelude::*;
 
@@ -13,6 +13,12 @@ trait Pattern: Sync {
     fn depth(&self) -> f32;
 }
 
+/// Fractal noise of `octaves` octaves from an `nx x ny` lattice, seed
+/// `seed`, stream `stream`, tabulated for a texture of `size` pixels.
+fn field(nx: u32, ny: u32, octaves: u32, seed: u64, stream: u64, size: u32) -> Grid {
+    Grid::of(&Fbm::new(nx, ny, octaves, seed, stream), size)
+}
+
 /// The bark maps of `style`, `size x size` pixels, tileable in both
 /// directions, made from `seed`.
 ///
@@ -22,9 +28,9 @@ pub fn bark(style: BarkStyle, size: u32, seed: u64) -> BarkMaps {
         panic!("{e}");
     }
     let pattern: Box<dyn Pattern> = match style {
-        BarkStyle::Smooth => Box::new(Smooth::new(seed)),
-        BarkStyle::Furrowed => Box::new(Furrowed::new(seed)),
-        BarkStyle::Plated => Box::new(Plated::new(seed)),
+        BarkStyle::Smooth => Box::new(Smooth::new(seed, size)),
+        BarkStyle::Furrowed => Box::new(Furrowed::new(seed, size)),
+        BarkStyle::Plated => Box::new(Plated::new(seed, size)),
     };
     let n = size as usize;
     let inv = 1.0 / size as f32;
@@ -85,21 +91,21 @@ fn normal_map(height: &[f32], size: u32, depth: f32) -> Image {
 
 /// Beech: smooth grey bark, mottled, with small horizontal lenticels.
 struct Smooth {
-    mottle: Fbm,
-    patches: Fbm,
+    mottle: Grid,
+    patches: Grid,
     lenticels: Worley,
-    bands: Fbm,
-    grain: Fbm,
+    bands: Grid,
+    grain: Grid,
 }
 
 impl Smooth {
-    fn new(seed: u64) -> Smooth {
+    fn new(seed: u64, size: u32) -> Smooth {
         Smooth {
-            mottle: Fbm::new(2, 2, 5, seed, 101),
-            patches: Fbm::new(4, 4, 3, seed, 102),
+            mottle: field(2, 2, 5, seed, 101, size),
+            patches: field(4, 4, 3, seed, 102, size),
             lenticels: Worley::new(16, 32, 0.8, seed, 103),
-            bands: Fbm::new(2, 16, 2, seed, 104),
-            grain: Fbm::new(32, 32, 2, seed, 105),
+            bands: field(2, 16, 2, seed, 104, size),
+            grain: field(32, 32, 2, seed, 105, size),
         }
     }
 }
@@ -136,25 +142,25 @@ impl Pattern for Smooth {
 /// Oak: deep vertical furrows between long ridges that split and merge,
 /// broken by small cross cracks.
 struct Furrowed {
-    warp: Fbm,
-    ridges: Fbm,
-    cracks: Fbm,
-    breaks: Fbm,
-    fibre: Fbm,
-    mottle: Fbm,
+    warp: Grid,
+    ridges: Grid,
+    cracks: Grid,
+    breaks: Grid,
+    fibre: Grid,
+    mottle: Grid,
 }
 
 impl Furrowed {
-    fn new(seed: u64) -> Furrowed {
+    fn new(seed: u64, size: u32) -> Furrowed {
         Furrowed {
-            warp: Fbm::new(4, 4, 3, seed, 201),
+            warp: field(4, 4, 3, seed, 201, size),
             // Eight times as many cells across as down: the zero lines of
             // this noise, the furrows, run along the branch.
-            ridges: Fbm::new(16, 2, 3, seed, 202),
-            cracks: Fbm::new(4, 32, 2, seed, 203),
-            breaks: Fbm::new(8, 8, 2, seed, 206),
-            fibre: Fbm::new(64, 4, 3, seed, 204),
-            mottle: Fbm::new(2, 2, 3, seed, 205),
+            ridges: field(16, 2, 3, seed, 202, size),
+            cracks: field(4, 32, 2, seed, 203, size),
+            breaks: field(8, 8, 2, seed, 206, size),
+            fibre: field(64, 4, 3, seed, 204, size),
+            mottle: field(2, 2, 3, seed, 205, size),
         }
     }
 }
@@ -193,23 +199,23 @@ impl Pattern for Furrowed {
 /// of varying width; each plate is a stack of flakes, weathered grey on top
 /// and reddish-orange where a flake has come off.
 struct Plated {
-    warp: Fbm,
+    warp: Grid,
     plates: Worley,
     flakes: Worley,
-    width: Fbm,
-    grain: Fbm,
-    mottle: Fbm,
+    width: Grid,
+    grain: Grid,
+    mottle: Grid,
 }
 
 impl Plated {
-    fn new(seed: u64) -> Plated {
+    fn new(seed: u64, size: u32) -> Plated {
         Plated {
-            warp: Fbm::new(4, 4, 3, seed, 301),
+            warp: field(4, 4, 3, seed, 301, size),
             plates: Worley::new(8, 4, 1.0, seed, 302),
             flakes: Worley::new(32, 16, 1.0, seed, 303),
-            width: Fbm::new(8, 8, 2, seed, 306),
-            grain: Fbm::new(64, 16, 2, seed, 304),
-            mottle: Fbm::new(4, 4, 2, seed, 305),
+            width: field(8, 8, 2, seed, 306, size),
+            grain: field(64, 16, 2, seed, 304, size),
+            mottle: field(4, 4, 2, seed, 305, size),
         }
     }
 }

@@ -3,7 +3,7 @@
 //! a midrib, secondary veins and a faint vein net; or a fascicle of needles)
 //! with a one-pixel antialiased alpha edge.
 
-use super::noise::{mix, scale, smoothstep, to_rgba8, Fbm, Worley};
+use super::noise::{floor, mix, scale, smoothstep, to_rgba8, Fbm, Grid, Worley};
 use super::{validate_size, Image, LeafAtlas, LeafForm};
 use crate::rng::Pcg32;
 use rayon::prelude::*;
@@ -29,7 +29,7 @@ pub fn leaf_atlas(form: LeafForm, size: u32, seed: u64) -> LeafAtlas {
             }
         })
         .collect();
-    let tint = Fbm::new(4, 4, 3, seed, 501);
+    let tint = Grid::of(&Fbm::new(4, 4, 3, seed, 501), size);
     let net = Worley::new(64, 64, 0.9, seed, 502);
     let n = size as usize;
     let cell = (size / GRID) as usize;
@@ -113,9 +113,35 @@ struct Blade {
     vein_slope: f32,
     green: [f32; 3],
     light: [f32; 3],
+    /// [`Blade::half_width`] tabulated over `s` in [0, 1], per side.
+    profile: [Vec<f32>; 2],
 }
 
+/// Samples of a blade's tabulated half-width.
+const PROFILE: usize = 1024;
+
 impl Blade {
+    /// This blade with its half-width tabulated.
+    fn tabulated(mut self) -> Blade {
+        self.profile = [0, 1].map(|side| {
+            (0..=PROFILE)
+                .map(|i| self.half_width(i as f32 / PROFILE as f32, side))
+                .collect()
+        });
+        self
+    }
+
+    /// The tabulated half-width at `s` on `side`, linearly interpolated.
+    fn width_at(&self, s: f32, side: usize) -> f32 {
+        if s <= 0.0 || s >= 1.0 {
+            return 0.0;
+        }
+        let x = s * PROFILE as f32;
+        let i = x as usize;
+        let t = &self.profile[side];
+        t[i] + (t[i + 1] - t[i]) * (x - i as f32)
+    }
+
     fn outline(
         petiole: f32,
         tip: f32,
@@ -156,7 +182,9 @@ impl Blade {
             vein_slope: rng.range_f32(0.35, 0.5),
             green: mix([0.18, 0.34, 0.08], [0.27, 0.44, 0.12], t),
             light: [0.52, 0.62, 0.28],
+            profile: Default::default(),
         }
+        .tabulated()
     }
 
     /// Oak-like: narrow base, widest above the middle, rounded lobes.
@@ -190,7 +218,9 @@ impl Blade {
             vein_slope: 0.3 * width,
             green: mix([0.15, 0.29, 0.08], [0.23, 0.38, 0.10], t),
             light: [0.50, 0.58, 0.27],
+            profile: Default::default(),
         }
+        .tabulated()
     }
 
     /// Half-width of the blade at `s` on side `side` (0 left, 1 right).
@@ -214,7 +244,7 @@ impl Blade {
     }
 
     /// Signed distance (cell units) and colour at `at`.
-    fn shade(&self, at: &Texel, tint: &Fbm, net: &Worley) -> (f32, [f32; 3]) {
+    fn shade(&self, at: &Texel, tint: &Grid, net: &Worley) -> (f32, [f32; 3]) {
         let len = self.tip - self.petiole;
         let s = (at.py - self.petiole) / len;
         let mid = self.bend * s.max(0.0) * s.max(0.0);
@@ -228,7 +258,7 @@ impl Blade {
         } else {
             f32::MAX
         };
-        let w = self.half_width(s - self.shear * ax, side);
+        let w = self.width_at(s - self.shear * ax, side);
         let d_blade = if w > 0.0 { ax - w } else { f32::MAX };
         let d = d_stalk.min(d_blade);
         if d > 3.0 * at.pixel {
@@ -253,7 +283,8 @@ impl Blade {
             let f = (s - self.vein_slope * ax / self.width) * self.veins
                 + self.phase[side]
                 + self.vein_slope * self.veins * 0.85;
-            let gap = (f - f.round()).abs() / self.veins * len / (1.0 + rise * rise).sqrt();
+            let gap =
+                (f - floor(f + 0.5) as f32).abs() / self.veins * len / (1.0 + rise * rise).sqrt();
             let vw = 0.0035 * (1.0 - ax / w.max(1e-3)).max(0.0) + 0.001;
             let vein = 1.0 - smoothstep(vw, vw + at.pixel, gap);
             col = mix(col, self.light, 0.55 * vein * smoothstep(0.0, 0.02, s));
@@ -272,8 +303,9 @@ impl Blade {
 
 /// A fascicle: a brown sheath at the base and needles fanning out from it.
 struct Fascicle {
-    /// Per needle: direction angle from vertical, length, bend, half-width.
-    needles: Vec<[f32; 4]>,
+    /// Per needle: the sine and cosine of its angle from vertical, length,
+    /// bend, half-width.
+    needles: Vec<[f32; 5]>,
     green: [f32; 3],
 }
 
@@ -301,7 +333,8 @@ impl Fascicle {
                 } else {
                     t.signum() * rng.range_f32(0.0, 0.06)
                 };
-                [angle, length, bend, rng.range_f32(0.009, 0.012)]
+                let (sin, cos) = angle.sin_cos();
+                [sin, cos, length, bend, rng.range_f32(0.009, 0.012)]
             })
             .collect();
         let t = rng.next_f32();
@@ -312,7 +345,7 @@ impl Fascicle {
     }
 
     /// Signed distance (cell units) and colour at `at`.
-    fn shade(&self, at: &Texel, tint: &Fbm) -> (f32, [f32; 3]) {
+    fn shade(&self, at: &Texel, tint: &Grid) -> (f32, [f32; 3]) {
         let sheath_w = 0.02 - 0.006 * (at.py / SHEATH).clamp(0.0, 1.0);
         let d_sheath = if at.py < SHEATH + 0.01 {
             at.px.abs() - sheath_w
@@ -320,9 +353,8 @@ impl Fascicle {
             f32::MAX
         };
         let (mut best, mut across, mut along) = (f32::MAX, 0.0, 0.0);
-        for &[angle, length, bend, width] in &self.needles {
-            let (sin, cos) = angle.sin_cos();
-            let (qx, qy) = (at.px, at.py - SHEATH * 0.7);
+        let (qx, qy) = (at.px, at.py - SHEATH * 0.7);
+        for &[sin, cos, length, bend, width] in &self.needles {
             let t = (qx * sin + qy * cos) / length;
             if !(-0.05..=1.0).contains(&t) {
                 continue;

@@ -20,6 +20,14 @@ pub fn hash01(x: u32, salt: u32) -> f32 {
     (hash(x ^ hash(salt)) >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
+/// The largest integer not above `x` (for `|x|` below 2^31), without the
+/// library call `f32::floor` becomes on x86-64 without SSE4.1.
+#[inline]
+pub fn floor(x: f32) -> i32 {
+    let i = x as i32;
+    i - i32::from(x < i as f32)
+}
+
 /// Smoothstep of `x` between `a` and `b` (0 below, 1 above).
 pub fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
     let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
@@ -73,12 +81,12 @@ impl Gradient {
     }
 
     /// The noise at lattice coordinates `(x, y)`, about in [-1, 1].
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, x: f32, y: f32) -> f32 {
-        let (xf, yf) = (x.floor(), y.floor());
-        let (fx, fy) = (x - xf, y - yf);
-        let x0 = (xf as i32 as u32) & self.mask_x;
-        let y0 = (yf as i32 as u32) & self.mask_y;
+        let (xf, yf) = (floor(x), floor(y));
+        let (fx, fy) = (x - xf as f32, y - yf as f32);
+        let x0 = (xf as u32) & self.mask_x;
+        let y0 = (yf as u32) & self.mask_y;
         let x1 = (x0 + 1) & self.mask_x;
         let y1 = (y0 + 1) & self.mask_y;
         let g = |xi: u32, yi: u32, dx: f32, dy: f32| {
@@ -139,6 +147,65 @@ impl Fbm {
     }
 }
 
+impl Fbm {
+    /// The finest octave's lattice: cells across and down.
+    pub fn finest(&self) -> (u32, u32) {
+        let (g, _, nx, ny) = self.octaves.last().expect("at least one octave");
+        debug_assert_eq!(g.mask_x + 1, *nx as u32);
+        (*nx as u32, *ny as u32)
+    }
+}
+
+/// A smooth periodic field tabulated on a grid and read back by bilinear
+/// interpolation: a fraction of the cost of evaluating it per pixel.
+pub struct Grid {
+    w: u32,
+    h: u32,
+    values: Vec<f32>,
+}
+
+/// Grid samples per cell of a field's finest lattice.
+const SAMPLES_PER_CELL: u32 = 4;
+
+impl Grid {
+    /// `field` tabulated for a texture of `size` pixels a side: four samples
+    /// per cell of its finest lattice, never more than one per pixel.
+    pub fn of(field: &Fbm, size: u32) -> Grid {
+        use rayon::prelude::*;
+        let (fx, fy) = field.finest();
+        let w = (fx * SAMPLES_PER_CELL).min(size);
+        let h = (fy * SAMPLES_PER_CELL).min(size);
+        let mut values = vec![0f32; (w * h) as usize];
+        values
+            .par_chunks_mut(w as usize)
+            .enumerate()
+            .for_each(|(j, row)| {
+                let v = j as f32 / h as f32;
+                for (i, x) in row.iter_mut().enumerate() {
+                    *x = field.at(i as f32 / w as f32, v);
+                }
+            });
+        Grid { w, h, values }
+    }
+
+    /// The field at texture coordinates `(u, v)` (period 1 in both).
+    #[inline(always)]
+    pub fn at(&self, u: f32, v: f32) -> f32 {
+        let x = u * self.w as f32;
+        let y = v * self.h as f32;
+        let (xf, yf) = (floor(x), floor(y));
+        let (tx, ty) = (x - xf as f32, y - yf as f32);
+        let (mx, my) = (self.w - 1, self.h - 1);
+        let x0 = (xf as u32) & mx;
+        let y0 = (yf as u32) & my;
+        let (x1, y1) = ((x0 + 1) & mx, (y0 + 1) & my);
+        let at = |i: u32, j: u32| self.values[(j * self.w + i) as usize];
+        let a = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * tx;
+        let b = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * tx;
+        a + (b - a) * ty
+    }
+}
+
 /// What [`Worley::at`] finds near a point.
 #[derive(Clone, Copy, Debug)]
 pub struct Cell {
@@ -183,7 +250,7 @@ impl Worley {
     pub fn at(&self, u: f32, v: f32, ky: f32) -> Cell {
         let x = u * self.nx as f32;
         let y = v * self.ny as f32;
-        let (cx, cy) = (x.floor() as i32, y.floor() as i32);
+        let (cx, cy) = (floor(x), floor(y));
         let (mx, my) = (self.nx as i32 - 1, self.ny as i32 - 1);
         let mut best = Cell {
             f1: f32::MAX,
@@ -224,6 +291,13 @@ mod tests {
     use super::*;
 
     #[test]
+    fn floor_matches_the_library() {
+        for x in [-2.5f32, -2.0, -0.3, -0.0, 0.0, 0.7, 1.0, 3.999, 1e6, -1e6] {
+            assert_eq!(floor(x), x.floor() as i32, "{x}");
+        }
+    }
+
+    #[test]
     fn noise_wraps_with_its_period() {
         let f = Fbm::new(4, 2, 4, 9, 1);
         let w = Worley::new(8, 4, 1.0, 9, 2);
@@ -236,6 +310,19 @@ mod tests {
                 assert!((a.f1 - b.f1).abs() < 1e-3 && (a.f2 - b.f2).abs() < 1e-3);
             }
         }
+    }
+
+    #[test]
+    fn grids_follow_their_field_and_wrap() {
+        let f = Fbm::new(4, 2, 3, 5, 1);
+        let g = Grid::of(&f, 256);
+        let mut worst = 0f32;
+        for k in 0..400 {
+            let (u, v) = (k as f32 * 0.0171 % 1.0, k as f32 * 0.0437 % 1.0);
+            worst = worst.max((g.at(u, v) - f.at(u, v)).abs());
+            assert!((g.at(u, v) - g.at(u + 1.0, v - 1.0)).abs() < 1e-4);
+        }
+        assert!(worst < 0.05, "bilinear error {worst}");
     }
 
     #[test]
