@@ -9,7 +9,7 @@
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use sylva::budget::Budget;
-use sylva::mesh::check::{check, solid, CheckReport};
+use sylva::mesh::check::{check, solid_of, CheckReport};
 
 /// Arguments of `sylva check`.
 #[derive(clap::Args)]
@@ -189,7 +189,7 @@ pub fn run(a: Args) -> Result<()> {
     // The bark's topology and self-intersections.
     let solids: Vec<_> = reports
         .iter()
-        .map(|(m, r)| (m.name == "bark").then(|| solid(&m.mesh.positions, &m.mesh.indices, r)))
+        .map(|(m, r)| (m.name == "bark").then(|| solid_of(&m.mesh, r)))
         .collect();
     let mut failed = 0;
     if a.json {
@@ -230,7 +230,12 @@ pub fn run(a: Args) -> Result<()> {
                 (
                     "duplicate vertices",
                     r.duplicate_vertices,
-                    "within 1e-6 of another",
+                    "within 1e-6 of another with the same uv",
+                ),
+                (
+                    "seam splits",
+                    r.seam_splits,
+                    "same position, different uv: welded for the topology, not a defect",
                 ),
                 ("non-finite values", r.non_finite, ""),
                 ("bad indices", r.bad_indices, ""),

@@ -110,19 +110,34 @@ pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
             if normals.as_ref().is_some_and(|n| n.len() != positions.len()) {
                 return Err(err(&where_, "NORMAL and POSITION counts differ"));
             }
+            let uvs = match attrs.get("TEXCOORD_0").and_then(Value::as_u64) {
+                Some(a) => reader.vec2s(a as usize)?,
+                None => Vec::new(),
+            };
+            if !uvs.is_empty() && uvs.len() != positions.len() {
+                return Err(err(&where_, "TEXCOORD_0 and POSITION counts differ"));
+            }
             let indices = match p.get("indices").and_then(Value::as_u64) {
                 Some(a) => reader.indices(a as usize)?,
                 None => (0..positions.len() as u32).collect(),
             };
             let part = Mesh {
                 normals: normals.unwrap_or_default(),
+                uvs,
                 positions,
                 indices,
                 ..Mesh::default()
             };
             let keep_normals = mesh.normals.len() == mesh.positions.len()
                 && part.normals.len() == part.positions.len();
+            let keep_uvs = mesh.uvs.len() == mesh.positions.len()
+                && part.uvs.len() == part.positions.len();
             let base = mesh.positions.len() as u32;
+            if keep_uvs {
+                mesh.uvs.extend_from_slice(&part.uvs);
+            } else {
+                mesh.uvs.clear();
+            }
             mesh.positions.extend_from_slice(&part.positions);
             if keep_normals {
                 mesh.normals.extend_from_slice(&part.normals);
@@ -280,6 +295,16 @@ impl Reader<'_> {
             .iter()
             .map(|b| Vec3::new(f(b, 0), f(b, 1), f(b, 2)))
             .collect())
+    }
+
+    /// Float VEC2 elements; none for other (quantized) uvs, which the checks do without.
+    fn vec2s(&self, a: usize) -> Result<Vec<glam::Vec2>, ReadError> {
+        let (data, ctype, ty) = self.elements(a)?;
+        if ctype != 5126 || ty != "VEC2" {
+            return Ok(Vec::new());
+        }
+        let f = |b: &[u8], k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap());
+        Ok(data.iter().map(|b| glam::Vec2::new(f(b, 0), f(b, 1))).collect())
     }
 
     fn indices(&self, a: usize) -> Result<Vec<u32>, ReadError> {

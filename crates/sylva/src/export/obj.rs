@@ -67,14 +67,15 @@ pub fn write_mtl(w: &mut dyn Write) -> Result<(), ExportError> {
     Ok(())
 }
 
-/// A triangle's corners: (position index, normal index).
-type Face = [(u32, Option<u32>); 3];
+/// A triangle's corners: (position index, normal index, uv index).
+type Face = [(u32, Option<u32>, Option<u32>); 3];
 
 /// The objects of an OBJ file as meshes (vertices renumbered per object, in
 /// file order); a file without `o`/`g` gives one mesh named `obj`.
 pub fn read_obj(text: &str) -> Result<Vec<NamedMesh>, ReadError> {
     let mut positions: Vec<Vec3> = Vec::new();
     let mut normals: Vec<Vec3> = Vec::new();
+    let mut uvs: Vec<glam::Vec2> = Vec::new();
     let mut objects: Vec<(String, Vec<Face>)> = Vec::new();
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
@@ -82,6 +83,18 @@ pub fn read_obj(text: &str) -> Result<Vec<NamedMesh>, ReadError> {
         let mut parts = raw.split_whitespace();
         let Some(tag) = parts.next() else { continue };
         match tag {
+            "vt" => {
+                let mut uv = [0f32; 2];
+                for c in &mut uv {
+                    let s = parts
+                        .next()
+                        .ok_or_else(|| bad("`vt` needs 2 numbers".into()))?;
+                    *c = s
+                        .parse()
+                        .map_err(|_| bad(format!("`{s}` is not a number")))?;
+                }
+                uvs.push(glam::Vec2::from_array(uv));
+            }
             "v" | "vn" => {
                 let mut xyz = [0f32; 3];
                 for c in &mut xyz {
@@ -127,12 +140,15 @@ pub fn read_obj(text: &str) -> Result<Vec<NamedMesh>, ReadError> {
                         Ok(r as u32)
                     };
                     let v = resolve(it.next().unwrap_or(""), positions.len(), "vertex")?;
-                    let _uv = it.next();
+                    let uv = match it.next() {
+                        Some(s) if !s.is_empty() => Some(resolve(s, uvs.len(), "uv")?),
+                        _ => None,
+                    };
                     let n = match it.next() {
                         Some(s) if !s.is_empty() => Some(resolve(s, normals.len(), "normal")?),
                         _ => None,
                     };
-                    corners.push((v, n));
+                    corners.push((v, n, uv));
                 }
                 if corners.len() < 3 {
                     return Err(bad(format!(
@@ -166,16 +182,23 @@ pub fn read_obj(text: &str) -> Result<Vec<NamedMesh>, ReadError> {
             ..Mesh::default()
         };
         let mut vn = vec![None; used.len()];
+        let mut vt = vec![None; used.len()];
         for f in &faces {
-            for &(v, n) in f {
+            for &(v, n, uv) in f {
                 mesh.indices.push(local(v));
                 if let Some(n) = n {
                     vn[local(v) as usize] = Some(normals[n as usize]);
+                }
+                if let Some(uv) = uv {
+                    vt[local(v) as usize] = Some(uvs[uv as usize]);
                 }
             }
         }
         if vn.iter().all(Option::is_some) {
             mesh.normals = vn.into_iter().flatten().collect();
+        }
+        if vt.iter().all(Option::is_some) {
+            mesh.uvs = vt.into_iter().flatten().collect();
         }
         out.push(NamedMesh { name, mesh });
     }

@@ -7,10 +7,16 @@
 //! run it in the same direction is inconsistently wound (two neighbours that
 //! face opposite ways). Duplicate faces have the same three indices in any
 //! order; degenerate faces have a repeated index or (nearly) zero area.
-//! Duplicate vertices are vertices within `1e-6` of another one.
+//!
+//! Topology is judged on positions welded within `1e-6` ([`weld`]): a seam
+//! split (vertices at one position with different uvs, as a bark ring's
+//! seam column makes) is one vertex for the edges and faces, and is counted
+//! apart from a real duplicate (another vertex at the same position with
+//! the same uv, or any coinciding vertex when there are no uvs), which is
+//! not welded.
 
 use super::Mesh;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::collections::HashMap;
 
@@ -38,8 +44,10 @@ pub struct CheckReport {
     pub duplicate_faces: usize,
     /// Faces with a repeated index or zero area.
     pub degenerate_faces: usize,
-    /// Vertices within [`DUPLICATE_DISTANCE`] of another vertex.
+    /// Vertices within [`DUPLICATE_DISTANCE`] of another vertex with the same uv.
     pub duplicate_vertices: usize,
+    /// Vertices welded to another of a different uv (seam splits, not defects).
+    pub seam_splits: usize,
 }
 
 impl CheckReport {
@@ -57,14 +65,16 @@ impl CheckReport {
     }
 }
 
-/// Runs every check on `mesh` (normals, uvs and weights are checked for
-/// finiteness when present).
+/// Runs every check on `mesh`, its topology on its seams welded (normals,
+/// uvs, tangents and weights are checked for finiteness when present).
 pub fn check(mesh: &Mesh) -> CheckReport {
-    let mut r = check_triangles(&mesh.positions, &mesh.indices);
+    let w = weld(&mesh.positions, uvs_of(mesh), DUPLICATE_DISTANCE);
+    let mut r = check_welded(&mesh.positions, &w.apply(&mesh.indices), &w);
     let bad_vertex = |i: usize| {
         !mesh.positions[i].is_finite()
             || mesh.normals.get(i).is_some_and(|n| !n.is_finite())
             || mesh.uvs.get(i).is_some_and(|u| !u.is_finite())
+            || mesh.tangents.get(i).is_some_and(|t| !t.is_finite())
             || mesh
                 .weights
                 .get(i)
@@ -74,9 +84,122 @@ pub fn check(mesh: &Mesh) -> CheckReport {
     r
 }
 
+/// The mesh's uvs when it has one per vertex.
+fn uvs_of(mesh: &Mesh) -> Option<&[Vec2]> {
+    (mesh.uvs.len() == mesh.positions.len()).then_some(&mesh.uvs[..])
+}
+
+/// [`solid`] of `mesh` with its seams welded as [`check`] welds them
+/// (`base` its [`check`] report).
+pub fn solid_of(mesh: &Mesh, base: &CheckReport) -> SolidReport {
+    let w = weld(&mesh.positions, uvs_of(mesh), DUPLICATE_DISTANCE);
+    solid(&mesh.positions, &w.apply(&mesh.indices), base)
+}
+
+/// How a mesh's vertices weld for the topology checks.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Weld {
+    /// Per vertex, the vertex that stands for it (the smallest index welded with it).
+    pub map: Vec<u32>,
+    /// Vertices within the distance of another with the same uv (real duplicates), in index order.
+    pub duplicates: Vec<u32>,
+    /// Vertices welded with at least one other (seam splits).
+    pub seam_splits: usize,
+}
+
+impl Weld {
+    /// `indices` with every vertex replaced by the one that stands for it
+    /// (indices past the vertices kept as they are).
+    pub fn apply(&self, indices: &[u32]) -> Vec<u32> {
+        indices
+            .iter()
+            .map(|&i| self.map.get(i as usize).copied().unwrap_or(i))
+            .collect()
+    }
+}
+
+/// Welds the vertices within `eps` of each other: in each such cluster,
+/// vertices with the same uv (within `eps`; all of them without `uvs`) are
+/// copies, left apart and listed as duplicates; vertices with different uvs
+/// are one vertex split along a seam, welded. A cluster of `k` coinciding
+/// copies of a seam (coinciding branches) is welded copy by copy: the
+/// `n`-th vertex (in index order) of each uv welds with the `n`-th of the others.
+pub fn weld(positions: &[Vec3], uvs: Option<&[Vec2]>, eps: f32) -> Weld {
+    let nv = positions.len();
+    let mut map: Vec<u32> = (0..nv as u32).collect();
+    let mut w = Weld::default();
+    let near = near_pairs(positions, eps);
+    // Clusters: union-find over the pairs.
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    let mut root: Vec<u32> = (0..nv as u32).collect();
+    for &(a, b) in &near {
+        let (ra, rb) = (find(&mut root, a), find(&mut root, b));
+        if ra != rb {
+            root[ra.max(rb) as usize] = ra.min(rb);
+        }
+    }
+    let mut clusters: HashMap<u32, Vec<u32>> = HashMap::new();
+    for &(a, b) in &near {
+        for v in [a, b] {
+            let r = find(&mut root, v);
+            clusters.entry(r).or_default().push(v);
+        }
+    }
+    let mut clusters: Vec<Vec<u32>> = clusters.into_values().collect();
+    clusters.sort_unstable_by_key(|c| c.iter().copied().min());
+    for mut c in clusters {
+        c.sort_unstable();
+        c.dedup();
+        // Classes of one uv, each in index order, ordered by first member.
+        let mut classes: Vec<Vec<u32>> = Vec::new();
+        for &v in &c {
+            let same = |k: &u32| match uvs {
+                Some(uv) => (uv[*k as usize] - uv[v as usize]).abs().max_element() <= eps,
+                None => true,
+            };
+            match classes.iter_mut().find(|cl| same(&cl[0])) {
+                Some(cl) => cl.push(v),
+                None => classes.push(vec![v]),
+            }
+        }
+        for cl in classes.iter().filter(|cl| cl.len() > 1) {
+            w.duplicates.extend_from_slice(cl);
+        }
+        if classes.len() > 1 {
+            let deepest = classes.iter().map(Vec::len).max().unwrap_or(0);
+            for n in 0..deepest {
+                let group: Vec<u32> = classes.iter().filter_map(|cl| cl.get(n).copied()).collect();
+                if group.len() > 1 {
+                    let first = group.iter().copied().min().unwrap_or(group[0]);
+                    for &v in &group {
+                        map[v as usize] = first;
+                    }
+                    w.seam_splits += group.len();
+                }
+            }
+        }
+    }
+    w.duplicates.sort_unstable();
+    w.map = map;
+    w
+}
+
 /// The checks that need only positions and indices (`non_finite` counts
-/// non-finite positions).
+/// non-finite positions). Without uvs nothing is welded: every coinciding
+/// vertex is a duplicate.
 pub fn check_triangles(positions: &[Vec3], indices: &[u32]) -> CheckReport {
+    let w = weld(positions, None, DUPLICATE_DISTANCE);
+    check_welded(positions, indices, &w)
+}
+
+/// [`check_triangles`] on indices already welded by `w`.
+fn check_welded(positions: &[Vec3], indices: &[u32], w: &Weld) -> CheckReport {
     let nv = positions.len();
     let mut r = CheckReport {
         vertices: nv,
@@ -163,7 +286,8 @@ pub fn check_triangles(positions: &[Vec3], indices: &[u32]) -> CheckReport {
     }
     drop(edges);
 
-    r.duplicate_vertices = duplicate_vertices(positions, DUPLICATE_DISTANCE);
+    r.duplicate_vertices = w.duplicates.len();
+    r.seam_splits = w.seam_splits;
     r
 }
 
@@ -172,9 +296,21 @@ pub fn duplicate_vertices(positions: &[Vec3], eps: f32) -> usize {
     duplicate_vertex_list(positions, eps).len()
 }
 
-/// The (finite) vertices within `eps` of another vertex, in index order: a
-/// grid of cells of side `eps`, each vertex compared with the 27 cells around it.
+/// The (finite) vertices within `eps` of another vertex, in index order.
 pub fn duplicate_vertex_list(positions: &[Vec3], eps: f32) -> Vec<u32> {
+    let mut v: Vec<u32> = near_pairs(positions, eps)
+        .into_iter()
+        .flat_map(|(a, b)| [a, b])
+        .collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// The pairs `(a, b)`, `a < b`, of (finite) vertices within `eps` of each
+/// other: a grid of cells of side `eps`, each vertex compared with the 27
+/// cells around it.
+fn near_pairs(positions: &[Vec3], eps: f32) -> Vec<(u32, u32)> {
     let cell = |p: Vec3| -> Option<[i64; 3]> {
         let q = (p / eps).floor();
         (q.is_finite() && q.abs().max_element() < 1e18)
@@ -190,25 +326,29 @@ pub fn duplicate_vertex_list(positions: &[Vec3], eps: f32) -> Vec<u32> {
     positions
         .par_iter()
         .enumerate()
-        .filter(|&(i, &p)| {
-            let Some(c) = cell(p) else { return false };
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        if let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
-                            if list.iter().any(|&k| {
-                                k as usize != i
-                                    && (positions[k as usize] - p).length_squared() <= eps2
-                            }) {
-                                return true;
-                            }
+        .flat_map_iter(|(i, &p)| {
+            let mut out = Vec::new();
+            if let Some(c) = cell(p) {
+                for dx in -1..=1 {
+                    for dy in -1..=1 {
+                        for dz in -1..=1 {
+                            let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
+                                continue;
+                            };
+                            out.extend(
+                                list.iter()
+                                    .filter(|&&k| {
+                                        (k as usize) > i
+                                            && (positions[k as usize] - p).length_squared() <= eps2
+                                    })
+                                    .map(|&k| (i as u32, k)),
+                            );
                         }
                     }
                 }
             }
-            false
+            out.into_iter()
         })
-        .map(|(i, _)| i as u32)
         .collect()
 }
 

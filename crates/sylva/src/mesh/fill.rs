@@ -4,7 +4,7 @@
 //! number of threads: every value depends only on its item.
 
 use super::Mesh;
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 
 /// Mutable views of a range of a mesh's vertex and index arrays.
@@ -12,6 +12,7 @@ pub(crate) struct Slices<'a> {
     pub positions: &'a mut [Vec3],
     pub normals: &'a mut [Vec3],
     pub uvs: &'a mut [Vec2],
+    pub tangents: &'a mut [Vec4],
     pub joints: &'a mut [[u32; 2]],
     pub weights: &'a mut [[f32; 2]],
     pub indices: &'a mut [u32],
@@ -23,6 +24,7 @@ impl<'a> Slices<'a> {
             positions: &mut m.positions,
             normals: &mut m.normals,
             uvs: &mut m.uvs,
+            tangents: &mut m.tangents,
             joints: &mut m.joints,
             weights: &mut m.weights,
             indices: &mut m.indices,
@@ -34,6 +36,7 @@ impl<'a> Slices<'a> {
         let (p0, p1) = self.positions.split_at_mut(v);
         let (n0, n1) = self.normals.split_at_mut(v);
         let (u0, u1) = self.uvs.split_at_mut(v);
+        let (g0, g1) = self.tangents.split_at_mut(v);
         let (j0, j1) = self.joints.split_at_mut(v);
         let (w0, w1) = self.weights.split_at_mut(v);
         let (i0, i1) = self.indices.split_at_mut(i);
@@ -42,6 +45,7 @@ impl<'a> Slices<'a> {
                 positions: p0,
                 normals: n0,
                 uvs: u0,
+                tangents: g0,
                 joints: j0,
                 weights: w0,
                 indices: i0,
@@ -50,6 +54,7 @@ impl<'a> Slices<'a> {
                 positions: p1,
                 normals: n1,
                 uvs: u1,
+                tangents: g1,
                 joints: j1,
                 weights: w1,
                 indices: i1,
@@ -57,12 +62,23 @@ impl<'a> Slices<'a> {
         )
     }
 
-    /// Writes vertex `k` of the slice.
+    /// Writes vertex `k` of the slice (`g`: its tangent).
     #[inline(always)]
-    pub fn vertex(&mut self, k: usize, p: Vec3, n: Vec3, uv: Vec2, j: [u32; 2], w: [f32; 2]) {
+    #[allow(clippy::too_many_arguments)]
+    pub fn vertex(
+        &mut self,
+        k: usize,
+        p: Vec3,
+        n: Vec3,
+        uv: Vec2,
+        g: Vec4,
+        j: [u32; 2],
+        w: [f32; 2],
+    ) {
         self.positions[k] = p;
         self.normals[k] = n;
         self.uvs[k] = uv;
+        self.tangents[k] = g;
         self.joints[k] = j;
         self.weights[k] = w;
     }
@@ -77,6 +93,7 @@ impl Mesh {
         let fits = self.positions.capacity() >= vertices
             && self.normals.capacity() >= vertices
             && self.uvs.capacity() >= vertices
+            && self.tangents.capacity() >= vertices
             && self.joints.capacity() >= vertices
             && self.weights.capacity() >= vertices
             && self.indices.capacity() >= 3 * triangles;
@@ -94,6 +111,7 @@ impl Mesh {
         again(&mut self.positions, vertices, Vec3::ZERO);
         again(&mut self.normals, vertices, Vec3::ZERO);
         again(&mut self.uvs, vertices, Vec2::ZERO);
+        again(&mut self.tangents, vertices, Vec4::ZERO);
         again(&mut self.joints, vertices, [0; 2]);
         again(&mut self.weights, vertices, [0.0; 2]);
         again(&mut self.indices, 3 * triangles, 0);
@@ -109,6 +127,7 @@ impl Mesh {
             positions: v3(),
             normals: v3(),
             uvs: bytemuck::allocation::cast_vec(vec![[0f32; 2]; vertices]),
+            tangents: bytemuck::allocation::zeroed_vec(vertices),
             joints: vec![[0; 2]; vertices],
             weights: vec![[0.0; 2]; vertices],
             indices: vec![0; 3 * triangles],

@@ -10,9 +10,17 @@
 //! vertices). The root's first ring and every terminal branch's last ring are
 //! closed by a fan around one centre vertex.
 //!
-//! Vertex layout, node by node in id order: a root's first ring (`R`
-//! vertices), then rings `k = 1..=L` (`L R`), then a root's start-cap centre,
-//! then a terminal's end-cap centre. Skinning: a ring at `0 < t < 1` of a
+//! Each ring has `R + 1` vertices: `u = j / R`, `j = 0..=R`, the seam's two
+//! copies (`j = 0` and `j = R`) at one position with one normal. `v` runs
+//! along the branch as the integral of `ds / (2 pi r)` ([`bark_v`]) from the
+//! root, so a child's shared first ring carries its parent's end value. A
+//! cap's centre sits `1 / (2 pi)` further along v (the radius over the
+//! circumference). Tangents run along the ring's direction of turn (+u),
+//! w = +1 (the bitangent follows the curve, +v).
+//!
+//! Vertex layout, node by node in id order: a root's first ring (`R + 1`
+//! vertices), then rings `k = 1..=L` (`L (R + 1)`), then a root's start-cap
+//! centre, then a terminal's end-cap centre. Skinning: a ring at `0 < t < 1` of a
 //! non-root follows (parent, own node) with weights `(1 - t, t)`; a `t = 1`
 //! ring, every ring of a root, and the caps follow their own node with weight 1.
 
@@ -55,8 +63,8 @@ pub(crate) struct Frames {
     l: usize,
     /// Sample point, unit tangent, frame normal.
     pub samples: Vec<Sample>,
-    /// Curve length (chord) of each node and its distance from the root along the tree.
-    pub len_and_v0: Vec<(f32, f32)>,
+    /// The v each node's bark gains along it ([`bark_v`] at 1) and its v at its start.
+    pub dv_and_v0: Vec<(f32, f32)>,
 }
 
 impl Frames {
@@ -123,10 +131,39 @@ fn node_frames(sk: &Skeleton, i: usize, start: Start, out: &mut [Sample]) -> (f3
         (x, t) = (x1, t1);
         *slot = (x, t, r);
     }
-    (node.length(), start.v0)
+    (bark_v(node.a0, node.a1, node.length(), 1.0), start.v0)
 }
 
-/// Samples the nodes `range` in order into `samples` / `len_and_v0` (which
+/// The radius below which [`bark_v`] stops following a branch's radius, as
+/// a fraction of the branch's length (a needle-thin tip would run v away).
+pub const BARK_V_MIN_RADIUS: f32 = 1.0 / 64.0;
+
+/// The bark's v gained over fraction `s` of a branch of length `len` whose
+/// radius runs linearly from `a0` to `a1`: the integral of `ds / (2 pi r)`
+/// (radii below `len * BARK_V_MIN_RADIUS` count as that). Texels stay about
+/// square on thick and thin branches alike.
+#[inline]
+pub fn bark_v(a0: f32, a1: f32, len: f32, s: f32) -> f32 {
+    if !(len > 0.0) {
+        return 0.0;
+    }
+    let m = len * BARK_V_MIN_RADIUS;
+    let (a0, a1) = (a0.max(m), a1.max(m));
+    let d = a1 - a0;
+    let x = d * s / a0;
+    let k = len / std::f32::consts::TAU;
+    if x.abs() < 1e-4 {
+        // ln(1 + x) / x = 1 - x / 2 + ...: the linear radius's series.
+        k * s / a0 * (1.0 - 0.5 * x)
+    } else {
+        k / d * x.ln_1p()
+    }
+}
+
+/// The v offset of a cap's centre from its ring: its radius over its circumference.
+pub(crate) const CAP_V: f32 = 1.0 / std::f32::consts::TAU;
+
+/// Samples the nodes `range` in order into `samples` / `dv_and_v0` (which
 /// start at `range.start`); a node whose parent lies before the range starts
 /// from `outside`.
 fn frames_of_range(
@@ -134,7 +171,7 @@ fn frames_of_range(
     range: std::ops::Range<usize>,
     outside: Option<(Sample, (f32, f32))>,
     samples: &mut [Sample],
-    len_and_v0: &mut [(f32, f32)],
+    dv_and_v0: &mut [(f32, f32)],
 ) {
     let per = samples.len() / range.len().max(1);
     let first = range.start;
@@ -142,14 +179,14 @@ fn frames_of_range(
         let parent_end = match sk.nodes[i].parent {
             Some(p) if p.index() >= first => {
                 let p = p.index() - first;
-                Some((samples[p * per + per - 1], len_and_v0[p]))
+                Some((samples[p * per + per - 1], dv_and_v0[p]))
             }
             Some(_) => outside,
             None => None,
         };
         let start = start_of(sk, i, parent_end);
         let k = i - first;
-        len_and_v0[k] = node_frames(sk, i, start, &mut samples[k * per..(k + 1) * per]);
+        dv_and_v0[k] = node_frames(sk, i, start, &mut samples[k * per..(k + 1) * per]);
     }
 }
 
@@ -197,15 +234,15 @@ pub(crate) fn frames(sk: &Skeleton, l: u32) -> Frames {
     let per = l as usize + 1;
     let cut = (n as u32 / 64).max(MIN_TASK);
     let mut samples = vec![(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO); n * per];
-    let mut len_and_v0 = vec![(0.0f32, 0.0f32); n];
+    let mut dv_and_v0 = vec![(0.0f32, 0.0f32); n];
     // The top of the tree (subtrees above the cut) first, in order.
     for i in 0..n {
         if size[i] > cut {
             let parent_end = sk.nodes[i]
                 .parent
-                .map(|p| (samples[p.index() * per + per - 1], len_and_v0[p.index()]));
+                .map(|p| (samples[p.index() * per + per - 1], dv_and_v0[p.index()]));
             let start = start_of(sk, i, parent_end);
-            len_and_v0[i] = node_frames(sk, i, start, &mut samples[i * per..(i + 1) * per]);
+            dv_and_v0[i] = node_frames(sk, i, start, &mut samples[i * per..(i + 1) * per]);
         }
     }
     // The subtrees just below the cut: their ranges and their parents' ends.
@@ -219,13 +256,13 @@ pub(crate) fn frames(sk: &Skeleton, l: u32) -> Frames {
         let end = i + size[i] as usize;
         let outside = sk.nodes[i]
             .parent
-            .map(|p| (samples[p.index() * per + per - 1], len_and_v0[p.index()]));
+            .map(|p| (samples[p.index() * per + per - 1], dv_and_v0[p.index()]));
         ranges.push((i..end, outside));
         i = end;
     }
     // Carve the disjoint slices of each subtree and sample them in parallel.
     let mut tasks = Vec::with_capacity(ranges.len());
-    let (mut rest_s, mut rest_l) = (&mut samples[..], &mut len_and_v0[..]);
+    let (mut rest_s, mut rest_l) = (&mut samples[..], &mut dv_and_v0[..]);
     let mut at = 0usize;
     for (range, outside) in ranges {
         let (_, s_tail) = std::mem::take(&mut rest_s).split_at_mut((range.start - at) * per);
@@ -242,7 +279,7 @@ pub(crate) fn frames(sk: &Skeleton, l: u32) -> Frames {
     Frames {
         l: l as usize,
         samples,
-        len_and_v0,
+        dv_and_v0,
     }
 }
 
@@ -252,12 +289,12 @@ pub(crate) fn frames_sequential(sk: &Skeleton, l: u32) -> Frames {
     let per = l as usize + 1;
     let n = sk.len();
     let mut samples = vec![(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO); n * per];
-    let mut len_and_v0 = vec![(0.0f32, 0.0f32); n];
-    frames_of_range(sk, 0..n, None, &mut samples, &mut len_and_v0);
+    let mut dv_and_v0 = vec![(0.0f32, 0.0f32); n];
+    frames_of_range(sk, 0..n, None, &mut samples, &mut dv_and_v0);
     Frames {
         l: l as usize,
         samples,
-        len_and_v0,
+        dv_and_v0,
     }
 }
 
@@ -328,7 +365,7 @@ fn node_counts(sk: &Skeleton, i: usize, l: u32, r: u32) -> (u32, u32) {
     let n = &sk.nodes[i];
     let root = n.parent.is_none() as u32;
     let term = n.children.is_empty() as u32;
-    (r * (root + l) + root + term, 2 * r * l + r * (root + term))
+    ((r + 1) * (root + l) + root + term, 2 * r * l + r * (root + term))
 }
 
 /// The continuous bark mesh (`L` length and `R` radial divisions, both >= 1
@@ -347,17 +384,22 @@ pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, me
     let (voff, toff) = prefix(sk.len(), |i| node_counts(sk, i, l, rd));
     mesh.reset(voff[sk.len()] as usize, toff[sk.len()] as usize);
     let table = ring_table(rd);
-    let (ru, lu) = (rd as usize, l as usize);
+    let (ru, lu) = (rd as usize + 1, l as usize);
     let inv_l = 1.0 / l as f32;
-    let us: Vec<f32> = (0..rd).map(|j| j as f32 / rd as f32).collect();
+    // The ring with its seam column: j = 0..=R, the last the first again.
+    let seam: Vec<((f32, f32), f32)> = (0..=rd)
+        .map(|j| (table[(j % rd) as usize], j as f32 / rd as f32))
+        .collect();
     // First vertex of node p's t = 1 ring.
-    let last_ring = |p: usize| voff[p] + rd * (l - 1 + sk.nodes[p].parent.is_none() as u32);
+    let last_ring =
+        |p: usize| voff[p] + (rd + 1) * (l - 1 + sk.nodes[p].parent.is_none() as u32);
     fill(mesh, &voff, &toff, |items, mut out, vblock, tblock| {
         for i in items {
             let node = &sk.nodes[i];
             let id = i as u32;
             let root = node.parent.is_none();
-            let (len, v_start) = fr.len_and_v0[i];
+            let v_start = fr.dv_and_v0[i].1;
+            let len = node.length();
             let slope = if len > 0.0 {
                 (node.a1 - node.a0) / len
             } else {
@@ -385,72 +427,88 @@ pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, me
                     let p = node.parent.map_or(id, |p| p.0);
                     ([p, id], [1.0 - t, t])
                 };
-                let vcoord = v_start + len * t;
+                let vcoord = v_start + bark_v(node.a0, node.a1, len, t);
                 let ring = v..v + ru;
                 out.joints[ring.clone()].fill(j2);
                 out.weights[ring.clone()].fill(w2);
-                for ((((&(c, s), &u), p), n), uv) in table
+                for ((((&((c, s), u), p), n), uv), g) in seam
                     .iter()
-                    .zip(&us)
                     .zip(&mut out.positions[ring.clone()])
                     .zip(&mut out.normals[ring.clone()])
-                    .zip(&mut out.uvs[ring])
+                    .zip(&mut out.uvs[ring.clone()])
+                    .zip(&mut out.tangents[ring])
                 {
                     let dir = r * c + b * s;
                     *p = x + dir * radius;
                     *n = (dir - along) * inv_norm;
                     *uv = Vec2::new(u, vcoord);
+                    // d dir / d angle: along +u, orthogonal to the normal.
+                    *g = (b * c - r * s).extend(1.0);
                 }
                 if k > 0 {
                     let cur = vblock + v as u32;
-                    let quads = &mut out.indices[ti..ti + 6 * ru];
-                    for j in 0..rd {
-                        let j1 = if j + 1 == rd { 0 } else { j + 1 };
-                        let q = &mut quads[6 * j as usize..6 * j as usize + 6];
-                        q.copy_from_slice(&[
-                            prev + j,
-                            prev + j1,
-                            cur + j,
-                            prev + j1,
-                            cur + j1,
-                            cur + j,
-                        ]);
-                    }
-                    ti += 6 * ru;
+                    quad_row(&mut out.indices[ti..ti + 6 * (ru - 1)], prev, cur, rd);
+                    ti += 6 * (ru - 1);
                     prev = cur;
                 }
                 v += ru;
             }
             let last = prev;
             if root {
-                let (x, tan, _) = fr.get(i, 0);
-                cap(
-                    &mut out, &mut v, &mut ti, vblock, voff[i], x, -tan, v_start, id, rd, true,
-                );
+                let (x, tan, r) = fr.get(i, 0);
+                let at = CapAt {
+                    centre: x,
+                    normal: -tan,
+                    tangent: r,
+                    v: v_start - CAP_V,
+                };
+                cap(&mut out, &mut v, &mut ti, vblock, voff[i], at, id, rd, true);
             }
             if node.children.is_empty() {
-                let (x, tan, _) = fr.get(i, lu);
-                cap(
-                    &mut out,
-                    &mut v,
-                    &mut ti,
-                    vblock,
-                    last,
-                    x,
-                    tan,
-                    v_start + len,
-                    id,
-                    rd,
-                    false,
-                );
+                let (x, tan, r) = fr.get(i, lu);
+                let at = CapAt {
+                    centre: x,
+                    normal: tan,
+                    tangent: r,
+                    v: v_start + fr.dv_and_v0[i].0 + CAP_V,
+                };
+                cap(&mut out, &mut v, &mut ti, vblock, last, at, id, rd, false);
             }
         }
     });
 }
 
-/// A cap: one centre vertex at `at` (vertex `v` of the block starting at
-/// `vblock`) and a fan over the `rd` points of `ring`, wound outward for a
-/// start cap (`start`) or an end cap; shared with the welded mesher.
+/// The quads between two rings of `rd + 1` vertices (seam column included),
+/// both counter-clockwise seen from the tube's tangent; shared with the
+/// welded mesher.
+#[inline]
+pub(super) fn quad_row(out: &mut [u32], prev: u32, cur: u32, rd: u32) {
+    for j in 0..rd {
+        let j1 = j + 1;
+        out[6 * j as usize..6 * j as usize + 6].copy_from_slice(&[
+            prev + j,
+            prev + j1,
+            cur + j,
+            prev + j1,
+            cur + j1,
+            cur + j,
+        ]);
+    }
+}
+
+/// Where a cap's centre vertex goes: position, normal, tangent (any unit
+/// perpendicular of the normal), v.
+pub(super) struct CapAt {
+    pub centre: Vec3,
+    pub normal: Vec3,
+    pub tangent: Vec3,
+    pub v: f32,
+}
+
+/// A cap: one centre vertex `at` (vertex `v` of the block starting at
+/// `vblock`, u = 1/2) and a fan over the `rd + 1` points of `ring` (seam
+/// column included), wound outward for a start cap (`start`) or an end cap;
+/// shared with the welded mesher.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn cap(
     out: &mut Slices<'_>,
@@ -458,18 +516,18 @@ pub(super) fn cap(
     ti: &mut usize,
     vblock: u32,
     ring: u32,
-    at: Vec3,
-    normal: Vec3,
-    vcoord: f32,
+    at: CapAt,
     id: u32,
     rd: u32,
     start: bool,
 ) {
     let c = vblock + *v as u32;
-    out.vertex(*v, at, normal, Vec2::new(0.5, vcoord), [id, id], [1.0, 0.0]);
+    let uv = Vec2::new(0.5, at.v);
+    let g = at.tangent.extend(1.0);
+    out.vertex(*v, at.centre, at.normal, uv, g, [id, id], [1.0, 0.0]);
     *v += 1;
     for j in 0..rd {
-        let j1 = if j + 1 == rd { 0 } else { j + 1 };
+        let j1 = j + 1;
         let tri = if start {
             [c, ring + j1, ring + j]
         } else {
@@ -497,10 +555,10 @@ mod tests {
         let sk = two_branches();
         let (l, r) = (4u32, 5u32);
         let m = bark(&sk, l, r);
-        // Root: R(L+1) ring vertices + cap; children: R L + cap each.
-        assert_eq!(m.vertex_count(), (5 * 5 + 1) + 2 * (4 * 5 + 1));
+        // Root: (R + 1)(L + 1) ring vertices + cap; children: (R + 1) L + cap each.
+        assert_eq!(m.vertex_count(), (5 * 6 + 1) + 2 * (4 * 6 + 1));
         // The first quad row of child 1 starts at the root's last ring.
-        let root_last = r * l;
+        let root_last = (r + 1) * l;
         let child_first_tri = 2 * r * l + r; // after the root's quads and cap
         let t = &m.indices[3 * child_first_tri as usize..][..3];
         assert_eq!(&t[..2], &[root_last, root_last + 1]);
@@ -528,7 +586,7 @@ mod tests {
         for k in 0..=6 {
             let sec = &s[0].sections[k];
             for j in 0..7 {
-                let v = k * 7 + j;
+                let v = k * 8 + j;
                 let radial = m.positions[v] - sec.centre;
                 assert!(m.normals[v].dot(radial) > 0.0);
                 assert!((m.normals[v].length() - 1.0).abs() < 1e-5);
@@ -554,7 +612,7 @@ mod tests {
                     sk.len()
                 );
                 let (a, b) = (frames(&sk, 4), frames_sequential(&sk, 4));
-                assert!(a.samples == b.samples && a.len_and_v0 == b.len_and_v0);
+                assert!(a.samples == b.samples && a.dv_and_v0 == b.dv_and_v0);
             }
         }
     }
@@ -564,14 +622,14 @@ mod tests {
         let sk = two_branches();
         let m = bark(&sk, 4, 3);
         // Root: every vertex weight 1 on node 0.
-        for v in 0..(5 * 3 + 1) {
+        for v in 0..(5 * 4 + 1) {
             assert_eq!((m.joints[v], m.weights[v]), ([0, 0], [1.0, 0.0]));
         }
         // Child 1's ring k=1 (t = 0.25): (parent 0, own 1), (0.75, 0.25).
-        let v = 16;
+        let v = 21;
         assert_eq!((m.joints[v], m.weights[v]), ([0, 1], [0.75, 0.25]));
         // Its t = 1 ring: own node.
-        let v = 16 + 3 * 3;
+        let v = 21 + 3 * 4;
         assert_eq!((m.joints[v], m.weights[v]), ([1, 1], [1.0, 0.0]));
     }
 }

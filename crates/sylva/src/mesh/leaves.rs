@@ -9,7 +9,8 @@
 //! random rotation. Each branch draws from its own generator, seeded from
 //! (`seed`, node id), so the leaves do not depend on the order of work: the
 //! same seed gives the same leaves on any number of threads. Every leaf
-//! vertex follows its branch's node with weight 1.
+//! vertex follows its branch's node with weight 1. Tangents lie in the
+//! leaf's plane along +u, w = +1.
 //!
 //! The ABOP turtle's polygons ([`crate::skeleton::Polygon`]) are appended by
 //! [`append_polygons`]: each a fan of triangles with its plane's normal.
@@ -46,7 +47,7 @@ impl LeafShape {
 }
 
 /// The generator of node `node`'s leaves (SplitMix64 of seed and node).
-fn rng_of(seed: u64, node: u32) -> Pcg32 {
+pub(crate) fn rng_of(seed: u64, node: u32) -> Pcg32 {
     let mut z = seed ^ (node as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -79,6 +80,17 @@ fn random_rotation(rng: &mut Pcg32) -> Quat {
     }
 }
 
+/// The branches with `a0 < alpha * cutoff` (those that carry leaves), in id order.
+pub(crate) fn leafy(sk: &Skeleton, alpha: f32, cutoff: f32) -> Vec<u32> {
+    let limit = alpha * cutoff;
+    sk.nodes
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.a0 < limit)
+        .map(|(i, _)| i as u32)
+        .collect()
+}
+
 /// The leaves mesh: `density` leaves of size `alpha` on every branch with
 /// `a0 < alpha * cutoff`.
 pub fn leaves(
@@ -104,14 +116,7 @@ pub fn leaves_into(
     seed: u64,
     mesh: &mut Mesh,
 ) {
-    let limit = alpha * cutoff;
-    let leafy: Vec<u32> = sk
-        .nodes
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| n.a0 < limit)
-        .map(|(i, _)| i as u32)
-        .collect();
+    let leafy = leafy(sk, alpha, cutoff);
     let (pv, pt) = (shape.vertices() * density, shape.triangles() * density);
     let (voff, toff) = prefix(leafy.len(), |_| (pv, pt));
     mesh.reset(voff[leafy.len()] as usize, toff[leafy.len()] as usize);
@@ -175,9 +180,12 @@ pub fn leaves_into(
                 let centre = node.p0 + dir * along + (e1 * x + e2 * y) * h;
                 let q = glam::Mat3::from_quat(random_rotation(&mut rng));
                 let normal = q.z_axis;
+                // +u runs along the leaf's x, +v along its y: w = +1.
+                let g = q.x_axis.extend(1.0);
                 let first = vblock + v as u32;
                 for (corner, uv) in corners.iter().zip(&uvs) {
-                    out.vertex(v, centre + q * *corner, normal, *uv, [id, id], [1.0, 0.0]);
+                    let p = centre + q * *corner;
+                    out.vertex(v, p, normal, *uv, g, [id, id], [1.0, 0.0]);
                     v += 1;
                 }
                 for (slot, &t) in out.indices[ti..ti + tn].iter_mut().zip(tris) {
@@ -207,6 +215,7 @@ pub fn append_polygons(sk: &Skeleton, mesh: &mut Mesh) {
     mesh.positions.reserve(nv as usize);
     mesh.normals.reserve(nv as usize);
     mesh.uvs.reserve(nv as usize);
+    mesh.tangents.reserve(nv as usize);
     mesh.joints.reserve(nv as usize);
     mesh.weights.reserve(nv as usize);
     mesh.indices.reserve(3 * nt as usize);
@@ -236,8 +245,10 @@ pub fn append_polygons(sk: &Skeleton, mesh: &mut Mesh) {
         let span = (hi - lo).max(Vec2::splat(1e-12));
         let node = p.node.map_or(0, |n| n.0);
         let first = mesh.positions.len() as u32;
+        // u runs along e1, v along e2 = normal x e1: w = +1.
+        let g = e1.extend(1.0);
         for (q, f) in v.iter().zip(&flat) {
-            mesh.push_vertex(*q, normal, (*f - lo) / span, [node, node], [1.0, 0.0]);
+            mesh.push_vertex(*q, normal, (*f - lo) / span, g, [node, node], [1.0, 0.0]);
         }
         for k in 1..v.len() as u32 - 1 {
             mesh.indices

@@ -1,7 +1,9 @@
 //! Meshes: the type shared by every model, exporter and the renderer.
 //!
 //! Indexed triangles (u32), counter-clockwise seen from outside. Each vertex
-//! carries a position, a normal, a uv, and the skeleton nodes it follows with
+//! carries a position, a normal, a uv, a tangent (glTF `TANGENT`: unit xyz
+//! along +u, w = ±1 so that `w * normal × tangent` runs along +v; see
+//! [`tangents`]), and the skeleton nodes it follows with
 //! their weights (linear blend: `p' = Σ w_k (R_k p + t_k)` over the node
 //! transforms of a [`crate::sim::Pose`]), so one mesh serves CPU deformation,
 //! GPU skinning and glTF skins.
@@ -23,6 +25,7 @@
 //! assert_eq!(mesh::check::check(&tree.bark).boundary_edges, 0);
 //! ```
 
+pub mod cards;
 pub mod check;
 pub(crate) mod fill;
 pub mod hermite;
@@ -31,13 +34,17 @@ pub mod leaves;
 pub mod options;
 pub mod predicates;
 pub mod rough;
+pub mod tangents;
 pub mod welded;
 
+pub use cards::cards_into;
 pub use leaves::LeafShape;
-pub use options::{Counts, Junctions, MeshError, MeshOptions, Model, Topology};
+pub use options::{
+    CardOptions, Counts, Junctions, LeafKind, MeshError, MeshOptions, Model, Topology,
+};
 
 use crate::skeleton::Skeleton;
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 /// Dresses `sk` in bark and leaves; `alpha` (the grammar's segment length)
 /// sizes the leaves and scales `leaves_cutoff`. Options and the skeleton are
@@ -81,39 +88,26 @@ pub fn build_into(
             limit: opts.max_vertices,
         });
     }
-    let shape = match opts.model {
-        Model::Rough => {
-            rough::bark_into(sk, opts.radial_divisions, &mut tree.bark);
-            LeafShape::Square
-        }
+    let (l, r) = (opts.length_divisions, opts.radial_divisions);
+    match opts.model {
+        Model::Rough => rough::bark_into(sk, r, &mut tree.bark),
         Model::Hermite if opts.junctions == Junctions::Welded => {
-            welded::bark_into(
-                sk,
-                opts.length_divisions,
-                opts.radial_divisions,
-                &mut tree.bark,
-            );
-            LeafShape::Triangle
+            welded::bark_into(sk, l, r, &mut tree.bark);
         }
-        Model::Hermite => {
-            hermite::bark_into(
-                sk,
-                opts.length_divisions,
-                opts.radial_divisions,
-                &mut tree.bark,
-            );
-            LeafShape::Triangle
+        Model::Hermite => hermite::bark_into(sk, l, r, &mut tree.bark),
+    }
+    let (cutoff, density) = (opts.leaves_cutoff, opts.leaves_density);
+    let (leaves, seed) = (&mut tree.leaves, opts.seed);
+    match opts.leaves.resolve(opts.model) {
+        LeafKind::Cards => cards_into(sk, alpha, cutoff, density, &opts.cards, seed, leaves),
+        kind => {
+            let shape = match kind {
+                LeafKind::Squares => LeafShape::Square,
+                _ => LeafShape::Triangle,
+            };
+            leaves::leaves_into(sk, alpha, cutoff, density, shape, seed, leaves);
         }
-    };
-    leaves::leaves_into(
-        sk,
-        alpha,
-        opts.leaves_cutoff,
-        opts.leaves_density,
-        shape,
-        opts.seed,
-        &mut tree.leaves,
-    );
+    }
     if !sk.polygons.is_empty() {
         leaves::append_polygons(sk, &mut tree.leaves);
     }
@@ -173,8 +167,13 @@ pub struct Mesh {
     pub positions: Vec<Vec3>,
     /// Unit vertex normals, outward.
     pub normals: Vec<Vec3>,
-    /// Texture coordinates (u around a tube, v along it; leaves: their own square).
+    /// Texture coordinates (bark: u = k / R around a ring, its seam column at
+    /// u = 0 and 1; v = the integral of ds / (2 pi r) along the branch;
+    /// leaves: their own square, cards: their atlas cell).
     pub uvs: Vec<Vec2>,
+    /// Tangents: unit xyz along +u, w = ±1 the handedness (bitangent
+    /// `w * normal × tangent` along +v). Empty for meshes read from files without them.
+    pub tangents: Vec<Vec4>,
     /// The two skeleton nodes each vertex follows.
     pub joints: Vec<[u32; 2]>,
     /// Their weights, summing to 1.
@@ -203,6 +202,7 @@ impl Mesh {
         p: Vec3,
         n: Vec3,
         uv: Vec2,
+        tangent: Vec4,
         joints: [u32; 2],
         weights: [f32; 2],
     ) -> u32 {
@@ -210,6 +210,7 @@ impl Mesh {
         self.positions.push(p);
         self.normals.push(n);
         self.uvs.push(uv);
+        self.tangents.push(tangent);
         self.joints.push(joints);
         self.weights.push(weights);
         i
@@ -220,6 +221,7 @@ impl Mesh {
         self.positions.extend_from_slice(&other.positions);
         self.normals.extend_from_slice(&other.normals);
         self.uvs.extend_from_slice(&other.uvs);
+        self.tangents.extend_from_slice(&other.tangents);
         self.joints.extend_from_slice(&other.joints);
         self.weights.extend_from_slice(&other.weights);
         self.indices.extend(other.indices.iter().map(|i| i + base));

@@ -56,6 +56,188 @@ impl Junctions {
     }
 }
 
+/// Which leaves to make.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LeafKind {
+    /// The model's own: squares on the rough model, triangles on the Hermite model.
+    #[default]
+    Auto,
+    /// Equilateral triangles of side `alpha` (the continuous model's).
+    Triangles,
+    /// Squares of side `alpha` (the rough model's).
+    Squares,
+    /// Textured cards attached to their twig ([`super::cards`], [`CardOptions`]).
+    Cards,
+}
+
+impl LeafKind {
+    /// The kind's name as the CLI spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            LeafKind::Auto => "auto",
+            LeafKind::Triangles => "triangles",
+            LeafKind::Squares => "squares",
+            LeafKind::Cards => "cards",
+        }
+    }
+
+    /// The kind `model` makes: [`LeafKind::Auto`] resolved, the others as they are.
+    pub fn resolve(self, model: Model) -> LeafKind {
+        match (self, model) {
+            (LeafKind::Auto, Model::Rough) => LeafKind::Squares,
+            (LeafKind::Auto, Model::Hermite) => LeafKind::Triangles,
+            (k, _) => k,
+        }
+    }
+}
+
+impl std::str::FromStr for LeafKind {
+    type Err = MeshError;
+    fn from_str(s: &str) -> Result<Self, MeshError> {
+        [
+            LeafKind::Auto,
+            LeafKind::Triangles,
+            LeafKind::Squares,
+            LeafKind::Cards,
+        ]
+        .into_iter()
+        .find(|k| k.name() == s)
+        .ok_or_else(|| MeshError::UnknownLeafKind(s.to_string()))
+    }
+}
+
+/// How leaf cards ([`LeafKind::Cards`]) are shaped and placed.
+///
+/// ```
+/// use sylva::mesh::CardOptions;
+/// let c = CardOptions::default().with_atlas(2, 2).with_crossed(true);
+/// assert_eq!((c.divergence_deg, c.cols, c.rows, c.crossed), (137.5, 2, 2, true));
+/// c.validate().unwrap();
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct CardOptions {
+    /// Turn around the branch axis from one card to the next (phyllotaxis), degrees.
+    pub divergence_deg: f32,
+    /// Angle between the branch axis and a card's length before the tilt, degrees.
+    pub angle_deg: f32,
+    /// Card length, a multiple of the grammar's `alpha`.
+    pub size: f32,
+    /// Card width, a fraction of its length.
+    pub width: f32,
+    /// Each card's length varies by up to this fraction either way (seeded).
+    pub size_jitter: f32,
+    /// Each card's azimuth varies by up to this many degrees either way (seeded).
+    pub turn_jitter_deg: f32,
+    /// How far a card's length turns toward `light`: 0 none, 1 all the way.
+    pub tilt: f32,
+    /// The direction cards tilt toward and face (made unit; +Y, up, by default).
+    pub light: glam::Vec3,
+    /// Two crossed quads per card (needle clusters) instead of one.
+    pub crossed: bool,
+    /// Columns of the texture atlas's grid of equal cells.
+    pub cols: u32,
+    /// Rows of the texture atlas's grid.
+    pub rows: u32,
+}
+
+impl Default for CardOptions {
+    /// 137.5 degrees divergence, 50 degrees from the axis, length `alpha`, width 0.6,
+    /// jitter 20 % and 15 degrees, tilt 0.4 toward +Y, single quads, a 1 x 1 atlas.
+    fn default() -> Self {
+        CardOptions {
+            divergence_deg: 137.5,
+            angle_deg: 50.0,
+            size: 1.0,
+            width: 0.6,
+            size_jitter: 0.2,
+            turn_jitter_deg: 15.0,
+            tilt: 0.4,
+            light: glam::Vec3::Y,
+            crossed: false,
+            cols: 1,
+            rows: 1,
+        }
+    }
+}
+
+/// The most atlas columns or rows.
+pub const MAX_ATLAS_CELLS: u32 = 64;
+/// The most card `size` (a multiple of `alpha`) and `width`.
+pub const MAX_CARD_SIZE: f32 = 1e3;
+
+impl CardOptions {
+    /// These options with divergence `deg` degrees.
+    pub fn with_divergence(mut self, deg: f32) -> Self {
+        self.divergence_deg = deg;
+        self
+    }
+    /// These options with cards `deg` degrees from their branch's axis.
+    pub fn with_angle(mut self, deg: f32) -> Self {
+        self.angle_deg = deg;
+        self
+    }
+    /// These options with cards `size` alpha long and `width` of that wide.
+    pub fn with_size(mut self, size: f32, width: f32) -> Self {
+        (self.size, self.width) = (size, width);
+        self
+    }
+    /// These options with length jitter `size` (a fraction) and azimuth jitter `turn_deg`.
+    pub fn with_jitter(mut self, size: f32, turn_deg: f32) -> Self {
+        (self.size_jitter, self.turn_jitter_deg) = (size, turn_deg);
+        self
+    }
+    /// These options with cards tilted by `tilt` (0..=1) toward `light`.
+    pub fn with_tilt(mut self, tilt: f32, light: glam::Vec3) -> Self {
+        (self.tilt, self.light) = (tilt, light);
+        self
+    }
+    /// These options with crossed quads (needle clusters) or single ones.
+    pub fn with_crossed(mut self, crossed: bool) -> Self {
+        self.crossed = crossed;
+        self
+    }
+    /// These options with an atlas of `cols x rows` cells.
+    pub fn with_atlas(mut self, cols: u32, rows: u32) -> Self {
+        (self.cols, self.rows) = (cols, rows);
+        self
+    }
+    /// Quads per card.
+    pub fn quads(&self) -> u64 {
+        1 + self.crossed as u64
+    }
+
+    /// Checks every field against its range; errors name the field (`cards.<field>`).
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let range = |name: &'static str, x: f32, lo: f32, hi: f32, open_lo: bool| {
+            let ok = x.is_finite() && x <= hi && if open_lo { x > lo } else { x >= lo };
+            let bracket = if open_lo { "(" } else { "[" };
+            if ok {
+                Ok(())
+            } else {
+                Err(invalid(name, x, format!("must be a finite number in {bracket}{lo}, {hi}]")))
+            }
+        };
+        range("cards.divergence_deg", self.divergence_deg, 0.0, 360.0, false)?;
+        range("cards.angle_deg", self.angle_deg, 0.0, 180.0, false)?;
+        range("cards.size", self.size, 0.0, MAX_CARD_SIZE, true)?;
+        range("cards.width", self.width, 0.0, MAX_CARD_SIZE, true)?;
+        range("cards.size_jitter", self.size_jitter, 0.0, 0.9, false)?;
+        range("cards.turn_jitter_deg", self.turn_jitter_deg, 0.0, 180.0, false)?;
+        range("cards.tilt", self.tilt, 0.0, 1.0, false)?;
+        let l = self.light;
+        if !(l.is_finite() && l.length() > 1e-6) {
+            return Err(invalid("cards.light", l, "must be a finite, non-zero vector"));
+        }
+        for (name, n) in [("cards.cols", self.cols), ("cards.rows", self.rows)] {
+            if !(1..=MAX_ATLAS_CELLS).contains(&n) {
+                return Err(invalid(name, n, format!("must be in 1..={MAX_ATLAS_CELLS}")));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The most `length_divisions`.
 pub const MAX_LENGTH_DIVISIONS: u32 = 256;
 /// The most `radial_divisions`.
@@ -67,9 +249,10 @@ pub const MAX_LEAVES_CUTOFF: f32 = 1e6;
 /// The default most vertices of the two meshes together (about 7 GB of mesh).
 pub const DEFAULT_MAX_VERTICES: u64 = 100_000_000;
 
-/// Bytes per mesh vertex: position, normal, uv, two joints and two weights.
+/// Bytes per mesh vertex: position, normal, uv, tangent, two joints and two weights.
 pub const VERTEX_BYTES: u64 = (2 * std::mem::size_of::<glam::Vec3>()
     + std::mem::size_of::<glam::Vec2>()
+    + std::mem::size_of::<glam::Vec4>()
     + std::mem::size_of::<[u32; 2]>()
     + std::mem::size_of::<[f32; 2]>()) as u64;
 /// Bytes per mesh triangle: three u32 indices.
@@ -110,11 +293,15 @@ pub struct MeshOptions {
     pub junctions: Junctions,
     /// Radii below this are raised to it before meshing (0: radii as grown).
     pub min_radius: f32,
+    /// Which leaves: the model's own ([`LeafKind::Auto`]), triangles, squares or cards.
+    pub leaves: LeafKind,
+    /// The cards' shape and placement (used with [`LeafKind::Cards`]).
+    pub cards: CardOptions,
 }
 
 impl Default for MeshOptions {
     /// The assignment's settings: Hermite, L = 4, R = 5, cutoff 0.1, density 10,
-    /// seed 0, shared junctions, radii as grown.
+    /// seed 0, shared junctions, radii as grown, the model's own leaves.
     fn default() -> Self {
         MeshOptions {
             model: Model::Hermite,
@@ -126,6 +313,8 @@ impl Default for MeshOptions {
             max_vertices: DEFAULT_MAX_VERTICES,
             junctions: Junctions::Shared,
             min_radius: 0.0,
+            leaves: LeafKind::Auto,
+            cards: CardOptions::default(),
         }
     }
 }
@@ -146,6 +335,9 @@ pub enum MeshError {
     /// A model name that is not `rough` or `hermite`.
     #[error("unknown mesh model `{0}` (known: rough, hermite)")]
     UnknownModel(String),
+    /// A leaf kind that is not `auto`, `triangles`, `squares` or `cards`.
+    #[error("unknown leaf kind `{0}` (known: auto, triangles, squares, cards)")]
+    UnknownLeafKind(String),
     /// A node with a non-finite or negative coordinate or radius.
     #[error("skeleton node {node}: {what} is {value} (must be finite{})", if *.negative { " and >= 0" } else { "" })]
     BadNode {
@@ -229,8 +421,21 @@ impl MeshOptions {
         self
     }
 
+    /// With leaves of kind `kind`.
+    pub fn with_leaves(mut self, kind: LeafKind) -> Self {
+        self.leaves = kind;
+        self
+    }
+
+    /// With cards shaped and placed by `cards` (used with [`LeafKind::Cards`]).
+    pub fn with_cards(mut self, cards: CardOptions) -> Self {
+        self.cards = cards;
+        self
+    }
+
     /// Checks every option against its range; errors name the option.
     pub fn validate(&self) -> Result<(), MeshError> {
+        self.cards.validate()?;
         let l = self.length_divisions;
         if !(1..=MAX_LENGTH_DIVISIONS).contains(&l) {
             return Err(invalid(
@@ -348,30 +553,38 @@ impl Counts {
     /// The counting formula. With `n` nodes, `r` roots, `c` terminal nodes,
     /// `R` radial and `L` length divisions, `f` leafy branches and density `d`:
     ///
-    /// - Hermite bark (shared junctions): `R (r + n L) + (r + c)` vertices (the rings, one centre
-    ///   per cap), `2 R L n + R (r + c)` triangles (quads, one fan per cap).
-    /// - Rough bark: `(2 R + 2) n` vertices, `4 R n` triangles.
-    /// - Leaves: `f d` leaves; Hermite triangles 3 vertices / 1 triangle each,
-    ///   rough squares 4 vertices / 2 triangles.
+    /// - Hermite bark (shared junctions): `(R + 1) (r + n L) + (r + c)`
+    ///   vertices (the rings with their seam column, one centre per cap),
+    ///   `2 R L n + R (r + c)` triangles (quads, one fan per cap).
+    /// - Rough bark: `(2 R + 4) n` vertices (two rings of `R + 1`, two cap
+    ///   centres), `4 R n` triangles.
+    /// - Leaves: `f d` leaves; triangles 3 vertices / 1 triangle each,
+    ///   squares 4 / 2, cards 5 / 3 per quad (two quads when crossed).
     pub fn formula(t: Topology, opts: &MeshOptions, leafy_branches: u64) -> Counts {
         let (n, r, c) = (t.nodes, t.roots, t.terminals);
         let (rd, ld) = (opts.radial_divisions as u64, opts.length_divisions as u64);
         let leaves = leafy_branches * opts.leaves_density as u64;
-        match opts.model {
-            Model::Hermite => Counts {
-                bark_vertices: rd * (r + n * ld) + r + c,
-                bark_triangles: 2 * rd * ld * n + rd * (r + c),
-                leaf_vertices: 3 * leaves,
-                leaf_triangles: leaves,
-                leafy_branches,
-            },
-            Model::Rough => Counts {
-                bark_vertices: (2 * rd + 2) * n,
-                bark_triangles: 4 * rd * n,
-                leaf_vertices: 4 * leaves,
-                leaf_triangles: 2 * leaves,
-                leafy_branches,
-            },
+        let (per_v, per_t) = match opts.leaves.resolve(opts.model) {
+            LeafKind::Squares => (4, 2),
+            LeafKind::Cards => {
+                let q = opts.cards.quads();
+                (
+                    super::cards::QUAD_VERTICES as u64 * q,
+                    super::cards::QUAD_TRIANGLES as u64 * q,
+                )
+            }
+            LeafKind::Triangles | LeafKind::Auto => (3, 1),
+        };
+        let (bark_vertices, bark_triangles) = match opts.model {
+            Model::Hermite => ((rd + 1) * (r + n * ld) + r + c, 2 * rd * ld * n + rd * (r + c)),
+            Model::Rough => ((2 * rd + 4) * n, 4 * rd * n),
+        };
+        Counts {
+            bark_vertices,
+            bark_triangles,
+            leaf_vertices: per_v * leaves,
+            leaf_triangles: per_t * leaves,
+            leafy_branches,
         }
     }
 
@@ -418,6 +631,16 @@ mod tests {
         bad(|o| o.leaves_cutoff = f32::INFINITY, "leaves_cutoff = inf");
         bad(|o| o.leaves_density = 5000, "leaves_density = 5000");
         bad(|o| o.max_vertices = u64::MAX, "max_vertices");
+        bad(|o| o.cards.divergence_deg = f32::NAN, "cards.divergence_deg = NaN");
+        bad(|o| o.cards.size = 0.0, "cards.size = 0");
+        bad(|o| o.cards.tilt = 1.5, "cards.tilt = 1.5");
+        bad(|o| o.cards.light = glam::Vec3::ZERO, "cards.light");
+        bad(|o| o.cards.cols = 0, "cards.cols = 0");
+        bad(|o| o.cards.rows = 65, "cards.rows = 65");
+        assert_eq!("cards".parse::<LeafKind>().unwrap(), LeafKind::Cards);
+        assert!("fronds".parse::<LeafKind>().is_err());
+        assert_eq!(LeafKind::Auto.resolve(Model::Rough), LeafKind::Squares);
+        assert_eq!(LeafKind::Auto.resolve(Model::Hermite), LeafKind::Triangles);
         assert_eq!("rough".parse::<Model>().unwrap(), Model::Rough);
         assert!("smooth"
             .parse::<Model>()

@@ -156,8 +156,8 @@ pub fn deform_into(
     Ok(())
 }
 
-/// `mesh` deformed by `pose`: moved positions, turned normals, the rest
-/// (topology, uvs, skinning) unchanged.
+/// `mesh` deformed by `pose`: moved positions, turned normals and tangents
+/// (w kept), the rest (topology, uvs, skinning) unchanged.
 pub fn deform(mesh: &Mesh, pose: &Pose) -> Result<Mesh, DeformError> {
     let mut out = Mesh {
         positions: Vec::new(),
@@ -165,6 +165,17 @@ pub fn deform(mesh: &Mesh, pose: &Pose) -> Result<Mesh, DeformError> {
         ..mesh.clone()
     };
     deform_into(mesh, pose, &mut out.positions, &mut out.normals)?;
+    // deform_into has checked every joint against the pose.
+    let bones = bones(pose)?;
+    out.tangents
+        .par_iter_mut()
+        .zip(&mesh.joints)
+        .zip(&mesh.weights)
+        .for_each(|((g, &[j0, j1]), &[w0, w1])| {
+            let m = bones[j0 as usize].m * w0 + bones[j1 as usize].m * w1;
+            let t = (m * Vec3A::from(g.truncate())).normalize_or(Vec3A::from(g.truncate()));
+            *g = Vec3::from(t).extend(g.w);
+        });
     Ok(out)
 }
 
@@ -179,12 +190,12 @@ pub fn deform_tree(tree: &TreeMesh, pose: &Pose) -> Result<TreeMesh, DeformError
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::{Quat, Vec2};
+    use glam::{Quat, Vec2, Vec4};
 
     fn two_vertex_mesh() -> Mesh {
         let mut m = Mesh::default();
-        m.push_vertex(Vec3::X, Vec3::X, Vec2::ZERO, [0, 1], [1.0, 0.0]);
-        m.push_vertex(Vec3::Y, Vec3::Z, Vec2::ZERO, [0, 1], [0.5, 0.5]);
+        m.push_vertex(Vec3::X, Vec3::X, Vec2::ZERO, Vec4::Y, [0, 1], [1.0, 0.0]);
+        m.push_vertex(Vec3::Y, Vec3::Z, Vec2::ZERO, Vec4::X, [0, 1], [0.5, 0.5]);
         m
     }
 

@@ -14,7 +14,12 @@
 //! Vertex layout, node by node in id order: the tube's first ring (unless it
 //! continues its parent's last ring), its rings `1..=L` (with a hub, ring `L`
 //! is the parent's collar), the collar rings of its hub's children, a root's
-//! start-cap centre, a terminal's end-cap centre. Triangles: the tube's
+//! start-cap centre, a terminal's end-cap centre. Every ring has `R + 1`
+//! vertices, the seam column of [`crate::mesh::hermite`] (same u, v and
+//! tangent rules); a hub joins the rings' first `R` vertices, so its
+//! triangles take their uvs from the rings they touch (no seam inside a
+//! hub: its uvs are the rings' own, cylindrical by nearest ring), and the
+//! seam copy takes its twin's smoothed normal. Triangles: the tube's
 //! quads, the caps, the hub. Skinning: tube rings follow (parent, own node)
 //! with weights `(1 - s, s)`, `s` the fraction along the node (a root's rings
 //! and every `s = 1` ring their own node alone); a child's collar ring
@@ -27,7 +32,7 @@ pub(crate) mod plan;
 pub use plan::WeldReport;
 
 use super::fill::{fill, prefix, Slices};
-use super::hermite::cap;
+use super::hermite::{bark_v, cap, quad_row, CapAt, CAP_V};
 use super::Mesh;
 use crate::curve::rmf_step;
 use crate::skeleton::Skeleton;
@@ -113,19 +118,19 @@ impl Ctx<'_> {
                     let nth = port - h.first - h.has_parent as u32;
                     return self.voff[owner as usize]
                         + hub_rings_offset(self.plan, owner as usize)
-                        + r * nth;
+                        + (r + 1) * nth;
                 }
                 Start::Cap => return self.voff[i],
             }
         }
         let own_first = (tube.start == Start::Cap) as u32;
-        self.voff[i] + r * (k - 1 + own_first)
+        self.voff[i] + (r + 1) * (k - 1 + own_first)
     }
 
     /// Fills node `i` (its tube, caps and hub); false if its hub failed.
     fn node(&self, i: usize, out: &mut Slices<'_>, vblock: u32, tblock: u32) -> bool {
         let (l, rd) = (self.plan.l, self.plan.r);
-        let ru = rd as usize;
+        let ru = rd as usize + 1;
         let sk = self.sk;
         let node = &sk.nodes[i];
         let id = i as u32;
@@ -170,22 +175,24 @@ impl Ctx<'_> {
                 } else {
                     ([parent, id], [1.0 - s, s])
                 };
-                let vcoord = tube.v_start + len * s;
-                for (j, &(c, sn)) in self.table.iter().enumerate() {
+                let vcoord = tube.v_start + bark_v(node.a0, node.a1, len, s);
+                for j in 0..ru {
+                    let (c, sn) = self.table[j % rd as usize];
                     let dir = r * c + b * sn;
                     out.vertex(
                         v + j,
                         x + dir * radius,
                         (dir - along) * inv_norm,
                         Vec2::new(j as f32 * inv_r, vcoord),
+                        (b * c - r * sn).extend(1.0),
                         j2,
                         w2,
                     );
                 }
                 let cur = vblock + v as u32;
                 if k > 0 {
-                    quads(&mut out.indices[ti..ti + 6 * ru], prev, cur, rd);
-                    ti += 6 * ru;
+                    quad_row(&mut out.indices[ti..ti + 6 * rd as usize], prev, cur, rd);
+                    ti += 6 * rd as usize;
                 }
                 prev = cur;
                 v += ru;
@@ -197,35 +204,23 @@ impl Ctx<'_> {
             }
             if tube.start == Start::Cap {
                 let (x0, t0) = ring_sample(tube, node.p1, axis, 0, l);
-                cap(
-                    out,
-                    &mut v,
-                    &mut ti,
-                    vblock,
-                    first_ring,
-                    x0,
-                    -t0,
-                    tube.v_start,
-                    id,
-                    rd,
-                    true,
-                );
+                let at = CapAt {
+                    centre: x0,
+                    normal: -t0,
+                    tangent: tube.n0,
+                    v: tube.v_start + bark_v(node.a0, node.a1, len, tube.s0) - CAP_V,
+                };
+                cap(out, &mut v, &mut ti, vblock, first_ring, at, id, rd, true);
             }
             if tube.end_cap {
                 let (x1, t1) = ring_sample(tube, node.p1, axis, l, l);
-                cap(
-                    out,
-                    &mut v,
-                    &mut ti,
-                    vblock,
-                    last,
-                    x1,
-                    t1,
-                    tube.v_start + len,
-                    id,
-                    rd,
-                    false,
-                );
+                let at = CapAt {
+                    centre: x1,
+                    normal: t1,
+                    tangent: r,
+                    v: tube.v_start + bark_v(node.a0, node.a1, len, tube.s1) + CAP_V,
+                };
+                cap(out, &mut v, &mut ti, vblock, last, at, id, rd, false);
             }
         } else if let Some(h) = self.plan.hub_of[i] {
             v = self.hub_rings(h as usize, v, out);
@@ -258,18 +253,22 @@ impl Ctx<'_> {
             let b = t.cross(p.normal);
             let s = tube.s0;
             let j2 = [cn.parent.map_or(p.node, |q| q.0), p.node];
-            for (j, &(co, si)) in self.table.iter().enumerate() {
+            let vcoord = tube.v_start + bark_v(cn.a0, cn.a1, len, s);
+            let rd = self.plan.r as usize;
+            for j in 0..=rd {
+                let (co, si) = self.table[j % rd];
                 let dir = p.normal * co + b * si;
                 out.vertex(
                     v + j,
                     centre + dir * p.radius,
                     (dir - t * slope) * inv_norm,
-                    Vec2::new(j as f32 * inv_r, tube.v_start + len * s),
+                    Vec2::new(j as f32 * inv_r, vcoord),
+                    (b * co - p.normal * si).extend(1.0),
                     j2,
                     [1.0 - s, s],
                 );
             }
-            v += self.plan.r as usize;
+            v += rd + 1;
         }
         v
     }
@@ -295,7 +294,7 @@ impl Ctx<'_> {
         let mut ring = self.voff[i] + hub_rings_offset(self.plan, i);
         for _ in hub.has_parent as u32..hub.count {
             verts.extend(ring..ring + r);
-            ring += r;
+            ring += r + 1;
         }
         let local = |g: u32| (g - vblock) as usize;
         let c = hub.centre.as_dvec3();
@@ -341,7 +340,18 @@ impl Ctx<'_> {
         for (k, &g) in verts.iter().enumerate() {
             let tube_n = out.normals[local(g)];
             let hub_n = acc[k].normalize_or_zero();
-            out.normals[local(g)] = (tube_n + hub_n).normalize_or(tube_n);
+            let n = (tube_n + hub_n).normalize_or(tube_n);
+            let old = out.tangents[local(g)];
+            let tangent = super::tangents::orthonormal(n, old.truncate(), Vec3::ZERO);
+            let tangent = tangent.truncate().extend(old.w);
+            out.normals[local(g)] = n;
+            out.tangents[local(g)] = tangent;
+            // Vertex j = 0 of a ring: its seam copy j = R takes the same.
+            if k % ru == 0 {
+                let twin = local(g) + ru;
+                out.normals[twin] = n;
+                out.tangents[twin] = tangent;
+            }
         }
         true
     }
@@ -353,21 +363,4 @@ fn jitter(k: u64) -> f64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     (z ^ (z >> 31)) as f64 / u64::MAX as f64
-}
-
-/// The quads between ring `prev` and ring `cur` (both counter-clockwise
-/// seen from the tube's tangent).
-#[inline]
-fn quads(out: &mut [u32], prev: u32, cur: u32, rd: u32) {
-    for j in 0..rd {
-        let j1 = if j + 1 == rd { 0 } else { j + 1 };
-        out[6 * j as usize..6 * j as usize + 6].copy_from_slice(&[
-            prev + j,
-            prev + j1,
-            cur + j,
-            prev + j1,
-            cur + j1,
-            cur + j,
-        ]);
-    }
 }

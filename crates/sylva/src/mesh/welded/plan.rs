@@ -114,7 +114,7 @@ pub(crate) fn node_counts(plan: &Plan, i: usize) -> (u32, u32) {
     let mut t = 0;
     if let Some(tube) = &plan.tubes[i] {
         let own_first = tube.start == Start::Cap;
-        v += r * (l + own_first as u32);
+        v += (r + 1) * (l + own_first as u32);
         t += 2 * r * l;
         if tube.start == Start::Cap {
             v += 1;
@@ -128,7 +128,7 @@ pub(crate) fn node_counts(plan: &Plan, i: usize) -> (u32, u32) {
     if let Some(h) = plan.hub_of[i] {
         let h = &plan.hubs[h as usize];
         let children = h.count - h.has_parent as u32;
-        v += r * children;
+        v += (r + 1) * children;
         t += h.count * (r + 2) - 4;
     }
     (v, t)
@@ -138,7 +138,7 @@ pub(crate) fn node_counts(plan: &Plan, i: usize) -> (u32, u32) {
 /// child ports.
 pub(crate) fn hub_rings_offset(plan: &Plan, owner: usize) -> u32 {
     match &plan.tubes[owner] {
-        Some(t) => plan.r * (plan.l + (t.start == Start::Cap) as u32),
+        Some(t) => (plan.r + 1) * (plan.l + (t.start == Start::Cap) as u32),
         None => 0,
     }
 }
@@ -331,7 +331,7 @@ impl Plan {
                 v_start,
                 end_cap: outs.is_empty(),
             };
-            let v_next = v_start + len;
+            let v_next = v_start + crate::mesh::hermite::bark_v(node.a0, node.a1, len, 1.0);
             match outs.len() {
                 0 => {
                     plan.tubes[i] = Some(tube);
