@@ -46,7 +46,14 @@ fn gpu_frames(c: &mut Criterion) {
 fn stub_mesh() -> TreeMesh {
     let mut m = Mesh::default();
     for p in [glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y] {
-        m.push_vertex(p, glam::Vec3::Z, glam::Vec2::ZERO, glam::Vec4::X.with_w(1.0), [0, 0], [1.0, 0.0]);
+        m.push_vertex(
+            p,
+            glam::Vec3::Z,
+            glam::Vec2::ZERO,
+            glam::Vec4::X.with_w(1.0),
+            [0, 0],
+            [1.0, 0.0],
+        );
     }
     m.indices = vec![0, 1, 2];
     TreeMesh {

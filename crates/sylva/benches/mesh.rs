@@ -2,7 +2,8 @@
 //! 14 iterations (163,840 nodes), L = 4, R = 8, leaves on (cutoff 0.1,
 //! density 10), on one core and on all cores; welded against shared-ring
 //! junctions on the same tree; plus the peak memory the build uses beyond the
-//! meshes it returns, measured by a counting allocator.
+//! meshes it returns, measured by a counting allocator. Leaf cards against
+//! today's triangles on SmallTree 11 iterations, per leaf.
 
 // `criterion_group!` defines a public function it cannot document.
 #![allow(missing_docs)]
@@ -11,7 +12,10 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 use sylva::lsystem::{derive, Mode, RewriteOptions};
-use sylva::mesh::{self, hermite, leaves, rough, welded, Junctions, LeafShape, MeshOptions, Model};
+use sylva::mesh::{
+    self, cards, hermite, leaves, rough, welded, CardOptions, Junctions, LeafShape, MeshOptions,
+    Model,
+};
 use sylva::turtle::{interpret, TurtleParams};
 use sylva::Skeleton;
 
@@ -54,6 +58,7 @@ fn bytes_of(m: &mesh::Mesh) -> usize {
     m.positions.capacity() * 12
         + m.normals.capacity() * 12
         + m.uvs.capacity() * 8
+        + m.tangents.capacity() * 16
         + m.joints.capacity() * 8
         + m.weights.capacity() * 8
         + m.indices.capacity() * 4
@@ -130,6 +135,28 @@ fn meshes(c: &mut Criterion) {
     group.finish();
 }
 
+/// Cards (single and crossed) against triangles, throughput in leaves.
+fn leaf_kinds(c: &mut Criterion) {
+    let g = sylva::preset::get("small-tree").unwrap();
+    let d = derive(&g, &RewriteOptions::new(11, Mode::Deterministic)).unwrap();
+    let sk = interpret(&d.symbols, &TurtleParams::of(&g)).unwrap();
+    let alpha = g.alpha as f32;
+    let leafy = mesh::options::leafy_branches(&sk, alpha, 0.1);
+    let mut group = c.benchmark_group("leaves/small-tree-11");
+    group.sample_size(20);
+    group.throughput(Throughput::Elements(leafy * 10));
+    group.bench_function("triangles", |b| {
+        b.iter(|| leaves::leaves(&sk, alpha, 0.1, 10, LeafShape::Triangle, 0))
+    });
+    for (name, crossed) in [("cards", false), ("cards-crossed", true)] {
+        let opts = CardOptions::default().with_crossed(crossed);
+        group.bench_function(name, |b| {
+            b.iter(|| cards::cards(&sk, alpha, 0.1, 10, &opts, 0))
+        });
+    }
+    group.finish();
+}
+
 fn checks(c: &mut Criterion) {
     let g = sylva::preset::get("small-tree").unwrap();
     let d = derive(&g, &RewriteOptions::new(10, Mode::Deterministic)).unwrap();
@@ -142,5 +169,5 @@ fn checks(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, meshes, checks);
+criterion_group!(benches, meshes, leaf_kinds, checks);
 criterion_main!(benches);

@@ -23,9 +23,11 @@ fn grow(name: &str, iterations: u32, mode: Mode) -> (Skeleton, f32) {
 /// same point (coinciding siblings, tips that meet), lie along the same line
 /// (overlapping collinear branches, as in a 2D lattice or with theta = 0,
 /// whose rings meet where both radii are clamped to the same f32 floor), or
-/// are roots starting at the same point. Their rings coincide.
+/// are roots starting at the same point. Their rings coincide. (A ring's
+/// seam copies differ in uv: a seam split, not a duplicate.)
 fn duplicates_explained(sk: &Skeleton, m: &mesh::Mesh) -> Result<(), String> {
-    let dups = mesh::check::duplicate_vertex_list(&m.positions, mesh::check::DUPLICATE_DISTANCE);
+    let eps = mesh::check::DUPLICATE_DISTANCE;
+    let dups = mesh::check::weld(&m.positions, Some(&m.uvs), eps).duplicates;
     let near = |a: glam::Vec3, b: glam::Vec3| (a - b).length() <= 1e-5;
     let parallel =
         |a: glam::Vec3, b: glam::Vec3| a.cross(b).length() <= 1e-4 * a.length() * b.length();
@@ -73,21 +75,31 @@ fn duplicates_explained(sk: &Skeleton, m: &mesh::Mesh) -> Result<(), String> {
 /// The continuous bark's invariants; returns an error message on failure.
 /// Walks the documented vertex layout (per node: a root's first ring, rings
 /// 1..=L, a root's start cap, a terminal's end cap) against the debug
-/// sections: every ring vertex is its section's ring point, with a unit
-/// normal pointing away from the ring's centre; caps sit on the centre line
-/// with the tangent (or its opposite) as normal.
+/// sections: every ring vertex is its section's ring point (the seam copy
+/// `j = R` its first again, with the same normal), with a unit normal
+/// pointing away from the ring's centre, `u = j / R`, one v per ring, and a
+/// unit tangent along the ring's turn orthogonal to the normal with w = 1;
+/// caps sit on the centre line with the tangent (or its opposite) as normal.
 fn layout_matches_sections(sk: &Skeleton, m: &mesh::Mesh, l: u32, r: u32) -> Result<(), String> {
     let secs = hermite::sections(sk, l, r);
     let mut v = 0usize;
     let ring = |v: &mut usize, s: &hermite::Section| -> Result<(), String> {
-        for j in 0..r as usize {
-            let (p, n) = (m.positions[*v], m.normals[*v]);
-            if p != s.ring[j]
+        let first = *v;
+        for j in 0..=r as usize {
+            let (p, n, uv, g) = (m.positions[*v], m.normals[*v], m.uvs[*v], m.tangents[*v]);
+            let turn = s.tangent.cross(p - s.centre);
+            if p != s.ring[j % r as usize]
                 || !n.is_finite()
                 || (n.length() - 1.0).abs() >= 1e-4
                 || n.dot(p - s.centre) <= 0.0
+                || uv != glam::Vec2::new(j as f32 / r as f32, m.uvs[first].y)
+                || (g.truncate().length() - 1.0).abs() >= 1e-4
+                || g.truncate().dot(n).abs() >= 1e-4
+                || g.truncate().dot(turn) <= 0.0
+                || g.w != 1.0
+                || (j == r as usize && n != m.normals[first])
             {
-                return Err(format!("vertex {}: {p} {n} vs section {s:?}", *v));
+                return Err(format!("vertex {}: {p} {n} {uv} {g} vs section {s:?}", *v));
             }
             *v += 1;
         }
@@ -192,13 +204,17 @@ fn counts_follow_the_formula_on_every_preset_and_model() {
                 let (n, ro, te) = (topo.nodes, topo.roots, topo.terminals);
                 let (r, l) = (r as u64, l as u64);
                 let want = match model {
-                    Model::Hermite => (r * (ro + n * l) + ro + te, 2 * r * l * n + r * (ro + te)),
-                    Model::Rough => ((2 * r + 2) * n, 4 * r * n),
+                    Model::Hermite => (
+                        (r + 1) * (ro + n * l) + ro + te,
+                        2 * r * l * n + r * (ro + te),
+                    ),
+                    Model::Rough => ((2 * r + 4) * n, 4 * r * n),
                 };
                 assert_eq!((c.bark_vertices, c.bark_triangles), want);
                 for m in [&t.bark, &t.leaves] {
                     assert_eq!(m.normals.len(), m.vertex_count());
                     assert_eq!(m.uvs.len(), m.vertex_count());
+                    assert_eq!(m.tangents.len(), m.vertex_count());
                     assert_eq!(m.joints.len(), m.vertex_count());
                     assert_eq!(m.weights.len(), m.vertex_count());
                 }
@@ -210,9 +226,9 @@ fn counts_follow_the_formula_on_every_preset_and_model() {
 #[test]
 fn small_tree_at_8_iterations_has_the_expected_counts() {
     let (sk, alpha) = grow("small-tree", 8, Mode::Deterministic);
-    // 2560 nodes, 1 root, 1280 terminals.
+    // 2560 nodes, 1 root, 1280 terminals; rings of R + 1 = 6 (the seam column).
     let c = Counts::of(&sk, alpha, &MeshOptions::default());
-    assert_eq!(c.bark_vertices, 5 * (1 + 2560 * 4) + 1 + 1280);
+    assert_eq!(c.bark_vertices, 6 * (1 + 2560 * 4) + 1 + 1280);
     assert_eq!(c.bark_triangles, 2 * 5 * 4 * 2560 + 5 * 1281);
 }
 
@@ -382,13 +398,16 @@ fn sections_match_the_mesh() {
     let s = hermite::sections(&sk, l, r);
     let m = hermite::bark(&sk, l, r);
     assert_eq!(s.len(), sk.len());
-    // The root's rings are its first R (L + 1) vertices.
+    // The root's rings are its first (R + 1) (L + 1) vertices, the seam
+    // copy after each ring's R points.
     for (k, sec) in s[0].sections.iter().enumerate() {
         assert_eq!(sec.ring.len(), r as usize);
         assert!((sec.centre - glam::Vec3::ZERO).length() < 1e-6 || k > 0);
+        let at = k * (r as usize + 1);
         for (j, p) in sec.ring.iter().enumerate() {
-            assert!((m.positions[k * r as usize + j] - *p).length() < 1e-6);
+            assert!((m.positions[at + j] - *p).length() < 1e-6);
         }
+        assert_eq!(m.positions[at + r as usize], m.positions[at]);
     }
     for b in &s {
         let n = sk.node(b.node);

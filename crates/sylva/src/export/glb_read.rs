@@ -130,8 +130,8 @@ pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
             };
             let keep_normals = mesh.normals.len() == mesh.positions.len()
                 && part.normals.len() == part.positions.len();
-            let keep_uvs = mesh.uvs.len() == mesh.positions.len()
-                && part.uvs.len() == part.positions.len();
+            let keep_uvs =
+                mesh.uvs.len() == mesh.positions.len() && part.uvs.len() == part.positions.len();
             let base = mesh.positions.len() as u32;
             if keep_uvs {
                 mesh.uvs.extend_from_slice(&part.uvs);
@@ -304,7 +304,10 @@ impl Reader<'_> {
             return Ok(Vec::new());
         }
         let f = |b: &[u8], k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap());
-        Ok(data.iter().map(|b| glam::Vec2::new(f(b, 0), f(b, 1))).collect())
+        Ok(data
+            .iter()
+            .map(|b| glam::Vec2::new(f(b, 0), f(b, 1)))
+            .collect())
     }
 
     fn indices(&self, a: usize) -> Result<Vec<u32>, ReadError> {

@@ -75,14 +75,20 @@ pub fn cards_into(
 ) {
     let leafy = leafy(sk, alpha, cutoff);
     let quads = opts.quads() as u32;
-    let (pv, pt) = (QUAD_VERTICES * quads * density, QUAD_TRIANGLES * quads * density);
+    let (pv, pt) = (
+        QUAD_VERTICES * quads * density,
+        QUAD_TRIANGLES * quads * density,
+    );
     let (voff, toff) = prefix(leafy.len(), |_| (pv, pt));
     mesh.reset(voff[leafy.len()] as usize, toff[leafy.len()] as usize);
     if density == 0 {
         return;
     }
     let light = opts.light.normalize_or(Vec3::Y);
-    let (div, jit) = (opts.divergence_deg.to_radians(), opts.turn_jitter_deg.to_radians());
+    let (div, jit) = (
+        opts.divergence_deg.to_radians(),
+        opts.turn_jitter_deg.to_radians(),
+    );
     let (sin_a, cos_a) = opts.angle_deg.to_radians().sin_cos();
     let cells = opts.cols * opts.rows;
     let cell = Vec2::new(1.0 / opts.cols as f32, 1.0 / opts.rows as f32);
@@ -115,12 +121,16 @@ pub fn cards_into(
                     .or_else(|| d.cross(radial).try_normalize())
                     .unwrap_or_else(|| any_perpendicular(d));
                 let normal = side.cross(d);
-                let length = alpha * opts.size * (1.0 + opts.size_jitter * (2.0 * rng.next_f32() - 1.0));
+                let length =
+                    alpha * opts.size * (1.0 + opts.size_jitter * (2.0 * rng.next_f32() - 1.0));
                 let width = length * opts.width;
                 let pick = ((rng.next_f32() * cells as f32) as u32).min(cells - 1);
                 let origin = Vec2::new((pick % opts.cols) as f32, (pick / opts.cols) as f32) * cell;
                 // The second quad of a crossed card: turned 90 degrees about `d`.
-                for (across, n) in [(side, normal), (normal, -side)].into_iter().take(quads as usize) {
+                for (across, n) in [(side, normal), (normal, -side)]
+                    .into_iter()
+                    .take(quads as usize)
+                {
                     let first = vblock + v as u32;
                     let g = across.extend(-1.0);
                     for &(x, y, uv) in &CORNERS {
@@ -154,7 +164,9 @@ mod tests {
     }
 
     fn card_opts(cards: CardOptions) -> MeshOptions {
-        MeshOptions::new().with_leaves(LeafKind::Cards).with_cards(cards)
+        MeshOptions::new()
+            .with_leaves(LeafKind::Cards)
+            .with_cards(cards)
     }
 
     #[test]
@@ -194,7 +206,10 @@ mod tests {
             let id = m.joints[v0][0];
             let n = sk.node(crate::NodeId(id));
             let petiole = to_segment(quad[0], n.p0, n.p1);
-            assert!(petiole <= n.a0.max(n.a1) + 1e-5, "quad {q}: {petiole} from its twig");
+            assert!(
+                petiole <= n.a0.max(n.a1) + 1e-5,
+                "quad {q}: {petiole} from its twig"
+            );
             // UVs inside one cell of the 3 x 2 grid.
             let uvs = &m.uvs[v0..v0 + 5];
             let cell = (uvs[3] * Vec2::new(3.0, 2.0)).floor();
@@ -205,7 +220,9 @@ mod tests {
             assert_eq!(uvs[0] * Vec2::new(3.0, 2.0) - cell, Vec2::new(0.5, 1.0));
             for k in v0..v0 + 5 {
                 let (nrm, g) = (m.normals[k], m.tangents[k]);
-                assert!((nrm.length() - 1.0).abs() < 1e-5 && (g.truncate().length() - 1.0).abs() < 1e-5);
+                assert!(
+                    (nrm.length() - 1.0).abs() < 1e-5 && (g.truncate().length() - 1.0).abs() < 1e-5
+                );
                 assert!(nrm.dot(g.truncate()).abs() < 1e-5 && g.w == -1.0);
                 // +v (tip to petiole) is w * normal x tangent.
                 let bitangent = nrm.cross(g.truncate()) * g.w;
@@ -221,6 +238,7 @@ mod tests {
     #[test]
     fn successive_cards_turn_by_the_divergence() {
         let (sk, alpha) = small_tree(4);
+        let mut checked = 0;
         for jitter in [0.0f32, 10.0] {
             let opts = CardOptions::default().with_jitter(0.2, jitter);
             let d = 6;
@@ -246,10 +264,15 @@ mod tests {
                     let off = (turn - 137.5f32.to_radians() + std::f32::consts::PI)
                         .rem_euclid(std::f32::consts::TAU)
                         - std::f32::consts::PI;
-                    assert!(off.abs() <= 2.0 * jitter.to_radians() + 1e-3, "{off} with jitter {jitter}");
+                    assert!(
+                        off.abs() <= 2.0 * jitter.to_radians() + 1e-3,
+                        "{off} with jitter {jitter}"
+                    );
+                    checked += 1;
                 }
             }
         }
+        assert!(checked > 100, "{checked} turns checked");
     }
 
     #[test]
@@ -257,7 +280,10 @@ mod tests {
         let (sk, alpha) = small_tree(5);
         let opts = CardOptions::default();
         let a = cards(&sk, alpha, 0.1, 5, &opts, 1);
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
         assert_eq!(a, one.install(|| cards(&sk, alpha, 0.1, 5, &opts, 1)));
         assert_ne!(a.positions, cards(&sk, alpha, 0.1, 5, &opts, 2).positions);
         // Tilted all the way up, every card's length points up.

@@ -9,11 +9,11 @@
 //! order; degenerate faces have a repeated index or (nearly) zero area.
 //!
 //! Topology is judged on positions welded within `1e-6` ([`weld`]): a seam
-//! split (vertices at one position with different uvs, as a bark ring's
-//! seam column makes) is one vertex for the edges and faces, and is counted
-//! apart from a real duplicate (another vertex at the same position with
-//! the same uv, or any coinciding vertex when there are no uvs), which is
-//! not welded.
+//! split (vertices at one position whose uvs are a whole number of periods
+//! apart, as a bark ring's seam column makes) is one vertex for the edges
+//! and faces, and is counted apart from a real duplicate (a distinct vertex
+//! at the same position: the same uv, another uv, or no uvs), which is not
+//! welded.
 
 use super::Mesh;
 use glam::{Vec2, Vec3};
@@ -44,7 +44,7 @@ pub struct CheckReport {
     pub duplicate_faces: usize,
     /// Faces with a repeated index or zero area.
     pub degenerate_faces: usize,
-    /// Vertices within [`DUPLICATE_DISTANCE`] of another vertex with the same uv.
+    /// Vertices within [`DUPLICATE_DISTANCE`] of a vertex that is not their seam twin.
     pub duplicate_vertices: usize,
     /// Vertices welded to another of a different uv (seam splits, not defects).
     pub seam_splits: usize,
@@ -101,7 +101,7 @@ pub fn solid_of(mesh: &Mesh, base: &CheckReport) -> SolidReport {
 pub struct Weld {
     /// Per vertex, the vertex that stands for it (the smallest index welded with it).
     pub map: Vec<u32>,
-    /// Vertices within the distance of another with the same uv (real duplicates), in index order.
+    /// Vertices within the distance of one that stays apart (real duplicates), in index order.
     pub duplicates: Vec<u32>,
     /// Vertices welded with at least one other (seam splits).
     pub seam_splits: usize,
@@ -118,12 +118,19 @@ impl Weld {
     }
 }
 
-/// Welds the vertices within `eps` of each other: in each such cluster,
-/// vertices with the same uv (within `eps`; all of them without `uvs`) are
-/// copies, left apart and listed as duplicates; vertices with different uvs
-/// are one vertex split along a seam, welded. A cluster of `k` coinciding
-/// copies of a seam (coinciding branches) is welded copy by copy: the
-/// `n`-th vertex (in index order) of each uv welds with the `n`-th of the others.
+/// How far apart two uvs may be and still count as equal (or a whole
+/// number of periods apart): f32 resolution of v values in the thousands.
+pub const UV_TOLERANCE: f32 = 1e-3;
+
+/// Welds the vertices within `eps` of each other that are one vertex split
+/// along a seam: at one position, uvs a whole number of periods apart (a
+/// wrapped texture, as a bark ring's u = 0 and u = 1 copies). Vertices there
+/// with the same uv (all of them without `uvs`) or with uvs that are not a
+/// wrap apart are distinct vertices that coincide: they stay apart, and
+/// every vertex of a position that still holds several vertices after
+/// welding is listed as a duplicate. A position with `k` coinciding copies
+/// of a seam (coinciding branches) is welded copy by copy: the `n`-th vertex
+/// (in index order) of each uv welds with the `n`-th of the others.
 pub fn weld(positions: &[Vec3], uvs: Option<&[Vec2]>, eps: f32) -> Weld {
     let nv = positions.len();
     let mut map: Vec<u32> = (0..nv as u32).collect();
@@ -153,28 +160,35 @@ pub fn weld(positions: &[Vec3], uvs: Option<&[Vec2]>, eps: f32) -> Weld {
     }
     let mut clusters: Vec<Vec<u32>> = clusters.into_values().collect();
     clusters.sort_unstable_by_key(|c| c.iter().copied().min());
+    // Uvs that differ by whole periods (a wrap) or not at all, within UV_TOLERANCE.
+    let whole = |d: Vec2| (d - d.round()).abs().max_element() <= UV_TOLERANCE;
+    let uv_of = |k: u32| uvs.map_or(Vec2::ZERO, |uv| uv[k as usize]);
     for mut c in clusters {
         c.sort_unstable();
         c.dedup();
-        // Classes of one uv, each in index order, ordered by first member.
-        let mut classes: Vec<Vec<u32>> = Vec::new();
+        // Wraps: vertices whose uvs differ by whole periods; in each, classes
+        // of one uv (index order, ordered by first member).
+        let mut wraps: Vec<Vec<Vec<u32>>> = Vec::new();
         for &v in &c {
-            let same = |k: &u32| match uvs {
-                Some(uv) => (uv[*k as usize] - uv[v as usize]).abs().max_element() <= eps,
-                None => true,
-            };
-            match classes.iter_mut().find(|cl| same(&cl[0])) {
-                Some(cl) => cl.push(v),
-                None => classes.push(vec![v]),
+            let uv = uv_of(v);
+            match wraps.iter_mut().find(|wr| whole(uv_of(wr[0][0]) - uv)) {
+                Some(wr) => match wr
+                    .iter_mut()
+                    .find(|cl| (uv_of(cl[0]) - uv).abs().max_element() <= UV_TOLERANCE)
+                {
+                    Some(cl) => cl.push(v),
+                    None => wr.push(vec![v]),
+                },
+                None => wraps.push(vec![vec![v]]),
             }
         }
-        for cl in classes.iter().filter(|cl| cl.len() > 1) {
-            w.duplicates.extend_from_slice(cl);
-        }
-        if classes.len() > 1 {
+        let mut groups = 0;
+        for classes in &wraps {
+            // The n-th vertex of each uv welds with the n-th of the others.
             let deepest = classes.iter().map(Vec::len).max().unwrap_or(0);
             for n in 0..deepest {
                 let group: Vec<u32> = classes.iter().filter_map(|cl| cl.get(n).copied()).collect();
+                groups += 1;
                 if group.len() > 1 {
                     let first = group.iter().copied().min().unwrap_or(group[0]);
                     for &v in &group {
@@ -183,6 +197,10 @@ pub fn weld(positions: &[Vec3], uvs: Option<&[Vec2]>, eps: f32) -> Weld {
                     w.seam_splits += group.len();
                 }
             }
+        }
+        // Still more than one vertex there after welding: all are duplicates.
+        if groups > 1 {
+            w.duplicates.extend_from_slice(&c);
         }
     }
     w.duplicates.sort_unstable();
@@ -534,6 +552,36 @@ mod tests {
         // Collinear points: zero area.
         let q = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
         assert_eq!(check_triangles(&q, &[0, 1, 2]).degenerate_faces, 1);
+    }
+
+    #[test]
+    fn seam_splits_are_welded_and_coinciding_branches_are_not() {
+        use crate::skeleton::Skeleton;
+        let (l, r) = (3, 5);
+        let mut sk = Skeleton::default();
+        let a = sk.push(None, Vec3::ZERO, Vec3::Y, 0.2, 0.1);
+        let m = crate::mesh::hermite::bark(&sk, l, r);
+        let rep = check(&m);
+        assert!(rep.is_clean_closed(), "{rep:?}");
+        assert_eq!(rep.seam_splits, 2 * (l as usize + 1));
+        let s = solid_of(&m, &rep);
+        assert!(s.closed_manifold && s.euler_characteristic == 2 && s.components == 1);
+        // Without uvs the seam copies are duplicates and the seam an open
+        // cut: both sides of each quad row and of each cap's fan.
+        let bare = check_triangles(&m.positions, &m.indices);
+        assert_eq!(bare.duplicate_vertices, 2 * (l as usize + 1));
+        assert_eq!(bare.boundary_edges, 2 * l as usize + 4);
+        // Two coinciding children: each seam welds with its own twin only.
+        sk.push(Some(a), Vec3::Y, Vec3::new(0.3, 2.0, 0.0), 0.1, 0.05);
+        sk.push(Some(a), Vec3::Y, Vec3::new(0.3, 2.0, 0.0), 0.1, 0.05);
+        let m = crate::mesh::hermite::bark(&sk, l, r);
+        let rep = check(&m);
+        assert_eq!((rep.boundary_edges, rep.duplicate_faces), (0, 0), "{rep:?}");
+        assert_eq!(
+            rep.non_manifold_edges, r as usize,
+            "only the shared ring: {rep:?}"
+        );
+        assert!(rep.duplicate_vertices > 0);
     }
 
     #[test]

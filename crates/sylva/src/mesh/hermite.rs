@@ -365,7 +365,10 @@ fn node_counts(sk: &Skeleton, i: usize, l: u32, r: u32) -> (u32, u32) {
     let n = &sk.nodes[i];
     let root = n.parent.is_none() as u32;
     let term = n.children.is_empty() as u32;
-    ((r + 1) * (root + l) + root + term, 2 * r * l + r * (root + term))
+    (
+        (r + 1) * (root + l) + root + term,
+        2 * r * l + r * (root + term),
+    )
 }
 
 /// The continuous bark mesh (`L` length and `R` radial divisions, both >= 1
@@ -391,8 +394,7 @@ pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, me
         .map(|j| (table[(j % rd) as usize], j as f32 / rd as f32))
         .collect();
     // First vertex of node p's t = 1 ring.
-    let last_ring =
-        |p: usize| voff[p] + (rd + 1) * (l - 1 + sk.nodes[p].parent.is_none() as u32);
+    let last_ring = |p: usize| voff[p] + (rd + 1) * (l - 1 + sk.nodes[p].parent.is_none() as u32);
     fill(mesh, &voff, &toff, |items, mut out, vblock, tblock| {
         for i in items {
             let node = &sk.nodes[i];

@@ -215,23 +215,47 @@ impl CardOptions {
             if ok {
                 Ok(())
             } else {
-                Err(invalid(name, x, format!("must be a finite number in {bracket}{lo}, {hi}]")))
+                Err(invalid(
+                    name,
+                    x,
+                    format!("must be a finite number in {bracket}{lo}, {hi}]"),
+                ))
             }
         };
-        range("cards.divergence_deg", self.divergence_deg, 0.0, 360.0, false)?;
+        range(
+            "cards.divergence_deg",
+            self.divergence_deg,
+            0.0,
+            360.0,
+            false,
+        )?;
         range("cards.angle_deg", self.angle_deg, 0.0, 180.0, false)?;
         range("cards.size", self.size, 0.0, MAX_CARD_SIZE, true)?;
         range("cards.width", self.width, 0.0, MAX_CARD_SIZE, true)?;
         range("cards.size_jitter", self.size_jitter, 0.0, 0.9, false)?;
-        range("cards.turn_jitter_deg", self.turn_jitter_deg, 0.0, 180.0, false)?;
+        range(
+            "cards.turn_jitter_deg",
+            self.turn_jitter_deg,
+            0.0,
+            180.0,
+            false,
+        )?;
         range("cards.tilt", self.tilt, 0.0, 1.0, false)?;
         let l = self.light;
         if !(l.is_finite() && l.length() > 1e-6) {
-            return Err(invalid("cards.light", l, "must be a finite, non-zero vector"));
+            return Err(invalid(
+                "cards.light",
+                l,
+                "must be a finite, non-zero vector",
+            ));
         }
         for (name, n) in [("cards.cols", self.cols), ("cards.rows", self.rows)] {
             if !(1..=MAX_ATLAS_CELLS).contains(&n) {
-                return Err(invalid(name, n, format!("must be in 1..={MAX_ATLAS_CELLS}")));
+                return Err(invalid(
+                    name,
+                    n,
+                    format!("must be in 1..={MAX_ATLAS_CELLS}"),
+                ));
             }
         }
         Ok(())
@@ -576,7 +600,10 @@ impl Counts {
             LeafKind::Triangles | LeafKind::Auto => (3, 1),
         };
         let (bark_vertices, bark_triangles) = match opts.model {
-            Model::Hermite => ((rd + 1) * (r + n * ld) + r + c, 2 * rd * ld * n + rd * (r + c)),
+            Model::Hermite => (
+                (rd + 1) * (r + n * ld) + r + c,
+                2 * rd * ld * n + rd * (r + c),
+            ),
             Model::Rough => ((2 * rd + 4) * n, 4 * rd * n),
         };
         Counts {
@@ -631,7 +658,10 @@ mod tests {
         bad(|o| o.leaves_cutoff = f32::INFINITY, "leaves_cutoff = inf");
         bad(|o| o.leaves_density = 5000, "leaves_density = 5000");
         bad(|o| o.max_vertices = u64::MAX, "max_vertices");
-        bad(|o| o.cards.divergence_deg = f32::NAN, "cards.divergence_deg = NaN");
+        bad(
+            |o| o.cards.divergence_deg = f32::NAN,
+            "cards.divergence_deg = NaN",
+        );
         bad(|o| o.cards.size = 0.0, "cards.size = 0");
         bad(|o| o.cards.tilt = 1.5, "cards.tilt = 1.5");
         bad(|o| o.cards.light = glam::Vec3::ZERO, "cards.light");
