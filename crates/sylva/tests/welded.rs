@@ -44,7 +44,7 @@ fn assert_welded(sk: &Skeleton, l: u32, r: u32) -> Result<(usize, welded::WeldRe
         ));
     }
     let base = check::check(&m);
-    let solid = check::solid(&m.positions, &m.indices, &base);
+    let solid = check::solid_of(&m, &base);
     let ctx = || {
         format!(
             "L {l} R {r}, {} nodes: {rep:?} {base:?} {solid:?}",
