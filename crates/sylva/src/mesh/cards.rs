@@ -7,10 +7,11 @@
 //! base is the bottom centre (u = 1/2, v = 1 in cell coordinates) and the
 //! leaf points to the top centre. A card is that cell's rectangle: its
 //! bottom-centre vertex (the petiole) sits on the twig's surface, its length
-//! runs away from the twig, its width across. Each quad is five vertices
-//! (the four corners and the petiole between the bottom two) in a fan of
-//! three triangles, counter-clockwise seen from its normal; crossed cards
-//! (needle clusters) add a second quad turned 90 degrees about the length.
+//! runs away from the twig, its width across. Each quad is four vertices,
+//! two triangles, counter-clockwise seen from its normal; the bottom pair's
+//! midpoint (the petiole) is the attachment point on the twig's surface.
+//! Crossed cards (needle clusters) add a second quad turned 90 degrees
+//! about the length.
 //!
 //! Placement, per leafy branch (the same rule and density as [`super::leaves`]):
 //! card `k` of `d` sits at `(k + 1/2) / d` along the branch, at azimuth
@@ -31,22 +32,22 @@ use crate::curve::any_perpendicular;
 use crate::skeleton::Skeleton;
 use glam::{Vec2, Vec3};
 
-/// Vertices of one card quad (four corners and the petiole).
-pub const QUAD_VERTICES: u32 = 5;
+/// Vertices of one card quad.
+pub const QUAD_VERTICES: u32 = 4;
 /// Triangles of one card quad.
-pub const QUAD_TRIANGLES: u32 = 3;
+pub const QUAD_TRIANGLES: u32 = 2;
 
 /// The corners of a quad in (across, along) card coordinates and their uvs
-/// in cell coordinates: petiole, bottom right, top right, top left, bottom left.
-const CORNERS: [(f32, f32, Vec2); 5] = [
-    (0.0, 0.0, Vec2::new(0.5, 1.0)),
+/// in cell coordinates: bottom left, bottom right (the petiole between
+/// them), top right, top left.
+const CORNERS: [(f32, f32, Vec2); 4] = [
+    (-0.5, 0.0, Vec2::new(0.0, 1.0)),
     (0.5, 0.0, Vec2::new(1.0, 1.0)),
     (0.5, 1.0, Vec2::new(1.0, 0.0)),
     (-0.5, 1.0, Vec2::new(0.0, 0.0)),
-    (-0.5, 0.0, Vec2::new(0.0, 1.0)),
 ];
-/// The fan from the petiole.
-const FAN: [u32; 9] = [0, 1, 2, 0, 2, 3, 0, 3, 4];
+/// The quad's two triangles.
+const FAN: [u32; 6] = [0, 1, 2, 0, 2, 3];
 
 /// The cards mesh: `density` cards on every branch with `a0 < alpha * cutoff`,
 /// `alpha * opts.size` long (options checked by [`CardOptions::validate`]).
@@ -179,8 +180,8 @@ mod tests {
             let q = 1 + crossed as u64;
             let cards = c.leafy_branches * opts.leaves_density as u64;
             assert!(cards > 0);
-            assert_eq!(tree.leaves.vertex_count() as u64, cards * q * 5);
-            assert_eq!(tree.leaves.triangle_count() as u64, cards * q * 3);
+            assert_eq!(tree.leaves.vertex_count() as u64, cards * q * 4);
+            assert_eq!(tree.leaves.triangle_count() as u64, cards * q * 2);
             assert_eq!(c.leaf_vertices, tree.leaves.vertex_count() as u64);
         }
     }
@@ -201,24 +202,29 @@ mod tests {
         let (sk, alpha) = small_tree(5);
         let opts = CardOptions::default().with_atlas(3, 2).with_crossed(true);
         let m = cards(&sk, alpha, 0.1, 7, &opts, 4);
-        for (q, quad) in m.positions.chunks_exact(5).enumerate() {
-            let v0 = q * 5;
+        for (q, quad) in m.positions.chunks_exact(4).enumerate() {
+            let v0 = q * 4;
             let id = m.joints[v0][0];
             let n = sk.node(crate::NodeId(id));
-            let petiole = to_segment(quad[0], n.p0, n.p1);
+            // The petiole (the bottom pair's midpoint) on the twig's surface.
+            let petiole = to_segment((quad[0] + quad[1]) * 0.5, n.p0, n.p1);
             assert!(
                 petiole <= n.a0.max(n.a1) + 1e-5,
                 "quad {q}: {petiole} from its twig"
             );
-            // UVs inside one cell of the 3 x 2 grid.
-            let uvs = &m.uvs[v0..v0 + 5];
+            // UVs inside one cell of the 3 x 2 grid, the petiole at its bottom centre.
+            let uvs = &m.uvs[v0..v0 + 4];
             let cell = (uvs[3] * Vec2::new(3.0, 2.0)).floor();
             for uv in uvs {
                 let local = *uv * Vec2::new(3.0, 2.0) - cell;
                 assert!(local.min_element() >= -1e-5 && local.max_element() <= 1.0 + 1e-5);
             }
-            assert_eq!(uvs[0] * Vec2::new(3.0, 2.0) - cell, Vec2::new(0.5, 1.0));
-            for k in v0..v0 + 5 {
+            let bottom = (uvs[0] + uvs[1]) * 0.5 * Vec2::new(3.0, 2.0) - cell;
+            assert!((bottom - Vec2::new(0.5, 1.0)).length() < 1e-5, "{bottom}");
+            // Seen from its normal, the quad winds counter-clockwise.
+            let face = (quad[1] - quad[0]).cross(quad[2] - quad[0]);
+            assert!(face.dot(m.normals[v0]) > 0.0);
+            for k in v0..v0 + 4 {
                 let (nrm, g) = (m.normals[k], m.tangents[k]);
                 assert!(
                     (nrm.length() - 1.0).abs() < 1e-5 && (g.truncate().length() - 1.0).abs() < 1e-5
@@ -237,25 +243,36 @@ mod tests {
 
     #[test]
     fn successive_cards_turn_by_the_divergence() {
-        let (sk, alpha) = small_tree(4);
+        // Twigs thick enough to read an azimuth off, in several directions.
+        let mut sk = Skeleton::default();
+        let root = sk.push(None, Vec3::ZERO, Vec3::Y, 0.06, 0.05);
+        for (k, tip) in [
+            Vec3::new(1.0, 2.0, 0.3),
+            Vec3::new(-0.7, 1.5, -0.4),
+            Vec3::new(0.1, 1.0, 1.2),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let at = sk.push(Some(root), Vec3::Y, tip, 0.05, 0.03);
+            sk.push(Some(at), tip, tip * (1.3 + k as f32 * 0.1), 0.03, 0.02);
+        }
+        let alpha = 0.2;
         let mut checked = 0;
         for jitter in [0.0f32, 10.0] {
             let opts = CardOptions::default().with_jitter(0.2, jitter);
             let d = 6;
-            let m = cards(&sk, alpha, 0.1, d, &opts, 9);
-            let per = 5 * d as usize;
+            let m = cards(&sk, alpha, 1.0, d, &opts, 9);
+            let per = 4 * d as usize;
             for (b, branch) in m.positions.chunks_exact(per).enumerate() {
                 let n = sk.node(crate::NodeId(m.joints[b * per][0]));
-                if n.a0.min(n.a1) < 1e-4 || n.length() == 0.0 {
-                    continue;
-                }
                 let dir = n.axis().normalize();
                 let e1 = any_perpendicular(dir);
                 let e2 = dir.cross(e1);
                 let az: Vec<f32> = branch
-                    .chunks_exact(5)
+                    .chunks_exact(4)
                     .map(|q| {
-                        let r = q[0] - n.p0;
+                        let r = (q[0] + q[1]) * 0.5 - n.p0;
                         r.dot(e2).atan2(r.dot(e1))
                     })
                     .collect();
@@ -272,7 +289,7 @@ mod tests {
                 }
             }
         }
-        assert!(checked > 100, "{checked} turns checked");
+        assert_eq!(checked, 2 * 7 * 5, "every turn of every branch checked");
     }
 
     #[test]
@@ -288,8 +305,8 @@ mod tests {
         assert_ne!(a.positions, cards(&sk, alpha, 0.1, 5, &opts, 2).positions);
         // Tilted all the way up, every card's length points up.
         let up = cards(&sk, alpha, 0.1, 5, &opts.with_tilt(1.0, Vec3::Y), 1);
-        for q in up.positions.chunks_exact(5) {
-            let along = ((q[3] + q[2]) * 0.5 - q[0]).normalize();
+        for q in up.positions.chunks_exact(4) {
+            let along = ((q[3] + q[2]) * 0.5 - (q[0] + q[1]) * 0.5).normalize();
             assert!((along - Vec3::Y).length() < 1e-4, "{along}");
         }
     }

@@ -620,6 +620,57 @@ mod tests {
     }
 
     #[test]
+    fn v_is_the_integral_of_ds_over_the_circumference() {
+        use std::f32::consts::TAU;
+        // Constant radius: length over circumference.
+        assert!((bark_v(0.5, 0.5, 2.0, 1.0) - 2.0 / (TAU * 0.5)).abs() < 1e-6);
+        // A taper against the midpoint rule over 10,000 steps.
+        let (a0, a1, len) = (0.3f32, 0.05f32, 1.7f32);
+        let n = 10_000;
+        let num: f64 = (0..n)
+            .map(|k| {
+                let s = (k as f64 + 0.5) / n as f64;
+                let r = a0 as f64 + (a1 - a0) as f64 * s;
+                len as f64 / n as f64 / (std::f64::consts::TAU * r)
+            })
+            .sum();
+        assert!((bark_v(a0, a1, len, 1.0) as f64 - num).abs() < 1e-4 * num);
+        // Needle-thin radii are floored, zero length gains nothing.
+        assert!(bark_v(0.0, 0.0, 1.0, 1.0).is_finite());
+        assert_eq!(bark_v(0.2, 0.1, 0.0, 1.0), 0.0);
+        // Along a tree: each ring's v, the child's start is the parent's end.
+        let sk = two_branches();
+        let (l, r) = (4u32, 5u32);
+        let m = bark(&sk, l, r);
+        let root_end = m.uvs[((r + 1) * l) as usize].y;
+        let n0 = &sk.nodes[0];
+        assert!((root_end - bark_v(n0.a0, n0.a1, n0.length(), 1.0)).abs() < 1e-6);
+        let child_ring1 = m.uvs[((r + 1) * (l + 1) + 1) as usize].y;
+        let n1 = &sk.nodes[1];
+        let want = root_end + bark_v(n1.a0, n1.a1, n1.length(), 0.25);
+        assert!((child_ring1 - want).abs() < 1e-5, "{child_ring1} vs {want}");
+    }
+
+    #[test]
+    fn ring_tangents_agree_with_the_generic_accumulation() {
+        let sk = two_branches();
+        let (l, r) = (6u32, 16u32);
+        let m = bark(&sk, l, r);
+        let generic = crate::mesh::tangents::from_uvs(&m);
+        // Ring vertices of the root past its first ring (its cap's fan turns
+        // the generic sum), each against its own frame.
+        for v in (r + 1) as usize..((r + 1) * l) as usize {
+            let (a, b) = (m.tangents[v], generic[v]);
+            assert!(
+                a.truncate().dot(b.truncate()) > 0.98,
+                "vertex {v}: {a} vs {b}"
+            );
+            assert_eq!(a.w, b.w);
+            assert!(a.truncate().dot(m.normals[v]).abs() < 1e-5);
+        }
+    }
+
+    #[test]
     fn skin_weights_follow_the_rule() {
         let sk = two_branches();
         let m = bark(&sk, 4, 3);

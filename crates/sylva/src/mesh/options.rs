@@ -583,7 +583,7 @@ impl Counts {
     /// - Rough bark: `(2 R + 4) n` vertices (two rings of `R + 1`, two cap
     ///   centres), `4 R n` triangles.
     /// - Leaves: `f d` leaves; triangles 3 vertices / 1 triangle each,
-    ///   squares 4 / 2, cards 5 / 3 per quad (two quads when crossed).
+    ///   squares 4 / 2, cards 4 / 2 per quad (two quads when crossed).
     pub fn formula(t: Topology, opts: &MeshOptions, leafy_branches: u64) -> Counts {
         let (n, r, c) = (t.nodes, t.roots, t.terminals);
         let (rd, ld) = (opts.radial_divisions as u64, opts.length_divisions as u64);

@@ -102,3 +102,35 @@ pub fn bark_into(sk: &Skeleton, radial_divisions: u32, mesh: &mut Mesh) {
         }
     });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cylinders_have_a_seam_and_carry_v_from_their_parent() {
+        let mut sk = Skeleton::default();
+        let a = sk.push(None, Vec3::ZERO, Vec3::Y, 0.2, 0.1);
+        sk.push(Some(a), Vec3::Y, Vec3::new(0.3, 2.0, 0.0), 0.1, 0.05);
+        let r = 6u32;
+        let m = bark(&sk, r);
+        let per = (2 * r + 4) as usize;
+        assert_eq!(m.vertex_count(), 2 * per);
+        let rep = crate::mesh::check::check(&m);
+        assert_eq!((rep.boundary_edges, rep.seam_splits), (0, 8), "{rep:?}");
+        // Seam copies: same position and normal, u = 0 and 1.
+        assert_eq!(m.positions[0], m.positions[r as usize]);
+        assert_eq!(m.normals[0], m.normals[r as usize]);
+        assert_eq!((m.uvs[0].x, m.uvs[r as usize].x), (0.0, 1.0));
+        // The child's first ring starts at the parent's end v.
+        let n0 = &sk.nodes[0];
+        let end = bark_v(n0.a0, n0.a1, n0.length(), 1.0);
+        assert_eq!(m.uvs[(r + 1) as usize].y, end);
+        assert_eq!(m.uvs[per].y, end);
+        for (n, g) in m.normals.iter().zip(&m.tangents) {
+            assert!(
+                g.truncate().dot(*n).abs() < 1e-5 && (g.truncate().length() - 1.0).abs() < 1e-5
+            );
+        }
+    }
+}
