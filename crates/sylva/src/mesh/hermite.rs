@@ -144,7 +144,7 @@ pub const BARK_V_MIN_RADIUS: f32 = 1.0 / 64.0;
 /// square on thick and thin branches alike.
 #[inline]
 pub fn bark_v(a0: f32, a1: f32, len: f32, s: f32) -> f32 {
-    if !(len > 0.0) {
+    if len.is_nan() || len <= 0.0 {
         return 0.0;
     }
     let m = len * BARK_V_MIN_RADIUS;
@@ -659,8 +659,15 @@ mod tests {
         let generic = crate::mesh::tangents::from_uvs(&m);
         // Ring vertices of the root past its first ring (its cap's fan turns
         // the generic sum), each against its own frame.
-        for v in (r + 1) as usize..((r + 1) * l) as usize {
-            let (a, b) = (m.tangents[v], generic[v]);
+        let rows = (r + 1) as usize..((r + 1) * l) as usize;
+        for (v, (&a, &b)) in m
+            .tangents
+            .iter()
+            .zip(&generic)
+            .enumerate()
+            .skip(rows.start)
+            .take(rows.len())
+        {
             assert!(
                 a.truncate().dot(b.truncate()) > 0.98,
                 "vertex {v}: {a} vs {b}"
