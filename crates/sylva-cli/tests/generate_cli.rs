@@ -23,11 +23,12 @@ fn generate_writes_a_glb_that_checks_clean() {
     let o = sylva(&["generate", "small-tree", "-o", glb.to_str().unwrap()]);
     let (out, err) = text(&o);
     assert!(o.status.success(), "{err}");
-    // SmallTree, 8 iterations: 2560 nodes, 1 root, 1280 tips; L 4, R 5.
+    // SmallTree, 8 iterations: 2560 nodes, 1 root, 1280 tips; L 4, R 5
+    // (rings of R + 1 vertices: the seam column).
     assert_eq!(field(&out, "nodes:"), "nodes:    2560");
     let bark = field(&out, "bark:");
     assert!(
-        bark.contains(&format!("{} vertices", 5 * (1 + 2560 * 4) + 1 + 1280)),
+        bark.contains(&format!("{} vertices", 6 * (1 + 2560 * 4) + 1 + 1280)),
         "{bark}"
     );
     assert!(
@@ -43,7 +44,8 @@ fn generate_writes_a_glb_that_checks_clean() {
     let o = sylva(&["check", glb.to_str().unwrap()]);
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}{err}");
-    assert!(out.contains("bark: 52486 vertices"), "{out}");
+    // 10,241 rings of R + 1 = 6 (the seam column) and 1,281 cap centres.
+    assert!(out.contains("bark: 62727 vertices"), "{out}");
     assert_eq!(out.matches("=> ok").count(), 2, "{out}");
     // JSON reports.
     let o = sylva(&["check", "--json", glb.to_str().unwrap()]);
