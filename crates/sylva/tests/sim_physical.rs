@@ -154,13 +154,20 @@ fn sways(sk: &Skeleton, speed: f64, seconds: f64) -> (f64, f64) {
 #[test]
 fn small_tree_sways_less_than_45_degrees_and_its_trunk_less_than_5() {
     let sizes: &[u32] = if soak() { &[7, 10, 12, 14] } else { &[7, 10] };
-    for &it in sizes {
-        let sk = small_tree(it);
-        let (any, trunk) = sways(&sk, 10.0, if soak() { 60.0 } else { 20.0 });
-        eprintln!(
-            "{it} iterations ({} nodes), 10 m/s: sway {any:.2} deg, trunk {trunk:.3} deg",
-            sk.len()
-        );
+    // Every size is measured before any is judged, so a failure shows them all.
+    let got: Vec<(u32, f64, f64)> = sizes
+        .iter()
+        .map(|&it| {
+            let sk = small_tree(it);
+            let (any, trunk) = sways(&sk, 10.0, if soak() { 60.0 } else { 20.0 });
+            eprintln!(
+                "{it} iterations ({} nodes), 10 m/s: sway {any:.2} deg, trunk {trunk:.3} deg",
+                sk.len()
+            );
+            (it, any, trunk)
+        })
+        .collect();
+    for (it, any, trunk) in got {
         assert!(
             any < 45.0 && trunk < 5.0,
             "{it} iterations: {any} deg, trunk {trunk} deg"
