@@ -1,6 +1,7 @@
 //! The grammar model: axiom, rules and the turtle's parameters.
 
 use super::abop::Abop;
+use super::look::Look;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
@@ -50,6 +51,8 @@ pub struct Grammar {
     /// `None` for the assignment's dialect. With it, `axiom` holds the
     /// axiom's symbols and `rules` is empty.
     pub abop: Option<Arc<Abop>>,
+    /// The leaves and textures it asks for (`leaves:`, `bark:`, `leaf:`).
+    pub look: Look,
 }
 
 impl Default for Grammar {
@@ -64,6 +67,7 @@ impl Default for Grammar {
             iterations: 5,
             rules: BTreeMap::new(),
             abop: None,
+            look: Look::default(),
         }
     }
 }

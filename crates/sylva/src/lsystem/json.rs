@@ -1,11 +1,13 @@
 //! The assignment's JSON grammar format (`tp3-presets.json`): an object with
 //! `theta`, `alpha`, `decay`, `iters`, `str` and `dict{symbol: {default, prob, val}}`,
-//! or an object of such presets by name.
+//! or an object of such presets by name; Sylva's optional `leaves`, `bark`
+//! and `leaf` strings ([`super::Look`]) beside them.
 
 use super::grammar::{
     check_parameter, check_probability, check_probability_sum, is_symbol, Grammar, Rule,
     StochasticSuccessor, MAX_ITERATIONS,
 };
+use super::look::Look;
 use super::parse::{ParseError, ParseErrorKind};
 use serde_json::{Map, Value};
 
@@ -74,9 +76,10 @@ fn preset(obj: &Map<String, Value>, source: &str, name: &str) -> Result<Grammar,
         if !matches!(
             key.as_str(),
             "theta" | "alpha" | "decay" | "iters" | "str" | "dict"
-        ) {
+        ) && !Look::is_key(key)
+        {
             return Err(fail(format!(
-                "unknown key `{}` (known: theta, alpha, decay, iters, str, dict)",
+                "unknown key `{}` (known: theta, alpha, decay, iters, str, dict, leaves, bark, leaf)",
                 super::expr::excerpt(key)
             )));
         }
@@ -97,6 +100,14 @@ fn preset(obj: &Map<String, Value>, source: &str, name: &str) -> Result<Grammar,
                 .ok_or_else(|| fail(format!("`{key}` is not a number")))?;
             check_parameter(key, x).map_err(fail)?;
             *slot = x;
+        }
+    }
+    for key in Look::KEYS {
+        if let Some(v) = obj.get(key) {
+            let text = v
+                .as_str()
+                .ok_or_else(|| fail(format!("`{key}` is not a string")))?;
+            g.look.set(key, text).map_err(fail)?;
         }
     }
     g.iterations = match obj.get("iters") {

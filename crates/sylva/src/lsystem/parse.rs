@@ -6,6 +6,7 @@ use super::grammar::{
     check_parameter, check_probability, check_probability_sum, is_symbol, Grammar,
     StochasticSuccessor, MAX_ITERATIONS,
 };
+use super::look::Look;
 use std::fmt;
 
 /// Where a grammar went wrong: source name, 1-based line and column (0 when
@@ -40,7 +41,7 @@ impl fmt::Display for ParseError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParseErrorKind {
     /// A `key:` that the format does not know.
-    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations, turtle)")]
+    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations, turtle, leaves, bark, leaf)")]
     UnknownKey(String),
     /// A `key:` that the textbook dialect does not know.
     #[error("unknown key `{key}` (known: {known})")]
@@ -250,6 +251,10 @@ fn parse_tp3(text: &str, source_name: &str) -> Result<Grammar, ParseError> {
                 }
                 g.iterations = n as u32;
             }
+            _ if Look::is_key(key) => g
+                .look
+                .set(key, value)
+                .map_err(|m| cur.err_at(value_at, ParseErrorKind::BadValue(m)))?,
             _ => {
                 let kind = ParseErrorKind::UnknownKey(super::expr::excerpt(key));
                 return Err(cur.err_at(key_at, kind));

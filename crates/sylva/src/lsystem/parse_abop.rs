@@ -6,6 +6,7 @@
 use super::abop::{Abop, AbopTurtle, Arg, CtxModule, ParamRule, RightItem, Successor};
 use super::expr::{excerpt, ExprError, Name, Parser, MAX_BOUND};
 use super::grammar::{check_parameter, check_probability, is_symbol, Grammar, MAX_ITERATIONS};
+use super::look::Look;
 use super::modules::{Params, MAX_PARAMS};
 use super::parse::{angle_value, Cursor, ParseError, ParseErrorKind};
 use std::collections::HashMap;
@@ -13,7 +14,7 @@ use std::sync::Arc;
 
 /// The keys of the textbook dialect.
 const KEYS: &str =
-    "name, axiom, theta, alpha, decay, iterations, turtle, define, ignore, length, width_scale, tropism, elasticity";
+    "name, axiom, theta, alpha, decay, iterations, turtle, define, ignore, length, width_scale, tropism, elasticity, leaves, bark, leaf";
 
 /// Is `b` a module symbol in `turtle: abop` (a symbol of the assignment's
 /// dialect other than `( ) , : < >`, which are syntax here)?
@@ -394,6 +395,10 @@ pub(super) fn parse_abop(text: &str, source_name: &str) -> Result<Grammar, Parse
                     }
                 }
             }
+            _ if Look::is_key(key) => g
+                .look
+                .set(key, value)
+                .map_err(|m| line.err(vs, ParseErrorKind::BadValue(m)))?,
             _ => {
                 return Err(line.err(
                     ks,
