@@ -55,6 +55,11 @@ pub const SIMPLIFY_BYTES_PER_NODE: u64 = SKELETON_BYTES_PER_NODE + 32;
 /// over for the stack's growth.
 pub const TURTLE_BYTES_PER_PUSH: u64 = 2 * crate::turtle::STATE_BYTES as u64;
 
+/// Bytes per texel of each map Sylva makes (bark colour, bark normal, leaf
+/// atlas): the RGBA8 image (4), the f32 fields it is made from (at most 12)
+/// and its PNG, at worst uncompressed (4), with room for the encoder's rows.
+pub const TEXTURE_BYTES_PER_TEXEL: u64 = 24;
+
 /// A memory budget in bytes, and where its figure came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Budget {

@@ -296,7 +296,7 @@ fn skinned_mesh<'a>(
             .map_err(|e| std::io::Error::other(e.to_string()))
     };
     let material = g.surface_material(surface, pngs);
-    let mut attributes = g.mesh_attributes(mesh, surface.is_textured(pngs));
+    let mut attributes = g.mesh_attributes(mesh, surface.attributes(pngs));
     let joints_0 = g.produced(
         UNSIGNED_SHORT,
         n,

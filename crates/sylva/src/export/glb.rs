@@ -2,7 +2,9 @@
 //! this module reuse (the skinned, animated export adds skins, inverse bind
 //! matrices and animations through the same methods), and the static tree
 //! export: meshes `bark` (material 0x8B5A2B) and `leaves` (0x3A5F0B,
-//! double-sided), one node each, with positions, normals and uvs.
+//! double-sided), one node each, with positions, normals and uvs; or, given
+//! PNG images, textured materials ([`super::materials`]) with the images in
+//! the binary chunk.
 //!
 //! The builder does not copy the meshes: its binary chunk is a list of
 //! `Part`s that borrow the meshes' own buffers (written as they are on a
@@ -17,7 +19,7 @@ use super::materials::{Surface, TexturePngs};
 use super::ExportError;
 use crate::color::Color;
 use crate::mesh::{Mesh, TreeMesh};
-use glam::{Mat4, Vec2, Vec3};
+use glam::{Mat4, Vec2, Vec3, Vec4};
 use serde_json::{json, Map, Value};
 use std::io::{self, Write};
 
@@ -298,6 +300,12 @@ impl<'a> Glb<'a> {
         self.floats(arrays, "VEC2", Some(ARRAY_BUFFER), false)
     }
 
+    /// Tangents (xyz unit, w the handedness).
+    pub(crate) fn vec4s(&mut self, data: &'a [Vec4]) -> usize {
+        let arrays: &'a [[f32; 4]] = bytemuck::cast_slice(data);
+        self.floats(arrays, "VEC4", Some(ARRAY_BUFFER), false)
+    }
+
     /// 4x4 matrices (inverse bind matrices), no target.
     pub(crate) fn mat4s(&mut self, data: &[Mat4]) -> usize {
         let a: Vec<[f32; 16]> = data.iter().map(|m| m.to_cols_array()).collect();
@@ -362,16 +370,23 @@ impl<'a> Glb<'a> {
         self.materials.len() - 1
     }
 
-    /// Accessors for a mesh's positions, normals and uvs, as attributes
-    /// (`textured`: the uvs and tangents a textured material needs).
-    pub(crate) fn mesh_attributes(&mut self, m: &'a Mesh, textured: bool) -> Map<String, Value> {
+    /// Accessors for a mesh's positions, normals and, as `(uvs, tangents)`
+    /// ask ([`Surface::attributes`]), uvs and tangents, as attributes.
+    pub(crate) fn mesh_attributes(
+        &mut self,
+        m: &'a Mesh,
+        (uvs, tangents): (bool, bool),
+    ) -> Map<String, Value> {
         let mut attrs = Map::new();
         attrs.insert("POSITION".into(), json!(self.vec3s(&m.positions, true)));
         if m.normals.len() == m.positions.len() {
             attrs.insert("NORMAL".into(), json!(self.vec3s(&m.normals, false)));
         }
-        if m.uvs.len() == m.positions.len() {
+        if uvs && m.uvs.len() == m.positions.len() {
             attrs.insert("TEXCOORD_0".into(), json!(self.vec2s(&m.uvs)));
+        }
+        if tangents && m.tangents.len() == m.positions.len() {
+            attrs.insert("TANGENT".into(), json!(self.vec4s(&m.tangents)));
         }
         attrs
     }
@@ -536,7 +551,7 @@ fn static_glb<'a>(tree: &'a TreeMesh, pngs: Option<&'a TexturePngs>) -> Glb<'a> 
         }
         let name = surface.name();
         let material = g.surface_material(surface, pngs);
-        let attributes = g.mesh_attributes(mesh, surface.is_textured(pngs));
+        let attributes = g.mesh_attributes(mesh, surface.attributes(pngs));
         let indices = g.indices(&mesh.indices);
         let m = g.mesh(name, attributes, indices, material);
         let n = g.node(json!({ "name": name, "mesh": m }));

@@ -1,6 +1,7 @@
 //! Reading a GLB back into meshes, for `sylva check` and the tests: every
 //! triangle primitive's positions, normals and indices (all component types),
-//! each glTF mesh merged into one [`Mesh`]. Every offset and count is
+//! each glTF mesh merged into one [`Mesh`]; and the materials with the
+//! images their textures show ([`read_glb_materials`]). Every offset and count is
 //! checked against the file; nothing here can panic or over-allocate on a
 //! malformed file.
 
@@ -20,8 +21,9 @@ fn u32_at(b: &[u8], at: usize) -> Option<u32> {
     Some(u32::from_le_bytes(b.get(at..at + 4)?.try_into().ok()?))
 }
 
-/// The meshes of a GLB file.
-pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
+/// The JSON document and the BIN chunk (empty when there is none) of a GLB
+/// file, its header and chunk lengths checked.
+fn chunks(bytes: &[u8]) -> Result<(Value, &[u8]), ReadError> {
     if bytes.len() < 20 || &bytes[..4] != b"glTF" {
         return Err(err("header", "not a GLB file (no `glTF` magic)"));
     }
@@ -65,7 +67,12 @@ pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
     }
     let json = json.ok_or_else(|| err("chunks", "no JSON chunk"))?;
     let doc: Value = serde_json::from_slice(json).map_err(|e| err("JSON chunk", e.to_string()))?;
-    let bin = bin.unwrap_or(&[]);
+    Ok((doc, bin.unwrap_or(&[])))
+}
+
+/// The meshes of a GLB file.
+pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
+    let (doc, bin) = chunks(bytes)?;
     let reader = Reader {
         doc: &doc,
         bin,
@@ -150,6 +157,123 @@ pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
         out.push(NamedMesh { name, mesh });
     }
     Ok(out)
+}
+
+/// An image a material's texture shows, as the file embeds it.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct ImageInfo {
+    /// Its MIME type.
+    pub mime_type: String,
+    /// Pixels across and down, from its PNG header.
+    pub width: u32,
+    /// Pixels down.
+    pub height: u32,
+    /// Bytes it takes in the BIN chunk.
+    pub bytes: usize,
+}
+
+/// A material of a GLB file, as `sylva check` reports it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MaterialInfo {
+    /// Its name.
+    pub name: String,
+    /// `OPAQUE`, `MASK` or `BLEND`.
+    pub alpha_mode: String,
+    /// Its alpha cutoff under `MASK`.
+    pub alpha_cutoff: Option<f64>,
+    /// Whether both sides are drawn.
+    pub double_sided: bool,
+    /// The base colour texture's image.
+    pub base_color: Option<ImageInfo>,
+    /// The normal map's image.
+    pub normal: Option<ImageInfo>,
+}
+
+const PNG_SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
+
+/// The materials of a GLB file with the images their textures show; every
+/// texture, image and buffer view they name is checked to exist, and an
+/// embedded PNG to start with a PNG header.
+pub fn read_glb_materials(bytes: &[u8]) -> Result<Vec<MaterialInfo>, ReadError> {
+    let (doc, bin) = chunks(bytes)?;
+    let get = |key: &str, i: u64| doc.get(key).and_then(|v| v.get(i as usize));
+    let image_of = |slot: Option<&Value>, at: &str| -> Result<Option<ImageInfo>, ReadError> {
+        let Some(slot) = slot else { return Ok(None) };
+        let t = slot
+            .get("index")
+            .and_then(Value::as_u64)
+            .ok_or_else(|| err(at, "a texture slot without an index"))?;
+        let texture =
+            get("textures", t).ok_or_else(|| err(at, format!("texture {t} does not exist")))?;
+        let i = texture
+            .get("source")
+            .and_then(Value::as_u64)
+            .ok_or_else(|| err(format!("texture {t}"), "no source image"))?;
+        let image = get("images", i)
+            .ok_or_else(|| err(format!("texture {t}"), format!("image {i} does not exist")))?;
+        let at = format!("image {i}");
+        let mime_type = image
+            .get("mimeType")
+            .and_then(Value::as_str)
+            .unwrap_or("")
+            .to_string();
+        let v = image
+            .get("bufferView")
+            .and_then(Value::as_u64)
+            .ok_or_else(|| err(&at, "not embedded (no bufferView)"))?;
+        let view = get("bufferViews", v)
+            .ok_or_else(|| err(&at, format!("bufferView {v} does not exist")))?;
+        let u = |k: &str| view.get(k).and_then(Value::as_u64).unwrap_or(0) as usize;
+        let data = bin
+            .get(u("byteOffset")..u("byteOffset").saturating_add(u("byteLength")))
+            .ok_or_else(|| err(&at, format!("bufferView {v} runs past the BIN chunk")))?;
+        if mime_type != "image/png" {
+            return Err(err(
+                &at,
+                format!("mimeType `{mime_type}`: only image/png can be checked"),
+            ));
+        }
+        if data.len() < 24 || data[..8] != PNG_SIGNATURE || &data[12..16] != b"IHDR" {
+            return Err(err(&at, "not a PNG (no PNG signature and IHDR chunk)"));
+        }
+        let be = |k: usize| u32::from_be_bytes(data[k..k + 4].try_into().expect("4 bytes"));
+        Ok(Some(ImageInfo {
+            mime_type,
+            width: be(16),
+            height: be(20),
+            bytes: data.len(),
+        }))
+    };
+    let materials = doc
+        .get("materials")
+        .and_then(Value::as_array)
+        .map_or(&[][..], |v| v.as_slice());
+    materials
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let at = format!("material {k}");
+            let pbr = m.get("pbrMetallicRoughness");
+            Ok(MaterialInfo {
+                name: m
+                    .get("name")
+                    .and_then(Value::as_str)
+                    .map_or_else(|| at.clone(), str::to_string),
+                alpha_mode: m
+                    .get("alphaMode")
+                    .and_then(Value::as_str)
+                    .unwrap_or("OPAQUE")
+                    .to_string(),
+                alpha_cutoff: m.get("alphaCutoff").and_then(Value::as_f64),
+                double_sided: m
+                    .get("doubleSided")
+                    .and_then(Value::as_bool)
+                    .unwrap_or(false),
+                base_color: image_of(pbr.and_then(|p| p.get("baseColorTexture")), &at)?,
+                normal: image_of(m.get("normalTexture"), &at)?,
+            })
+        })
+        .collect()
 }
 
 /// Accessors may together read at most this many times the BIN chunk's bytes

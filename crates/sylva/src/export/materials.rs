@@ -10,19 +10,19 @@ use crate::mesh::{Mesh, TreeMesh};
 use serde_json::json;
 
 /// Roughness of textured bark (glTF's `roughnessFactor`): rough, not a mirror.
-pub const BARK_ROUGHNESS: f32 = 0.9;
+pub const BARK_ROUGHNESS: f64 = 0.9;
 /// Roughness of textured leaves: a little sheen.
-pub const LEAF_ROUGHNESS: f32 = 0.7;
+pub const LEAF_ROUGHNESS: f64 = 0.7;
 /// Alpha below which a leaf texel is cut away (glTF's `alphaCutoff`).
-pub const ALPHA_CUTOFF: f32 = 0.5;
+pub const ALPHA_CUTOFF: f64 = 0.5;
 
 /// The bark's two images, PNG-encoded.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct BarkPngs {
     /// Base colour (sRGB).
     pub base_color: Vec<u8>,
-    /// Tangent-space normal map (linear).
-    pub normal: Vec<u8>,
+    /// Tangent-space normal map (linear), when there is one.
+    pub normal: Option<Vec<u8>>,
 }
 
 /// The PNG images an export dresses its materials in; a surface without
@@ -39,6 +39,14 @@ impl TexturePngs {
     /// Whether any surface is textured.
     pub fn is_empty(&self) -> bool {
         self.bark.is_none() && self.leaves.is_none()
+    }
+
+    /// The images' bytes in all.
+    pub fn byte_len(&self) -> u64 {
+        let bark = self.bark.as_ref().map_or(0, |b| {
+            b.base_color.len() + b.normal.as_ref().map_or(0, Vec::len)
+        });
+        (bark + self.leaves.as_ref().map_or(0, Vec::len)) as u64
     }
 }
 
@@ -86,6 +94,19 @@ impl Surface {
             Surface::Leaves => pngs.is_some_and(|p| p.leaves.is_some()),
         }
     }
+
+    /// Which of its optional attributes an export with `pngs` writes:
+    /// (uvs, tangents). Without images, the uvs as ever; with them, uvs
+    /// only where a texture reads them and tangents only under a normal map
+    /// (glTF validators report attributes that no material uses).
+    pub(crate) fn attributes(self, pngs: Option<&TexturePngs>) -> (bool, bool) {
+        let normal_map = match (self, pngs) {
+            (Surface::Bark, Some(TexturePngs { bark: Some(b), .. })) => b.normal.is_some(),
+            _ => false,
+        };
+        let uvs = pngs.is_none_or(TexturePngs::is_empty) || self.is_textured(pngs);
+        (uvs, normal_map)
+    }
 }
 
 impl<'a> Glb<'a> {
@@ -101,16 +122,19 @@ impl<'a> Glb<'a> {
         match (surface, pngs) {
             (Surface::Bark, Some(TexturePngs { bark: Some(b), .. })) => {
                 let base = self.png_texture("bark_base_color", &b.base_color, Wrap::Repeat);
-                let normal = self.png_texture("bark_normal", &b.normal, Wrap::Repeat);
-                self.push_material(json!({
+                let mut m = json!({
                     "name": name,
                     "pbrMetallicRoughness": {
                         "baseColorTexture": { "index": base },
                         "metallicFactor": 0.0,
                         "roughnessFactor": BARK_ROUGHNESS,
                     },
-                    "normalTexture": { "index": normal },
-                }))
+                });
+                if let Some(normal) = &b.normal {
+                    let normal = self.png_texture("bark_normal", normal, Wrap::Repeat);
+                    m["normalTexture"] = json!({ "index": normal });
+                }
+                self.push_material(m)
             }
             (
                 Surface::Leaves,

@@ -1,6 +1,8 @@
 //! Export: the last stage of the data flow. A [`crate::mesh::TreeMesh`] is written as
 //! glTF 2.0 binary ([`glb`]: meshes `bark` and `leaves` with materials and
-//! normals) or Wavefront OBJ + MTL ([`obj`]); both formats can be read back
+//! normals) or Wavefront OBJ + MTL ([`obj`]), in flat colours or textured by
+//! PNG images ([`materials`]: the two surfaces' materials for every
+//! writer); both formats can be read back
 //! ([`read_glb`], [`read_obj`]) for `sylva check` and the tests; the bark
 //! alone as binary STL for 3D printing ([`stl`], read back by [`read_stl`]).
 //!
@@ -15,7 +17,7 @@ pub mod obj;
 pub mod stl;
 
 pub use glb::{glb_bytes, glb_bytes_with, write_glb, write_glb_with};
-pub use glb_read::read_glb;
+pub use glb_read::{read_glb, read_glb_materials, ImageInfo, MaterialInfo};
 pub use materials::{BarkPngs, TexturePngs};
 pub use obj::{read_obj, write_mtl, write_mtl_with, write_obj, MtlImages};
 pub use stl::{read_stl, write_stl};

@@ -6,8 +6,9 @@
 //! (`vt u 1-v`), OBJ's convention, from the meshes' glTF-style top-down uvs.
 //! Floats are written in their shortest exact form, so a file read back
 //! gives the same positions.
-//! The reader takes `v`, `vn`, `f` (any of `v`, `v/t`, `v//n`, `v/t/n`,
-//! negative indices, polygons fanned into triangles) and `o`/`g` objects.
+//! The reader takes `v`, `vt` (turned back top-down), `vn`, `f` (any of `v`,
+//! `v/t`, `v//n`, `v/t/n`, negative indices, polygons fanned into triangles)
+//! and `o`/`g` objects.
 
 use super::materials::{Surface, BARK_ROUGHNESS, LEAF_ROUGHNESS};
 use super::{ExportError, NamedMesh, ReadError};
@@ -62,8 +63,8 @@ pub fn write_obj(tree: &TreeMesh, mtl_file: &str, w: &mut dyn Write) -> Result<(
 /// surface without its files keeps its flat colour).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct MtlImages {
-    /// The bark's base colour and normal map.
-    pub bark: Option<(String, String)>,
+    /// The bark's base colour and, when there is one, its normal map.
+    pub bark: Option<(String, Option<String>)>,
     /// The leaf atlas: base colour, its alpha the leaves' outline.
     pub leaves: Option<String>,
 }
@@ -80,7 +81,10 @@ pub fn write_mtl_with(w: &mut dyn Write, images: &MtlImages) -> Result<(), Expor
         let name = surface.name();
         let maps = match surface {
             Surface::Bark => images.bark.as_ref().map(|(base, normal)| {
-                format!("Pr {BARK_ROUGHNESS}\nPm 0\nmap_Kd {base}\nnorm {normal}\n")
+                let norm = normal
+                    .as_ref()
+                    .map_or(String::new(), |n| format!("norm {n}\n"));
+                format!("Pr {BARK_ROUGHNESS}\nPm 0\nmap_Kd {base}\n{norm}")
             }),
             Surface::Leaves => images
                 .leaves
@@ -130,7 +134,8 @@ pub fn read_obj(text: &str) -> Result<Vec<NamedMesh>, ReadError> {
                         .parse()
                         .map_err(|_| bad(format!("`{s}` is not a number")))?;
                 }
-                uvs.push(glam::Vec2::from_array(uv));
+                // Bottom-up in the file, top-down in a mesh.
+                uvs.push(glam::Vec2::new(uv[0], 1.0 - uv[1]));
             }
             "v" | "vn" => {
                 let mut xyz = [0f32; 3];
