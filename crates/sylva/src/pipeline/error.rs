@@ -108,6 +108,13 @@ pub enum Error {
         #[source]
         source: crate::export::animated::AnimatedError,
     },
+    /// A texture could not be made or read (the source names the file or option).
+    #[error("texturing")]
+    Texture {
+        /// Why.
+        #[source]
+        source: crate::texture::TextureError,
+    },
     /// An output file could not be written (nothing is left behind).
     #[error("writing {}", path.display())]
     Write {
@@ -120,7 +127,7 @@ pub enum Error {
     /// A stage would need more memory than the budget: nothing was allocated for it.
     #[error("{stage} {grammar}")]
     Budget {
-        /// The stage (`rewriting`, `reading`, `simplifying`, `meshing`, `simulating`, `recording`).
+        /// The stage (`rewriting`, `reading`, `simplifying`, `meshing`, `texturing`, `simulating`, `recording`).
         stage: &'static str,
         /// The grammar's name.
         grammar: String,

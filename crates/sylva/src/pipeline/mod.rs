@@ -19,13 +19,16 @@
 mod error;
 mod observer;
 mod source;
+mod texturing;
 
 pub use error::Error;
 pub use observer::{Event, Observer, Silent};
 pub use source::MAX_GRAMMAR_FILE;
+pub use texturing::{BarkSource, LeafSource, TextureChoice, Texturing};
 
 use crate::budget::{self, Budget, Bytes, Count, Need};
 use crate::export::animated::{self, AnimationOptions, Clip};
+use crate::export::{MtlImages, TexturePngs};
 use crate::lsystem::{self, Grammar, Mode, RewriteOptions};
 use crate::mesh::{Counts, MeshOptions, TreeMesh};
 use crate::output::{Output, OutputError, Outputs};
@@ -763,20 +766,22 @@ impl Grown {
     ) -> Result<(), Error> {
         let out = check_output(path.as_ref())?;
         let mut outputs = Outputs::new();
-        self.write_animated_glb_to(&mut outputs, &out, mesh, clip)?;
+        self.write_animated_glb_to(&mut outputs, &out, mesh, clip, None)?;
         commit(outputs, &out)
     }
 
     /// [`Grown::write_animated_glb`] as one of several outputs (moved into
-    /// place by [`Outputs::commit`]), streaming from the meshes and the clip.
+    /// place by [`Outputs::commit`]), streaming from the meshes and the clip,
+    /// its materials textured by `pngs` when given (as the static `.glb`).
     pub fn write_animated_glb_to(
         &self,
         outputs: &mut Outputs,
         out: &Output,
         mesh: &TreeMesh,
         clip: &Clip,
+        pngs: Option<&TexturePngs>,
     ) -> Result<(), Error> {
-        let glb = animated::encode(self.skeleton(), mesh, clip, None).map_err(|source| {
+        let glb = animated::encode(self.skeleton(), mesh, clip, pngs).map_err(|source| {
             Error::Animation {
                 grammar: self.grammar.name.clone(),
                 source,
@@ -807,17 +812,32 @@ fn commit(outputs: Outputs, first: &Output) -> Result<(), Error> {
 impl TreeMesh {
     /// Writes the meshes as glTF 2.0 binary at `path`, whole or not at all.
     pub fn write_glb(&self, path: impl AsRef<Path>) -> Result<(), Error> {
+        self.write_glb_with(path, None)
+    }
+
+    /// [`TreeMesh::write_glb`] with the materials textured by `pngs` when
+    /// given ([`Grown::textures`]), the images embedded.
+    pub fn write_glb_with(
+        &self,
+        path: impl AsRef<Path>,
+        pngs: Option<&TexturePngs>,
+    ) -> Result<(), Error> {
         let out = check_output(path.as_ref())?;
         let mut outputs = Outputs::new();
-        self.write_glb_to(&mut outputs, &out)?;
+        self.write_glb_to(&mut outputs, &out, pngs)?;
         commit(outputs, &out)
     }
 
-    /// [`TreeMesh::write_glb`] as one of several outputs (moved into place
-    /// by [`Outputs::commit`]), streaming from the meshes' buffers.
-    pub fn write_glb_to(&self, outputs: &mut Outputs, out: &Output) -> Result<(), Error> {
+    /// [`TreeMesh::write_glb_with`] as one of several outputs (moved into
+    /// place by [`Outputs::commit`]), streaming from the meshes' buffers.
+    pub fn write_glb_to(
+        &self,
+        outputs: &mut Outputs,
+        out: &Output,
+        pngs: Option<&TexturePngs>,
+    ) -> Result<(), Error> {
         outputs
-            .write(out, |w| Ok(crate::export::write_glb(self, w)?))
+            .write(out, |w| Ok(crate::export::write_glb_with(self, pngs, w)?))
             .map_err(write_error(out.path()))
     }
 
@@ -847,42 +867,111 @@ impl TreeMesh {
             .map_err(write_error(out.path()))
     }
 
+    /// The PNG files an `.obj` at `obj` writes beside its `.mtl` when it is
+    /// textured (same stem): the bark's base colour and normal map, the leaf atlas.
+    pub fn obj_texture_paths(obj: impl AsRef<Path>) -> ObjTexturePaths {
+        let obj = obj.as_ref();
+        let stem = obj
+            .file_stem()
+            .map_or("tree".into(), |s| s.to_string_lossy());
+        let beside = |suffix: &str| obj.with_file_name(format!("{stem}_{suffix}.png"));
+        ObjTexturePaths {
+            bark: beside("bark"),
+            bark_normal: beside("bark_normal"),
+            leaves: beside("leaves"),
+        }
+    }
+
     /// Writes the meshes as Wavefront OBJ at `path` with its materials in a
     /// `.mtl` beside it ([`TreeMesh::mtl_path`]); both files or neither.
     pub fn write_obj(&self, path: impl AsRef<Path>) -> Result<(), Error> {
+        self.write_obj_with(path, None)
+    }
+
+    /// [`TreeMesh::write_obj`] with the materials textured by `pngs` when
+    /// given: their PNG files beside the `.mtl` ([`TreeMesh::obj_texture_paths`]);
+    /// every file or none.
+    pub fn write_obj_with(
+        &self,
+        path: impl AsRef<Path>,
+        pngs: Option<&TexturePngs>,
+    ) -> Result<(), Error> {
         let path = path.as_ref();
         let obj = check_output(path)?;
         let mtl = check_output(&TreeMesh::mtl_path(path))?;
         let mut outputs = Outputs::new();
-        self.write_obj_to(&mut outputs, &obj, &mtl)?;
+        self.write_obj_to(&mut outputs, &obj, &mtl, pngs)?;
         commit(outputs, &obj)
     }
 
-    /// [`TreeMesh::write_obj`] as two of several outputs: the OBJ at `obj`
-    /// naming the materials file `mtl` (by its file name), and that file.
+    /// [`TreeMesh::write_obj_with`] as some of several outputs: the OBJ at
+    /// `obj` naming the materials file `mtl` (by its file name), that file,
+    /// and the PNG files `pngs` give beside the OBJ.
     pub fn write_obj_to(
         &self,
         outputs: &mut Outputs,
         obj: &Output,
         mtl: &Output,
+        pngs: Option<&TexturePngs>,
     ) -> Result<(), Error> {
-        let mtl_name = mtl
-            .path()
-            .file_name()
-            .ok_or_else(|| {
-                write_error(mtl.path())(OutputError::NotAFile {
-                    path: mtl.path().to_path_buf(),
-                })
-            })?
-            .to_string_lossy()
-            .into_owned();
+        let name_of = |out: &Output| -> Result<String, Error> {
+            Ok(out
+                .path()
+                .file_name()
+                .ok_or_else(|| {
+                    write_error(out.path())(OutputError::NotAFile {
+                        path: out.path().to_path_buf(),
+                    })
+                })?
+                .to_string_lossy()
+                .into_owned())
+        };
+        let mtl_name = name_of(mtl)?;
+        let paths = TreeMesh::obj_texture_paths(obj.path());
+        let mut images = MtlImages::default();
+        let mut files: Vec<(PathBuf, &[u8])> = Vec::new();
+        if let Some(b) = pngs.and_then(|p| p.bark.as_ref()) {
+            files.push((paths.bark.clone(), &b.base_color));
+            let normal = b.normal.as_deref().map(|n| {
+                files.push((paths.bark_normal.clone(), n));
+                paths.bark_normal.as_path()
+            });
+            images.bark = Some((file_name(&paths.bark), normal.map(file_name)));
+        }
+        if let Some(l) = pngs.and_then(|p| p.leaves.as_ref()) {
+            files.push((paths.leaves.clone(), l));
+            images.leaves = Some(file_name(&paths.leaves));
+        }
+        for (path, bytes) in files {
+            let out = check_output(&path)?;
+            outputs
+                .write(&out, |w| Ok(w.write_all(bytes)?))
+                .map_err(write_error(&path))?;
+        }
         outputs
-            .write(mtl, |w| Ok(crate::export::write_mtl(w)?))
+            .write(mtl, |w| Ok(crate::export::write_mtl_with(w, &images)?))
             .map_err(write_error(mtl.path()))?;
         outputs
             .write(obj, |w| Ok(crate::export::write_obj(self, &mtl_name, w)?))
             .map_err(write_error(obj.path()))
     }
+}
+
+/// The name of a path's last component, as an MTL names a file beside it.
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map_or(String::new(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The PNG files beside a textured `.obj` ([`TreeMesh::obj_texture_paths`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ObjTexturePaths {
+    /// The bark's base colour, `STEM_bark.png`.
+    pub bark: PathBuf,
+    /// The bark's normal map, `STEM_bark_normal.png`.
+    pub bark_normal: PathBuf,
+    /// The leaf atlas, `STEM_leaves.png`.
+    pub leaves: PathBuf,
 }
 
 #[cfg(test)]
