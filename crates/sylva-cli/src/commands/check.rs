@@ -1,7 +1,8 @@
 //! `sylva check FILE`: reads a .glb, .obj or binary .stl back and reports the
 //! mesh checks of each mesh in it, and for the bark its Euler characteristic,
 //! components, self-intersecting face pairs and whether it is a closed
-//! 2-manifold. Finds defects ([`Defects`], exit 1) when a mesh has bad
+//! 2-manifold; for a .glb also its materials (textures' images, alpha mode,
+//! sides). Finds defects ([`Defects`], exit 1) when a mesh has bad
 //! indices, non-finite values, degenerate or duplicate faces or inconsistent
 //! winding, or when a mesh named `bark` is not closed (has boundary edges);
 //! any other error (a file it cannot read or parse) exits 2.
@@ -168,6 +169,36 @@ fn failures(name: &str, r: &CheckReport) -> Vec<(&'static str, usize)> {
     f
 }
 
+/// One material in words: its textures' images, alpha mode and sides.
+fn material_line(m: &sylva::export::MaterialInfo) -> String {
+    let image = |what: &str, i: &Option<sylva::export::ImageInfo>| {
+        i.as_ref().map(|i| {
+            format!(
+                "{what} {}x{} {} ({} bytes)",
+                i.width, i.height, i.mime_type, i.bytes
+            )
+        })
+    };
+    let mut parts: Vec<String> = [
+        image("base colour", &m.base_color),
+        image("normal map", &m.normal),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if parts.is_empty() {
+        parts.push("flat colour".into());
+    }
+    parts.push(match (m.alpha_mode.as_str(), m.alpha_cutoff) {
+        ("MASK", c) => format!("alpha MASK at {}", c.unwrap_or(0.5)),
+        (mode, _) => format!("alpha {mode}"),
+    });
+    if m.double_sided {
+        parts.push("double-sided".into());
+    }
+    format!("{}: {}", m.name, parts.join(", "))
+}
+
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
     let path = &a.file;
@@ -185,6 +216,11 @@ pub fn run(a: Args) -> Result<()> {
     if meshes.is_empty() {
         bail!("{}: no triangle mesh in the file", path.display());
     }
+    let materials = match kind {
+        Kind::Glb => sylva::export::read_glb_materials(&bytes)
+            .with_context(|| format!("reading {}", path.display()))?,
+        Kind::Obj | Kind::Stl => Vec::new(),
+    };
     let reports: Vec<_> = meshes.iter().map(|m| (m, check(&m.mesh))).collect();
     // The bark's topology and self-intersections.
     let solids: Vec<_> = reports
@@ -282,6 +318,12 @@ pub fn run(a: Args) -> Result<()> {
                 let list: Vec<_> = f.iter().map(|(w, n)| format!("{n} {w}")).collect();
                 println!("  => FAILED: {}", list.join(", "));
             }
+        }
+    }
+    if !a.json && !materials.is_empty() {
+        println!("materials:");
+        for m in &materials {
+            println!("  {}", material_line(m));
         }
     }
     if failed > 0 {

@@ -1,13 +1,14 @@
 //! `sylva generate`: grammar -> skeleton -> meshes -> a .glb or .obj file,
 //! with the counts and the time of each stage.
 
-use crate::args::{parse_size, JunctionsArg, MeshArgs, MeshModel, Size};
+use crate::args::{parse_size, JunctionsArg, MeshArgs, MeshModel, Size, TextureArgs};
 use crate::output::{keep_stdout_for, Output, Outputs};
 use crate::source::{flag_error, mesh_flag_error, SimplifyArg, TreeArgs};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use sylva::mesh::{self, Junctions, Model};
+use sylva::mesh::{self, Junctions, LeafKind, Model};
+use sylva::pipeline::{BarkSource, LeafSource, TextureChoice};
 
 /// Arguments of `sylva generate`.
 #[derive(clap::Args)]
@@ -21,6 +22,8 @@ pub struct Args {
     pub model: MeshModel,
     #[command(flatten)]
     pub mesh: MeshArgs,
+    #[command(flatten)]
+    pub textures: TextureArgs,
     #[command(flatten)]
     pub animate: super::simulate::AnimateArgs,
     /// Output file: `.glb` (glTF 2.0 binary), `.obj` (with a `.mtl` beside
@@ -101,6 +104,40 @@ fn ms(d: Duration) -> String {
     format!("{:.2} ms", d.as_secs_f64() * 1e3)
 }
 
+/// The PNG files an `.obj` at `obj` writes beside itself for `choice`.
+fn obj_texture_files(obj: &Path, choice: &TextureChoice) -> Vec<PathBuf> {
+    let paths = sylva::TreeMesh::obj_texture_paths(obj);
+    let mut files = Vec::new();
+    match &choice.bark {
+        Some(BarkSource::Style(_)) => files.extend([paths.bark, paths.bark_normal]),
+        Some(BarkSource::File(_)) => files.push(paths.bark),
+        None => {}
+    }
+    if choice.leaves.is_some() {
+        files.push(paths.leaves);
+    }
+    files
+}
+
+/// The textures of `choice` in words.
+fn describe(choice: &TextureChoice, grid: Option<(u32, u32)>) -> String {
+    let size = choice.size;
+    let bark = match &choice.bark {
+        Some(BarkSource::Style(s)) => format!("bark {s} {size}x{size} (base colour, normal map)"),
+        Some(BarkSource::File(p)) => format!("bark {}", p.display()),
+        None => "bark flat".into(),
+    };
+    let (cols, rows) = grid.unwrap_or((1, 1));
+    let leaves = match &choice.leaves {
+        Some(LeafSource::Form(f)) => format!("leaves {f} {size}x{size} ({cols}x{rows} atlas)"),
+        Some(LeafSource::File { path, .. }) => {
+            format!("leaves {} ({cols}x{rows} atlas)", path.display())
+        }
+        None => "leaves flat".into(),
+    };
+    format!("{bark}; {leaves}")
+}
+
 /// Runs the command.
 pub fn run(a: Args) -> Result<()> {
     // Every output is checked before any work.
@@ -119,6 +156,29 @@ pub fn run(a: Args) -> Result<()> {
         Format::Obj => Some(Output::check(sylva::TreeMesh::mtl_path(&a.output))?),
         Format::Glb | Format::Stl => None,
     };
+    // The grammar, loaded before any work: its keys choose leaves and textures.
+    let source = a.tree.tree(a.simplify)?;
+    let dress = match format {
+        Format::Stl => {
+            if let Some(flag) = a.textures.first_flag() {
+                bail!("{flag}: .stl output has no materials (the bark alone, for 3D printing)");
+            }
+            None
+        }
+        Format::Glb | Format::Obj => Some(a.textures.resolve(
+            a.mesh.leaves,
+            &source.grammar().look,
+            a.tree.grow.seed,
+        )?),
+    };
+    let choice = dress.as_ref().map(|d| &d.textures);
+    let texture_files = match (format, choice) {
+        (Format::Obj, Some(c)) => obj_texture_files(&a.output, c)
+            .into_iter()
+            .map(Output::check)
+            .collect::<Result<Vec<_>, _>>()?,
+        _ => Vec::new(),
+    };
     let png = a.png.as_deref().map(Output::check).transpose()?;
     if let (Some(p), Some(png)) = (&a.png, &png) {
         // A device or FIFO takes the PNG whatever its name.
@@ -133,7 +193,8 @@ pub fn run(a: Args) -> Result<()> {
     keep_stdout_for(
         [Some(&out), mtl.as_ref(), png.as_ref()]
             .into_iter()
-            .flatten(),
+            .flatten()
+            .chain(&texture_files),
     )?;
     a.animate.options(format == Format::Glb)?;
     let mut opts = a.mesh.options(a.model.into(), a.tree.grow.seed);
@@ -152,10 +213,25 @@ pub fn run(a: Args) -> Result<()> {
         opts.junctions = Junctions::Welded;
     }
 
-    let grown = crate::source::grow(&a.tree.tree(a.simplify)?)?;
+    let grown = crate::source::grow(&source)?;
     grown.require_branches()?;
     let sk = grown.skeleton();
     a.animate.check_skeleton(sk.len())?;
+    // Textures first: the leaf cards follow the atlas's grid.
+    let t = Instant::now();
+    let texturing = match choice {
+        Some(c) if !c.is_empty() => Some(grown.textures(c).map_err(flag_error)?),
+        _ => None,
+    };
+    let texture_time = t.elapsed();
+    if let Some(d) = &dress {
+        opts.leaves = d.leaves;
+        opts.cards = opts.cards.with_crossed(d.crossed);
+        if let Some((cols, rows)) = texturing.as_ref().and_then(|t| t.atlas_grid) {
+            opts.cards = opts.cards.with_atlas(cols, rows);
+        }
+    }
+    let pngs = texturing.as_ref().map(|t| &t.pngs);
     let t = Instant::now();
     let mut tree = grown.mesh(&opts).map_err(flag_error)?;
     // STL: the scale from the bark's height; thin branches thickened in model
@@ -202,14 +278,15 @@ pub fn run(a: Args) -> Result<()> {
     let mut animated = None;
     match (format, &mtl) {
         (Format::Glb, _) if a.animate.animate.is_some() => {
-            animated = Some(a.animate.write(&mut outputs, &out, &grown, &tree)?)
+            animated = Some(a.animate.write(&mut outputs, &out, &grown, &tree, pngs)?)
         }
         (Format::Obj, Some(mtl)) => {
-            tree.write_obj_to(&mut outputs, &out, mtl)?;
+            tree.write_obj_to(&mut outputs, &out, mtl, pngs)?;
             written.push(mtl.path().to_path_buf());
+            written.extend(texture_files.iter().map(|f| f.path().to_path_buf()));
         }
         (Format::Stl, _) => tree.write_stl_to(&mut outputs, &out, scale)?,
-        _ => tree.write_glb_to(&mut outputs, &out)?,
+        _ => tree.write_glb_to(&mut outputs, &out, pngs)?,
     }
     let write_time = t.elapsed();
     let mut preview_time = None;
@@ -251,12 +328,24 @@ pub fn run(a: Args) -> Result<()> {
         tree.bark.triangle_count()
     );
     println!(
-        "leaves:   {} vertices, {} triangles ({} leafy branches x {})",
+        "leaves:   {} vertices, {} triangles ({} leafy branches x {}), {}",
         tree.leaves.vertex_count(),
         tree.leaves.triangle_count(),
         counts.leafy_branches,
-        opts.leaves_density
+        opts.leaves_density,
+        match opts.leaves.resolve(opts.model) {
+            LeafKind::Cards if opts.cards.crossed => "crossed cards",
+            kind => kind.name(),
+        }
     );
+    if let (Some(t), Some(c)) = (&texturing, choice) {
+        println!(
+            "textures: {}, {} bytes of PNG ({})",
+            describe(c, t.atlas_grid),
+            t.pngs.byte_len(),
+            ms(texture_time)
+        );
+    }
     let times = grown.times;
     println!(
         "time:     rewrite {}, turtle {}, simplify {}, mesh {}, write {}",

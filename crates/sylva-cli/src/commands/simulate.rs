@@ -156,13 +156,15 @@ impl AnimateArgs {
     }
 
     /// Simulates and writes the animated .glb of `grown` dressed in `mesh`
-    /// to `out`, one of `outputs`; returns a line describing the clip.
+    /// (its materials textured by `pngs` when given) to `out`, one of
+    /// `outputs`; returns a line describing the clip.
     pub fn write(
         &self,
         outputs: &mut Outputs,
         out: &Output,
         grown: &Grown,
         mesh: &TreeMesh,
+        pngs: Option<&sylva::export::TexturePngs>,
     ) -> Result<String> {
         let (params, opts) = self.options(true)?.context("not animating")?;
         let t = Instant::now();
@@ -170,7 +172,7 @@ impl AnimateArgs {
             .record(&params, &opts)
             .map_err(crate::source::flag_error)?;
         let sim_time = t.elapsed();
-        grown.write_animated_glb_to(outputs, out, mesh, &clip)?;
+        grown.write_animated_glb_to(outputs, out, mesh, &clip, pngs)?;
         Ok(format!(
             "{} joints, {} frames over {:.3} s of wind ({} steps, {:.1} ms simulated)",
             grown.skeleton().len(),
@@ -477,7 +479,13 @@ mod tests {
         let tree = grown.mesh(&sylva::MeshOptions::default()).unwrap();
         let mut outputs = Outputs::new();
         let line = animate(&["--animate", "0.5", "--fps", "10"])
-            .write(&mut outputs, &Output::check(&out).unwrap(), &grown, &tree)
+            .write(
+                &mut outputs,
+                &Output::check(&out).unwrap(),
+                &grown,
+                &tree,
+                None,
+            )
             .unwrap();
         outputs.commit().unwrap();
         assert!(line.contains("6 frames"), "{line}");
