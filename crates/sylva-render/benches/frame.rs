@@ -1,4 +1,5 @@
-//! Frame costs: the GPU frame of C2 and D2 at 1920x1080 on whatever adapter
+//! Frame costs: the GPU frame of C2, D2 and E1 (textured, in the physical
+//! wind) at 1920x1080 on whatever adapter
 //! wgpu picks (llvmpipe here), and the CPU cost of one animated frame
 //! (simulate 1/60 s + write the pose + upload the per-node transforms) for D2
 //! and for the mesh issue's large tree (SmallTree, 14 iterations, simplified).
@@ -10,7 +11,6 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::time::Duration;
 use sylva::mesh::{Mesh, TreeMesh};
 use sylva::scene::{Animated, SceneId, SceneSpec};
-use sylva::sim::SimParams;
 use sylva_render::{Gpu, Offscreen, SceneGpu};
 
 fn gpu_frames(c: &mut Criterion) {
@@ -18,14 +18,14 @@ fn gpu_frames(c: &mut Criterion) {
     eprintln!("adapter: {}", gpu.adapter_description());
     let mut g = c.benchmark_group("gpu_frame_1920x1080");
     g.sample_size(10).measurement_time(Duration::from_secs(8));
-    for id in [SceneId::C2, SceneId::D2] {
+    for id in [SceneId::C2, SceneId::D2, SceneId::E1] {
         let spec = id.spec();
         let trees = spec.grow(0).unwrap();
         let content = spec.content(&trees, 0).unwrap();
         let mut off = Offscreen::new(&gpu, 1920, 1080).unwrap();
         let n = trees[0].tree.skeleton().len();
         let mut drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, n).unwrap();
-        let mut anim = Animated::new(&trees[0], &SimParams::tp3()).unwrap();
+        let mut anim = Animated::new(&trees[0], &spec.sim).unwrap();
         let mut t = 0.0;
         g.bench_function(id.name(), |b| {
             b.iter(|| {
@@ -79,7 +79,7 @@ fn cpu_frame(c: &mut Criterion) {
             .renderer
             .upload_tree(&gpu.device, &stub_mesh(), n)
             .unwrap();
-        let mut anim = Animated::new(&trees[0], &SimParams::tp3()).unwrap();
+        let mut anim = Animated::new(&trees[0], &spec.sim).unwrap();
         let mut t = 0.0;
         g.bench_function(format!("{name}/simulate_and_pose"), |b| {
             b.iter(|| {

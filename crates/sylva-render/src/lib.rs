@@ -13,6 +13,10 @@
 //! - [`GpuTree`]: a tree mesh uploaded once; per frame only its per-node
 //!   transforms are written ([`GpuTree::set_pose`]); the shadow map is redrawn
 //!   only when a pose, the trees or the light change.
+//! - [`GpuTextures`]: `sylva::texture` images uploaded once with their mip
+//!   chains and shared by trees ([`Renderer::upload_textured_tree`]): bark
+//!   base colour and normal map (repeating), a leaf atlas (clamped) whose
+//!   alpha cuts the leaves at one half in the colour and the shadow pass.
 //! - [`SceneGpu`]: a `sylva::scene::SceneContent` on the GPU; [`preview`] frames any tree.
 //! - [`TextureTarget`] (a colour texture to show in a window) and [`Offscreen`]
 //!   (4x MSAA sRGB target read back into an RGBA image).
@@ -47,8 +51,8 @@ mod scene;
 pub use gpu::{describe, Gpu, NO_ADAPTER_HINT};
 pub use offscreen::{Offscreen, MAX_PIXELS, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
 pub use renderer::{
-    srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTree, Joint, Renderer, Targets, TextureTarget,
-    DEPTH_FORMAT, MAX_JOINTS, SHADOW_FORMAT,
+    srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTextures, GpuTree, Joint, Renderer, Targets,
+    TextureTarget, DEPTH_FORMAT, MAX_JOINTS, SHADOW_FORMAT,
 };
 pub use scene::{preview, SceneGpu};
 
@@ -89,6 +93,14 @@ pub enum RenderError {
     Mesh {
         /// Which mesh (bark or leaves).
         mesh: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A texture that cannot be uploaded.
+    #[error("{texture} texture: {problem}")]
+    Texture {
+        /// Which texture (bark base colour, bark normal map, leaf atlas).
+        texture: &'static str,
         /// What is wrong.
         problem: String,
     },

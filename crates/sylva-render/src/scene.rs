@@ -1,7 +1,7 @@
 //! A scene's drawables on the GPU: the bridge from `sylva::scene`'s plain
-//! data (lines, points, tree mesh, camera, world) to a [`Frame`].
+//! data (lines, points, tree mesh and its textures, camera, world) to a [`Frame`].
 
-use crate::renderer::{Frame, GpuLines, GpuPoints, GpuTree, Renderer};
+use crate::renderer::{Frame, GpuLines, GpuPoints, GpuTextures, GpuTree, Renderer};
 use crate::RenderError;
 use sylva::scene::{LineBatch, SceneContent, SceneSpec};
 use sylva::sim::Pose;
@@ -14,10 +14,13 @@ pub struct SceneGpu {
     pub points: GpuPoints,
     /// The lit tree, skinned by `joints` nodes.
     pub tree: Option<GpuTree>,
+    /// The tree's textures, when the scene has them (uploaded once).
+    pub textures: Option<GpuTextures>,
 }
 
 impl SceneGpu {
-    /// Uploads `content`; its mesh (if any) is skinned by `joints` skeleton nodes.
+    /// Uploads `content`; its mesh (if any) is skinned by `joints` skeleton
+    /// nodes and drawn with the content's textures (if any).
     pub fn new(
         renderer: &Renderer,
         device: &wgpu::Device,
@@ -25,14 +28,22 @@ impl SceneGpu {
         content: &SceneContent,
         joints: usize,
     ) -> Result<SceneGpu, RenderError> {
-        let tree = match &content.mesh {
-            Some(m) => Some(renderer.upload_tree(device, m, joints)?),
+        let textures = match &content.textures {
+            Some(t) => {
+                Some(renderer.upload_textures(device, queue, Some(&t.bark), Some(&t.leaves))?)
+            }
             None => None,
+        };
+        let tree = match (&content.mesh, &textures) {
+            (Some(m), Some(t)) => Some(renderer.upload_textured_tree(device, m, joints, t)?),
+            (Some(m), None) => Some(renderer.upload_tree(device, m, joints)?),
+            (None, _) => None,
         };
         Ok(SceneGpu {
             lines: renderer.upload_lines(device, queue, &content.lines),
             points: renderer.upload_points(device, queue, &content.points),
             tree,
+            textures,
         })
     }
 

@@ -1,5 +1,6 @@
-// Sylva's shaders: lit skinned meshes (Lambert bark, Phong leaves), the
-// ground, the shadow pass, unlit lines and points.
+// Sylva's shaders: lit skinned meshes (Lambert bark, Phong leaves), their
+// textured forms (bark base colour and normal map, alpha-tested leaf cards),
+// the ground, the shadow pass, unlit lines and points.
 //
 // Lighting reproduces three.js's legacy (pre colour-management) model that the
 // assignment's reference renders used: colours are display-encoded values and
@@ -36,6 +37,12 @@ struct Joint {
 };
 @group(2) @binding(0) var<storage, read> joints: array<Joint>;
 
+// Group 3 (textured meshes): base colour (sRGB, so samples are linear
+// light), tangent-space normal map (linear, glTF convention) and their sampler.
+@group(3) @binding(0) var base_tex: texture_2d<f32>;
+@group(3) @binding(1) var normal_tex: texture_2d<f32>;
+@group(3) @binding(2) var surface_sampler: sampler;
+
 fn quat_rotate(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     let t = 2.0 * cross(q.xyz, v);
     return v + q.w * t + cross(q.xyz, t);
@@ -46,6 +53,14 @@ struct MeshIn {
     @location(1) normal: vec3<f32>,
     @location(2) joint: vec2<u32>,
     @location(3) weight: vec2<f32>,
+};
+
+// The textured meshes' second vertex buffer: texture coordinate and tangent
+// (xyz along +u, w = +-1 the handedness: w * cross(normal, tangent) runs
+// along +v; w = 0 when the mesh has no tangents).
+struct SurfaceIn {
+    @location(4) uv: vec2<f32>,
+    @location(5) tangent: vec4<f32>,
 };
 
 struct Skinned {
@@ -72,6 +87,56 @@ struct MeshOut {
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
 };
+
+// A direction (the tangent) turned by the vertex's joints as its normal is.
+fn skin_direction(v: MeshIn, d: vec3<f32>) -> vec3<f32> {
+    let a = joints[v.joint.x];
+    let b = joints[v.joint.y];
+    return v.weight.x * quat_rotate(a.rotation, d) + v.weight.y * quat_rotate(b.rotation, d);
+}
+
+struct TexturedOut {
+    @builtin(position) @invariant clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) tangent: vec4<f32>,
+};
+
+@vertex
+fn mesh_tex_vs(v: MeshIn, surface: SurfaceIn) -> TexturedOut {
+    let s = skin(v);
+    var out: TexturedOut;
+    out.clip = g.view_proj * vec4<f32>(s.position, 1.0);
+    out.world = s.position;
+    out.normal = s.normal;
+    out.uv = surface.uv;
+    out.tangent = vec4<f32>(skin_direction(v, surface.tangent.xyz), surface.tangent.w);
+    return out;
+}
+
+struct ShadowTexturedOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) uv: vec2<f32>,
+};
+
+@vertex
+fn shadow_tex_vs(v: MeshIn, surface: SurfaceIn) -> ShadowTexturedOut {
+    let s = skin(v);
+    var out: ShadowTexturedOut;
+    out.clip = g.light_view_proj * vec4<f32>(s.position, 1.0);
+    out.uv = surface.uv;
+    return out;
+}
+
+// Leaf cards are cut where the atlas's alpha is under one half, in the
+// shadow map (card-shaped shadows) as in the colour pass.
+@fragment
+fn shadow_cutout_fs(in: ShadowTexturedOut) {
+    if (textureSample(base_tex, surface_sampler, in.uv).a < 0.5) {
+        discard;
+    }
+}
 
 @vertex
 fn mesh_vs(v: MeshIn) -> MeshOut {
@@ -156,13 +221,68 @@ fn encode(c: vec3<f32>) -> vec4<f32> {
     return vec4<f32>(d, 1.0);
 }
 
+fn linear_to_srgb(c: vec3<f32>) -> vec3<f32> {
+    let lo = c * 12.92;
+    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - vec3<f32>(0.055);
+    return select(hi, lo, c <= vec3<f32>(0.0031308));
+}
+
 @fragment
 fn mesh_fs(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     var n = normalize(in.normal);
     if (material.flags.y > 0.5 && !front) {
         n = -n;
     }
-    let albedo = material.color.rgb;
+    return shade(material.color.rgb, n, in.world);
+}
+
+// A texture's colour as the legacy model shades it: display-encoded.
+fn albedo_of(texel: vec4<f32>) -> vec3<f32> {
+    return linear_to_srgb(texel.rgb);
+}
+
+// Bark: the base colour texture for the material's colour, the normal map
+// in the frame of the interpolated normal and tangent (Gram-Schmidt); the
+// map's +Y points toward the image's top row, -v, so against the bitangent.
+@fragment
+fn bark_tex_fs(in: TexturedOut) -> @location(0) vec4<f32> {
+    let base = textureSample(base_tex, surface_sampler, in.uv);
+    let mapped = textureSample(normal_tex, surface_sampler, in.uv).xyz * 2.0 - vec3<f32>(1.0);
+    var n = normalize(in.normal);
+    let along = in.tangent.xyz - n * dot(n, in.tangent.xyz);
+    if (abs(in.tangent.w) > 0.5 && dot(along, along) > 1e-12) {
+        let t = normalize(along);
+        let b = sign(in.tangent.w) * cross(n, t);
+        n = normalize(t * mapped.x - b * mapped.y + n * mapped.z);
+    }
+    return shade(albedo_of(base), n, in.world);
+}
+
+// Leaf cards: the atlas's colour, cut at alpha one half, lit on both sides.
+@fragment
+fn leaf_tex_fs(in: TexturedOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let texel = textureSample(base_tex, surface_sampler, in.uv);
+    if (texel.a < 0.5) {
+        discard;
+    }
+    var n = normalize(in.normal);
+    if (!front) {
+        n = -n;
+    }
+    return shade(albedo_of(texel), n, in.world);
+}
+
+// The alpha-tested leaves' depth pre-pass: the same cut, no colour.
+@fragment
+fn cutout_fs(in: TexturedOut) -> @location(0) vec4<f32> {
+    if (textureSample(base_tex, surface_sampler, in.uv).a < 0.5) {
+        discard;
+    }
+    return vec4<f32>(0.0);
+}
+
+// The legacy model's light at `world` on a surface of `albedo` facing `n`.
+fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>) -> vec4<f32> {
     // Ambient and hemisphere (three.js: mix(ground, sky, 0.5 * n.y + 0.5)).
     var irradiance = g.ambient.rgb + mix(g.hemi_ground.rgb, g.hemi_sky.rgb, 0.5 * n.y + 0.5);
     var specular = vec3<f32>(0.0);
@@ -171,13 +291,13 @@ fn mesh_fs(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4
         let dot_nl = max(dot(n, l), 0.0);
         var visible = 1.0;
         if (material.flags.w > 0.5) {
-            visible = sun_visibility(in.world);
+            visible = sun_visibility(world);
         }
         let direct = g.sun_color.rgb * dot_nl * visible;
         irradiance = irradiance + direct;
         if (material.flags.x > 0.5) {
             // Blinn-Phong as three.js: F_Schlick * 1/4 * D_BlinnPhong, times pi (legacy lights).
-            let v = normalize(g.camera_pos.xyz - in.world);
+            let v = normalize(g.camera_pos.xyz - world);
             let h = normalize(l + v);
             let dot_nh = max(dot(n, h), 0.0);
             let dot_vh = max(dot(v, h), 0.0);

@@ -1,7 +1,10 @@
 //! What the renderer draws, on the GPU: skinned tree meshes with their
-//! joints buffer, line segments and points, and the checks made before upload.
+//! joints buffer (and, when textured, their texture coordinates, tangents
+//! and shared textures), line segments and points, and the checks made
+//! before upload.
 
-use super::uniforms::{Joint, LineVertex, MeshVertex, PointInstance};
+use super::textures::GpuTextures;
+use super::uniforms::{Joint, LineVertex, MeshVertex, PointInstance, SurfaceVertex};
 use super::{rgba, MAX_JOINTS};
 use crate::RenderError;
 use sylva::mesh::{Mesh, TreeMesh};
@@ -14,23 +17,32 @@ pub(super) struct MeshBuffers {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+    /// Texture coordinates and tangents (slot 1), with the textures they
+    /// index, when the mesh is drawn textured.
+    pub(super) surface: Option<(wgpu::Buffer, wgpu::BindGroup)>,
 }
 
 impl MeshBuffers {
-    /// Uploads `m` (named `what` in errors) skinned by `joint_count` joints;
-    /// `None` when it has no triangles.
+    /// Uploads `m` (named `what` in errors) skinned by `joint_count` joints,
+    /// textured by `textures` when given; `None` when it has no triangles.
     fn upload(
         device: &wgpu::Device,
         m: &Mesh,
         what: &'static str,
         joint_count: usize,
+        textures: Option<&wgpu::BindGroup>,
     ) -> Result<Option<MeshBuffers>, RenderError> {
         check_mesh(m, what, joint_count)?;
+        if textures.is_some() {
+            check_surface(m, what)?;
+        }
         if m.indices.is_empty() {
             return Ok(None);
         }
         let limit = device.limits().max_buffer_size;
-        let bytes = (m.vertex_count() * std::mem::size_of::<MeshVertex>()) as u64;
+        let per_vertex = std::mem::size_of::<MeshVertex>()
+            + textures.map_or(0, |_| std::mem::size_of::<SurfaceVertex>());
+        let bytes = (m.vertex_count() * per_vertex) as u64;
         if bytes > limit || m.indices.len() as u64 * 4 > limit {
             return Err(RenderError::Mesh {
                 mesh: what,
@@ -49,6 +61,20 @@ impl MeshBuffers {
                 weights: m.weights[i],
             })
             .collect();
+        let surface = textures.map(|bind| {
+            let records: Vec<SurfaceVertex> = (0..m.vertex_count())
+                .map(|i| SurfaceVertex {
+                    uv: m.uvs[i].to_array(),
+                    tangent: m.tangents.get(i).map_or([0.0; 4], |t| t.to_array()),
+                })
+                .collect();
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(what),
+                contents: bytemuck::cast_slice(&records),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+            (buffer, bind.clone())
+        });
         Ok(Some(MeshBuffers {
             vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(what),
@@ -61,6 +87,7 @@ impl MeshBuffers {
                 usage: wgpu::BufferUsages::INDEX,
             }),
             index_count: m.indices.len() as u32,
+            surface,
         }))
     }
 
@@ -69,6 +96,16 @@ impl MeshBuffers {
         pass.set_vertex_buffer(0, self.vertices.slice(..));
         pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..self.index_count, 0, 0..1);
+    }
+
+    /// Binds the surface buffer to slot 1 and the textures to group 3, then
+    /// draws (a textured pipeline must be set; no-op without a surface).
+    pub(super) fn draw_textured(&self, pass: &mut wgpu::RenderPass<'_>) {
+        if let Some((buffer, bind)) = &self.surface {
+            pass.set_vertex_buffer(1, buffer.slice(..));
+            pass.set_bind_group(3, bind, &[]);
+            self.draw(pass);
+        }
     }
 }
 
@@ -86,12 +123,14 @@ pub struct GpuTree {
 }
 
 impl GpuTree {
-    /// Uploads `mesh` skinned by `joint_count` nodes, at rest, bound through `skin_layout`.
+    /// Uploads `mesh` skinned by `joint_count` nodes, at rest, bound through
+    /// `skin_layout`; the parts `textures` has textures for are drawn textured.
     pub(super) fn new(
         device: &wgpu::Device,
         skin_layout: &wgpu::BindGroupLayout,
         mesh: &TreeMesh,
         joint_count: usize,
+        textures: Option<&GpuTextures>,
     ) -> Result<GpuTree, RenderError> {
         let by_adapter = (device.limits().max_storage_buffer_binding_size as usize)
             / std::mem::size_of::<Joint>();
@@ -101,8 +140,12 @@ impl GpuTree {
                 limit: MAX_JOINTS.min(by_adapter),
             });
         }
-        let bark = MeshBuffers::upload(device, &mesh.bark, "bark", joint_count)?;
-        let leaves = MeshBuffers::upload(device, &mesh.leaves, "leaves", joint_count)?;
+        let (bark_tex, leaf_tex) = match textures {
+            Some(t) => (t.bark.as_ref(), t.leaves.as_ref()),
+            None => (None, None),
+        };
+        let bark = MeshBuffers::upload(device, &mesh.bark, "bark", joint_count, bark_tex)?;
+        let leaves = MeshBuffers::upload(device, &mesh.leaves, "leaves", joint_count, leaf_tex)?;
         let rest = vec![
             Joint {
                 rotation: [0.0, 0.0, 0.0, 1.0],
@@ -159,6 +202,11 @@ impl GpuTree {
         queue.write_buffer(&self.joints, 0, bytemuck::cast_slice(&self.scratch));
         self.generation += 1;
         Ok(())
+    }
+    /// Whether the bark and the leaves are drawn textured.
+    pub fn textured(&self) -> (bool, bool) {
+        let t = |m: &Option<MeshBuffers>| m.as_ref().is_some_and(|m| m.surface.is_some());
+        (t(&self.bark), t(&self.leaves))
     }
     /// Triangles drawn per frame (bark + leaves).
     pub fn triangle_count(&self) -> u64 {
@@ -280,6 +328,29 @@ impl GpuPoints {
             .collect();
         self.instances.replace(device, queue, &data);
     }
+}
+
+/// Checks that a mesh drawn textured has a texture coordinate per vertex
+/// and a tangent per vertex or none (then its normal map is not applied).
+fn check_surface(m: &Mesh, what: &'static str) -> Result<(), RenderError> {
+    let n = m.positions.len();
+    if m.uvs.len() != n || !(m.tangents.is_empty() || m.tangents.len() == n) {
+        return Err(RenderError::Mesh {
+            mesh: what,
+            problem: format!(
+                "{n} positions but {} texture coordinates and {} tangents (a textured mesh needs one each, or no tangents)",
+                m.uvs.len(),
+                m.tangents.len()
+            ),
+        });
+    }
+    if let Some(i) = m.uvs.iter().position(|uv| !uv.is_finite()) {
+        return Err(RenderError::Mesh {
+            mesh: what,
+            problem: format!("vertex {i} has a non-finite texture coordinate"),
+        });
+    }
+    Ok(())
 }
 
 /// Checks that `m`'s arrays agree, its indices form triangles of its vertices and its joints are below `joints`.

@@ -5,17 +5,20 @@
 //!
 //! [`Renderer`] and its public API live here; `targets` holds the attachments,
 //! `uniforms` the records the shaders read, `pipelines` the layouts and
-//! pipelines, `drawables` the uploaded trees, lines and points, and `passes`
-//! the recording of the shadow and colour passes.
+//! pipelines, `drawables` the uploaded trees, lines and points, `textures`
+//! the uploaded bark maps and leaf atlases with their mip chains, and
+//! `passes` the recording of the shadow and colour passes.
 
 mod drawables;
 mod passes;
 mod pipelines;
 mod targets;
+mod textures;
 mod uniforms;
 
 pub use drawables::{GpuLines, GpuPoints, GpuTree};
 pub use targets::{Targets, TextureTarget};
+pub use textures::GpuTextures;
 pub use uniforms::Joint;
 
 use crate::RenderError;
@@ -23,6 +26,7 @@ use passes::ShadowKey;
 use pipelines::{Layouts, Pipelines};
 use sylva::mesh::TreeMesh;
 use sylva::scene::{Camera, Color, LineBatch, Materials, PointBatch, World};
+use sylva::texture::{BarkMaps, LeafAtlas};
 use targets::ShadowMap;
 use uniforms::{Globals, MaterialUniform};
 
@@ -183,7 +187,41 @@ impl Renderer {
         mesh: &TreeMesh,
         joint_count: usize,
     ) -> Result<GpuTree, RenderError> {
-        GpuTree::new(device, &self.layouts.skin, mesh, joint_count)
+        GpuTree::new(device, &self.layouts.skin, mesh, joint_count, None)
+    }
+
+    /// Uploads textures once (to share between trees): a bark's base colour
+    /// and normal map, a leaf atlas, or both; each with a mip chain, cut
+    /// down to the adapter's largest texture side.
+    pub fn upload_textures(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        bark: Option<&BarkMaps>,
+        leaves: Option<&LeafAtlas>,
+    ) -> Result<GpuTextures, RenderError> {
+        GpuTextures::new(device, queue, &self.layouts.surface, bark, leaves)
+    }
+
+    /// [`Renderer::upload_tree`] drawing the bark and the leaves with the
+    /// `textures` they have: the bark with its base colour and (where the
+    /// mesh has tangents) normal map, the leaves alpha-tested at one half
+    /// in the colour and the shadow pass. A textured part needs a texture
+    /// coordinate per vertex.
+    pub fn upload_textured_tree(
+        &self,
+        device: &wgpu::Device,
+        mesh: &TreeMesh,
+        joint_count: usize,
+        textures: &GpuTextures,
+    ) -> Result<GpuTree, RenderError> {
+        GpuTree::new(
+            device,
+            &self.layouts.skin,
+            mesh,
+            joint_count,
+            Some(textures),
+        )
     }
 
     /// Uploads line batches.

@@ -1,10 +1,23 @@
 //! Recording a frame's passes: the sun's shadow map (only when what it holds
 //! changed) and the colour pass (optional depth pre-pass, ground, shaded
-//! trees, lines, points), resolved into the output view.
+//! trees, lines, points), resolved into the output view. Textured leaves
+//! are alpha-tested in every pass that writes depth.
 
-use super::drawables::GpuTree;
+use super::drawables::{GpuTree, MeshBuffers};
 use super::uniforms::{BARK, GROUND, LEAVES};
 use super::{srgb_to_linear, Frame, Renderer, Targets};
+
+/// The parts of `t` drawn opaque into depth: its bark, and its leaves
+/// unless they are textured (alpha-tested).
+fn opaque(t: &GpuTree) -> impl Iterator<Item = &MeshBuffers> {
+    let leaves = t.leaves.as_ref().filter(|l| l.surface.is_none());
+    t.bark.as_ref().into_iter().chain(leaves)
+}
+
+/// `t`'s textured leaves, which depth passes cut by the atlas's alpha.
+fn cutout(t: &GpuTree) -> Option<&MeshBuffers> {
+    t.leaves.as_ref().filter(|l| l.surface.is_some())
+}
 
 /// What the shadow map holds: the light's matrix and each tree's joints buffer and pose generation.
 #[derive(PartialEq)]
@@ -27,7 +40,8 @@ impl ShadowKey {
 }
 
 impl Renderer {
-    /// Records the shadow pass: the depth of every tree's bark and leaves from the sun.
+    /// Records the shadow pass: the depth of every tree's bark and leaves
+    /// from the sun (textured leaves cut by their atlas's alpha).
     pub(super) fn record_shadow_pass(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -46,12 +60,20 @@ impl Renderer {
             }),
             ..Default::default()
         });
-        pass.set_pipeline(&self.pipelines.shadow);
         pass.set_bind_group(0, &self.shadow_bind, &[]);
+        // Bark and flat leaves are opaque: the plain depth pipeline.
+        pass.set_pipeline(&self.pipelines.shadow);
         for t in trees {
             pass.set_bind_group(2, &t.skin, &[]);
-            for mb in [&t.bark, &t.leaves].into_iter().flatten() {
+            for mb in opaque(t) {
                 mb.draw(&mut pass);
+            }
+        }
+        pass.set_pipeline(&self.pipelines.shadow_cutout);
+        for t in trees {
+            if let Some(mb) = cutout(t) {
+                pass.set_bind_group(2, &t.skin, &[]);
+                mb.draw_textured(&mut pass);
             }
         }
     }
@@ -109,12 +131,21 @@ impl Renderer {
         pass.set_bind_group(0, &self.main_bind, &[]);
         // Optionally the trees' depth first: the shaded pass then shades each
         // pixel once however many leaves overlap.
-        pass.set_pipeline(&p.prepass);
-        pass.set_bind_group(1, &self.material_binds[BARK], &[]);
-        for t in frame.trees.iter().filter(|_| self.depth_prepass) {
-            pass.set_bind_group(2, &t.skin, &[]);
-            for mb in [&t.bark, &t.leaves].into_iter().flatten() {
-                mb.draw(&mut pass);
+        if self.depth_prepass {
+            pass.set_pipeline(&p.prepass);
+            pass.set_bind_group(1, &self.material_binds[BARK], &[]);
+            for t in frame.trees {
+                pass.set_bind_group(2, &t.skin, &[]);
+                for mb in opaque(t) {
+                    mb.draw(&mut pass);
+                }
+            }
+            pass.set_pipeline(&p.prepass_cutout);
+            for t in frame.trees {
+                if let Some(mb) = cutout(t) {
+                    pass.set_bind_group(2, &t.skin, &[]);
+                    mb.draw_textured(&mut pass);
+                }
             }
         }
         if frame.world.ground.is_some() {
@@ -122,19 +153,38 @@ impl Renderer {
             pass.set_bind_group(1, &self.material_binds[GROUND], &[]);
             pass.draw(0..6, 0..1);
         }
+        // (part, flat pipeline, textured pipeline)
         let shaded = if self.depth_prepass {
-            [(BARK, &p.bark), (LEAVES, &p.leaves)]
+            [
+                (BARK, &p.bark, &p.bark_textured),
+                (LEAVES, &p.leaves, &p.leaves_textured),
+            ]
         } else {
-            [(BARK, &p.bark_direct), (LEAVES, &p.leaves_direct)]
+            [
+                (BARK, &p.bark_direct, &p.bark_textured_direct),
+                (LEAVES, &p.leaves_direct, &p.leaves_textured_direct),
+            ]
         };
-        for (which, pipeline) in shaded {
-            pass.set_pipeline(pipeline);
+        for (which, flat, textured) in shaded {
             pass.set_bind_group(1, &self.material_binds[which], &[]);
-            for t in frame.trees {
-                let mb = if which == BARK { &t.bark } else { &t.leaves };
-                if let Some(mb) = mb {
+            for (pipeline, want_textured) in [(flat, false), (textured, true)] {
+                let mut set = false;
+                for t in frame.trees {
+                    let part = if which == BARK { &t.bark } else { &t.leaves };
+                    let Some(mb) = part else { continue };
+                    if mb.surface.is_some() != want_textured {
+                        continue;
+                    }
+                    if !set {
+                        pass.set_pipeline(pipeline);
+                        set = true;
+                    }
                     pass.set_bind_group(2, &t.skin, &[]);
-                    mb.draw(&mut pass);
+                    if want_textured {
+                        mb.draw_textured(&mut pass);
+                    } else {
+                        mb.draw(&mut pass);
+                    }
                 }
             }
         }

@@ -2,7 +2,7 @@
 //! pipelines, each described by a [`PipelineDesc`] and built by [`build_pipeline`].
 
 use super::targets::ShadowMap;
-use super::uniforms::{LineVertex, MeshVertex, PointInstance};
+use super::uniforms::{LineVertex, MeshVertex, PointInstance, SurfaceVertex};
 use super::{DEPTH_FORMAT, SHADOW_FORMAT};
 
 /// The bind group layouts of `shader.wgsl`.
@@ -15,6 +15,22 @@ pub(super) struct Layouts {
     pub(super) material: wgpu::BindGroupLayout,
     /// Group 2: a tree's joints (read-only storage).
     pub(super) skin: wgpu::BindGroupLayout,
+    /// Group 3 of the textured pipelines: base colour, normal map, their sampler.
+    pub(super) surface: wgpu::BindGroupLayout,
+}
+
+/// A filterable 2D texture entry at `binding`, read by the fragment stage.
+fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
 }
 
 /// A uniform buffer entry at `binding`, seen by `visibility`.
@@ -32,7 +48,7 @@ fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGrou
 }
 
 impl Layouts {
-    /// The four layouts on `device`.
+    /// The five layouts on `device`.
     pub(super) fn new(device: &wgpu::Device) -> Layouts {
         let vs_fs = wgpu::ShaderStages::VERTEX_FRAGMENT;
         let main = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -78,11 +94,25 @@ impl Layouts {
                 count: None,
             }],
         });
+        let surface = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sylva surface textures"),
+            entries: &[
+                texture_entry(0),
+                texture_entry(1),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
         Layouts {
             main,
             globals,
             material,
             skin,
+            surface,
         }
     }
 
@@ -141,6 +171,17 @@ pub(super) struct ColorOutput {
     pub(super) writes: wgpu::ColorWrites,
 }
 
+/// A pipeline's fragment stage.
+#[derive(Clone, Copy)]
+pub(super) enum Fragment {
+    /// None: depth only.
+    DepthOnly,
+    /// An entry point that only discards (alpha-tested depth, no colour attachment).
+    Cutout(&'static str),
+    /// An entry point writing the colour attachment.
+    Color(ColorOutput),
+}
+
 /// Everything that tells one of the renderer's pipelines from another.
 #[derive(Clone, Copy)]
 pub(super) struct PipelineDesc<'a> {
@@ -166,8 +207,8 @@ pub(super) struct PipelineDesc<'a> {
     pub(super) depth_compare: wgpu::CompareFunction,
     /// The depth bias it adds (the shadow pass's slope bias).
     pub(super) depth_bias: wgpu::DepthBiasState,
-    /// The fragment stage and its colour target (`None`: depth only, no fragment stage).
-    pub(super) color: Option<ColorOutput>,
+    /// The fragment stage and its colour target.
+    pub(super) fragment: Fragment,
     /// Samples per pixel of its attachments.
     pub(super) sample_count: u32,
 }
@@ -178,21 +219,23 @@ pub(super) fn build_pipeline(
     desc: &PipelineDesc<'_>,
 ) -> wgpu::RenderPipeline {
     let targets;
-    let fragment = match desc.color {
-        Some(c) => {
+    let stage = |entry, targets| wgpu::FragmentState {
+        module: desc.shader,
+        entry_point: Some(entry),
+        compilation_options: Default::default(),
+        targets,
+    };
+    let fragment = match desc.fragment {
+        Fragment::Color(c) => {
             targets = [Some(wgpu::ColorTargetState {
                 format: c.format,
                 blend: c.blend,
                 write_mask: c.writes,
             })];
-            Some(wgpu::FragmentState {
-                module: desc.shader,
-                entry_point: Some(c.entry),
-                compilation_options: Default::default(),
-                targets: &targets,
-            })
+            Some(stage(c.entry, &targets[..]))
         }
-        None => None,
+        Fragment::Cutout(entry) => Some(stage(entry, &[])),
+        Fragment::DepthOnly => None,
     };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(desc.label),
@@ -247,6 +290,18 @@ pub(super) struct Pipelines {
     pub(super) prepass: wgpu::RenderPipeline,
     /// The trees' depth from the sun into the shadow map.
     pub(super) shadow: wgpu::RenderPipeline,
+    /// Textured, normal-mapped bark over the depth pre-pass.
+    pub(super) bark_textured: wgpu::RenderPipeline,
+    /// Textured bark writing its own depth.
+    pub(super) bark_textured_direct: wgpu::RenderPipeline,
+    /// Alpha-tested leaf cards over the depth pre-pass.
+    pub(super) leaves_textured: wgpu::RenderPipeline,
+    /// Alpha-tested leaf cards writing their own depth.
+    pub(super) leaves_textured_direct: wgpu::RenderPipeline,
+    /// The alpha-tested leaves' depth alone.
+    pub(super) prepass_cutout: wgpu::RenderPipeline,
+    /// The alpha-tested leaves' depth from the sun (card-shaped shadows).
+    pub(super) shadow_cutout: wgpu::RenderPipeline,
 }
 
 impl Pipelines {
@@ -277,7 +332,19 @@ impl Pipelines {
             &[Some(&layouts.globals), None, Some(skin)],
         );
         let unlit_pl = pipeline_layout(device, "sylva unlit layout", &[Some(main)]);
+        let surface = &layouts.surface;
+        let textured_pl = pipeline_layout(
+            device,
+            "sylva textured layout",
+            &[Some(main), Some(material), Some(skin), Some(surface)],
+        );
+        let shadow_cutout_pl = pipeline_layout(
+            device,
+            "sylva shadow cutout layout",
+            &[Some(&layouts.globals), None, Some(skin), Some(surface)],
+        );
         let mesh_buffers = [Some(MeshVertex::LAYOUT)];
+        let textured_buffers = [Some(MeshVertex::LAYOUT), Some(SurfaceVertex::LAYOUT)];
         let line_buffers = [Some(LineVertex::LAYOUT)];
         let point_buffers = [Some(PointInstance::LAYOUT)];
         let shaded = ColorOutput {
@@ -299,7 +366,7 @@ impl Pipelines {
             depth_write: false,
             depth_compare: LessEqual,
             depth_bias: Default::default(),
-            color: Some(shaded),
+            fragment: Fragment::Color(shaded),
             sample_count,
         };
         let lines = PipelineDesc {
@@ -310,11 +377,61 @@ impl Pipelines {
             topology: LineList,
             cull_mode: None,
             depth_write: true,
-            color: Some(ColorOutput {
+            fragment: Fragment::Color(ColorOutput {
                 entry: "color_fs",
                 ..shaded
             }),
             ..bark
+        };
+        let prepass = PipelineDesc {
+            label: "sylva depth pre-pass",
+            vertex_entry: "prepass_vs",
+            cull_mode: None,
+            depth_write: true,
+            depth_compare: Less,
+            fragment: Fragment::Color(ColorOutput {
+                entry: "depth_fs",
+                writes: wgpu::ColorWrites::empty(),
+                ..shaded
+            }),
+            ..bark
+        };
+        let shadow = PipelineDesc {
+            label: "sylva shadow",
+            layout: &shadow_pl,
+            vertex_entry: "shadow_vs",
+            cull_mode: None,
+            depth_format: SHADOW_FORMAT,
+            depth_write: true,
+            depth_compare: LessEqual,
+            depth_bias: wgpu::DepthBiasState {
+                constant: 0,
+                slope_scale: 1.5,
+                clamp: 0.0,
+            },
+            fragment: Fragment::DepthOnly,
+            sample_count: 1,
+            ..bark
+        };
+        let bark_textured = PipelineDesc {
+            label: "sylva textured bark",
+            layout: &textured_pl,
+            vertex_entry: "mesh_tex_vs",
+            vertex_buffers: &textured_buffers,
+            fragment: Fragment::Color(ColorOutput {
+                entry: "bark_tex_fs",
+                ..shaded
+            }),
+            ..bark
+        };
+        let leaves_textured = PipelineDesc {
+            label: "sylva textured leaves",
+            cull_mode: None,
+            fragment: Fragment::Color(ColorOutput {
+                entry: "leaf_tex_fs",
+                ..shaded
+            }),
+            ..bark_textured
         };
         let build = |desc: PipelineDesc<'_>| build_pipeline(device, &desc);
         Pipelines {
@@ -355,35 +472,41 @@ impl Pipelines {
                 topology: TriangleList,
                 ..lines
             }),
-            prepass: build(PipelineDesc {
-                label: "sylva depth pre-pass",
-                vertex_entry: "prepass_vs",
-                cull_mode: None,
+            prepass: build(prepass),
+            shadow: build(shadow),
+            bark_textured: build(bark_textured),
+            bark_textured_direct: build(PipelineDesc {
+                label: "sylva textured bark (no pre-pass)",
                 depth_write: true,
                 depth_compare: Less,
-                color: Some(ColorOutput {
-                    entry: "depth_fs",
+                ..bark_textured
+            }),
+            leaves_textured: build(leaves_textured),
+            leaves_textured_direct: build(PipelineDesc {
+                label: "sylva textured leaves (no pre-pass)",
+                depth_write: true,
+                depth_compare: Less,
+                ..leaves_textured
+            }),
+            prepass_cutout: build(PipelineDesc {
+                label: "sylva depth pre-pass (alpha-tested)",
+                layout: &textured_pl,
+                vertex_entry: "mesh_tex_vs",
+                vertex_buffers: &textured_buffers,
+                fragment: Fragment::Color(ColorOutput {
+                    entry: "cutout_fs",
                     writes: wgpu::ColorWrites::empty(),
                     ..shaded
                 }),
-                ..bark
+                ..prepass
             }),
-            shadow: build(PipelineDesc {
-                label: "sylva shadow",
-                layout: &shadow_pl,
-                vertex_entry: "shadow_vs",
-                cull_mode: None,
-                depth_format: SHADOW_FORMAT,
-                depth_write: true,
-                depth_compare: LessEqual,
-                depth_bias: wgpu::DepthBiasState {
-                    constant: 0,
-                    slope_scale: 1.5,
-                    clamp: 0.0,
-                },
-                color: None,
-                sample_count: 1,
-                ..bark
+            shadow_cutout: build(PipelineDesc {
+                label: "sylva shadow (alpha-tested)",
+                layout: &shadow_cutout_pl,
+                vertex_entry: "shadow_tex_vs",
+                vertex_buffers: &textured_buffers,
+                fragment: Fragment::Cutout("shadow_cutout_fs"),
+                ..shadow
             }),
         }
     }

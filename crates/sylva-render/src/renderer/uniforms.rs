@@ -148,6 +148,23 @@ impl MeshVertex {
     );
 }
 
+/// A vertex's texture coordinate and tangent, the second vertex buffer of
+/// textured meshes (tangent w = 0: the mesh has none, the normal map is not applied).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub(super) struct SurfaceVertex {
+    pub(super) uv: [f32; 2],
+    pub(super) tangent: [f32; 4],
+}
+
+impl SurfaceVertex {
+    /// The vertex buffer layout of surface attributes (slot 1, after [`MeshVertex`]'s).
+    pub(super) const LAYOUT: wgpu::VertexBufferLayout<'static> = buffer_layout::<SurfaceVertex>(
+        wgpu::VertexStepMode::Vertex,
+        &wgpu::vertex_attr_array![4 => Float32x2, 5 => Float32x4],
+    );
+}
+
 /// A node's transform from rest, as the shaders read it.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable, Debug, PartialEq)]
