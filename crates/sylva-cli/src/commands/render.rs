@@ -1,4 +1,4 @@
-//! `sylva render`: one of the assignment's scenes, or any tree, drawn by
+//! `sylva render`: one of the scenes (the assignment's eight and e1), or any tree, drawn by
 //! `sylva-render` into a PNG, or an animation (GIF or APNG) of the tree in the wind.
 
 use crate::args::{parse_size, MeshArgs, SceneArg, Size};
@@ -67,7 +67,7 @@ const TREE_FLAGS: [&str; 7] = [
 /// Arguments of `sylva render`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// One of the assignment's scenes (its own grammar, growth, mesh and look).
+    /// One of the scenes (its own grammar, growth, mesh, textures and look).
     #[arg(long, value_enum, ignore_case = true, conflicts_with_all = TREE_FLAGS)]
     pub scene: Option<SceneArg>,
     /// Or a preset name (see `sylva presets`) or a grammar file (.lsys, .json, FILE.json:NAME).
@@ -126,7 +126,7 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
         return Ok((spec, trees));
     }
     let Some(source) = &a.source else {
-        bail!("say what to render: --scene a1..d2, or a preset name or grammar file");
+        bail!("say what to render: --scene a1..e1, or a preset name or grammar file");
     };
     let mut spec = a.model.template().spec();
     spec.grow = a.grow.options(a.simplify);
@@ -224,7 +224,7 @@ pub fn run(mut a: Args) -> Result<()> {
     let animated = a.time.is_some() || a.frames.is_some();
     if animated && !(spec.animated || a.source.is_some()) {
         bail!(
-            "scene {} is not animated: --time and --frames apply to d1, d2 or a source",
+            "scene {} is not animated: --time and --frames apply to d1, d2, e1 or a source",
             spec.id.name()
         );
     }
@@ -395,7 +395,7 @@ mod tests {
         use clap::error::ErrorKind::{InvalidValue, ValueValidation};
         for (line, flag, kind) in [
             (
-                &["render", "--scene", "e1", "-o", "x.png"][..],
+                &["render", "--scene", "e2", "-o", "x.png"][..],
                 "--scene",
                 InvalidValue,
             ),

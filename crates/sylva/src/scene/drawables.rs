@@ -68,7 +68,7 @@ pub fn simplification_drawables(
 
 /// What a renderer draws for a scene at rest: unlit lines and points, and the
 /// lit tree mesh (bark and leaves) of the mesh models, skinned by the nodes
-/// of the first tree's skeleton.
+/// of the first tree's skeleton, with its textures when the scene has them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SceneContent {
     /// Line batches.
@@ -77,6 +77,8 @@ pub struct SceneContent {
     pub points: Vec<PointBatch>,
     /// The tree mesh, for the rough and Hermite models.
     pub mesh: Option<crate::mesh::TreeMesh>,
+    /// The mesh's bark maps and leaf atlas ([`super::SceneSpec::textures`]).
+    pub textures: Option<crate::texture::Textures>,
 }
 
 /// The C1 picture: the Hermite centre lines in red, the rings in white and

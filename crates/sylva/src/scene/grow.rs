@@ -9,6 +9,7 @@ use super::{Color, SceneSpec, View};
 use crate::lsystem::Grammar;
 use crate::pipeline::{Error, Event, Grown, Observer, Silent, Tree, DEFAULT_SIMPLIFY_THRESHOLD};
 use crate::sim::{Pose, Sim, SimParams};
+use crate::texture::{self, TextureError, TextureOptions, Textures};
 use glam::Vec3;
 
 /// One grown tree of a scene, and where it stands.
@@ -103,11 +104,40 @@ impl SceneSpec {
                 if let Some(t) = trees.first() {
                     let opts = crate::mesh::MeshOptions { seed, ..self.mesh };
                     c.mesh = Some(t.tree.mesh_with(&opts, observer)?);
+                    if let Some(tex) = &self.textures {
+                        c.textures = Some(textures(tex, seed)?);
+                    }
                 }
             }
         }
         Ok(c)
     }
+}
+
+/// The textures of `opts` with the scene's `seed`; an invalid size is an
+/// option error naming it.
+fn textures(opts: &TextureOptions, seed: u64) -> Result<Textures, Error> {
+    let opts = opts.clone().with_seed(seed);
+    texture::try_generate(&opts).map_err(|e| match e {
+        TextureError::InvalidSize { option, size } => Error::InvalidOption {
+            option: if option == "size" {
+                "textures.size"
+            } else {
+                "textures.leaf_size"
+            },
+            value: size.to_string(),
+            reason: format!(
+                "a texture side must be a power of two from {} to {}",
+                texture::MIN_SIZE,
+                texture::MAX_SIZE
+            ),
+        },
+        other => Error::InvalidOption {
+            option: "textures",
+            value: format!("{opts:?}"),
+            reason: other.to_string(),
+        },
+    })
 }
 
 fn moved_lines(mut b: LineBatch, offset: Vec3) -> LineBatch {

@@ -1,8 +1,9 @@
 //! The scenes: what a renderer draws and how it looks. The renderer's
 //! vocabulary (camera, lights, world, materials: [`look`]), renderer-neutral
-//! drawables ([`drawables`]), the assignment's eight scenes as data
-//! ([`table`]), and a scene grown on top of the pipeline ([`grow`]). No GPU
-//! code: `sylva-render` draws these, and the CLI and the viewer compose them.
+//! drawables ([`drawables`]), the assignment's eight scenes and Sylva's
+//! textured `e1` as data ([`table`]), and a scene grown on top of the
+//! pipeline ([`grow`], which also makes a scene's textures). No GPU code:
+//! `sylva-render` draws these, and the CLI and the viewer compose them.
 
 pub mod drawables;
 pub mod grow;
@@ -36,7 +37,61 @@ mod tests {
             assert_eq!(SceneId::parse(&id.name().to_uppercase()), Ok(id));
             assert_eq!(id.spec().id, id);
         }
-        assert!(SceneId::parse("e1").is_err());
+        assert!(SceneId::parse("e2").is_err());
+        assert_eq!(
+            SceneId::ASSIGNMENT.to_vec(),
+            SceneId::ALL
+                .into_iter()
+                .filter(|id| id.is_assignment())
+                .collect::<Vec<_>>()
+        );
+        assert!(SceneId::ASSIGNMENT
+            .iter()
+            .all(|id| id.spec().textures.is_none()));
+    }
+
+    #[test]
+    fn e1_is_a_textured_birch_with_leaf_cards_in_the_physical_wind() {
+        use crate::mesh::LeafKind;
+        use crate::texture::{BarkStyle, LeafForm};
+        let e1 = SceneId::E1.spec();
+        assert_eq!(
+            (e1.preset, e1.view, e1.animated),
+            ("silver-birch", View::Mesh, true)
+        );
+        assert_eq!(e1.sim, SimParams::physical());
+        assert_eq!(e1.mesh.leaves, LeafKind::Cards);
+        let tex = e1.textures.clone().unwrap();
+        assert_eq!((tex.bark, tex.leaf), (BarkStyle::Smooth, LeafForm::Ovate));
+        let trees = e1.grow(2).unwrap();
+        let c = e1.content(&trees, 2).unwrap();
+        let (m, t) = (c.mesh.unwrap(), c.textures.unwrap());
+        // The cards index the atlas's grid; every vertex has a uv and a tangent.
+        assert_eq!(
+            (e1.mesh.cards.cols, e1.mesh.cards.rows),
+            (t.leaves.cols, t.leaves.rows)
+        );
+        for part in [&m.bark, &m.leaves] {
+            assert!(part.triangle_count() > 0);
+            assert_eq!(part.uvs.len(), part.vertex_count());
+            assert_eq!(part.tangents.len(), part.vertex_count());
+        }
+        // The camera sees the whole tree: every node's end inside the view.
+        let vp = e1.camera.view_projection(16.0 / 9.0);
+        for n in &trees[0].tree.skeleton().nodes {
+            let p = vp.project_point3(n.p1);
+            assert!(
+                p.x.abs() < 1.0 && p.y.abs() < 1.0 && p.z > 0.0 && p.z < 1.0,
+                "{p}"
+            );
+        }
+        // Seeded: the same seed, the same textures.
+        assert_eq!(e1.content(&trees, 2).unwrap().textures, Some(t));
+        // An invalid size is an option error naming it.
+        let mut bad = e1.clone();
+        bad.textures = Some(crate::texture::TextureOptions::new().with_leaf_size(100));
+        let e = bad.content(&trees, 2).unwrap_err().to_string();
+        assert!(e.starts_with("textures.leaf_size = 100: "), "{e}");
     }
 
     #[test]

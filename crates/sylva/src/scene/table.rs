@@ -1,11 +1,19 @@
-//! The assignment's eight scenes as data: which grammar, how to grow and
-//! dress it (pipeline options), and how to look at it.
+//! The scenes as data: the assignment's eight and Sylva's own `e1` (a
+//! textured species-like tree in the wind): which grammar, how to grow and
+//! dress it (pipeline options, textures), and how to look at it.
 
 use super::{Camera, Materials, World};
-use crate::mesh::{self, MeshOptions};
+use crate::mesh::{self, CardOptions, LeafKind, MeshOptions};
 use crate::pipeline::{GrowOptions, DEFAULT_SIMPLIFY_THRESHOLD};
 use crate::sim::SimParams;
+use crate::texture::{BarkStyle, LeafForm, TextureOptions};
 use glam::Vec3;
+
+/// E1's tree's box with its leaves (the birch's skeleton spans
+/// -2.1..1.8 x 0..7.8 x -2.9..2.1 at seed 0), which its camera frames.
+const E1_BOX: [[f32; 3]; 2] = [[-2.6, 0.0, -3.3], [2.3, 8.3, 2.5]];
+/// E1's bark maps' and leaf atlas's side, pixels.
+const E1_TEXTURE_SIZE: u32 = 512;
 
 /// How a scene shows its tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -17,11 +25,12 @@ pub enum View {
     /// Hermite sections: centre lines, rings and frame ticks.
     Segments,
     /// The lit meshes of [`SceneSpec::mesh`]: rough cylinders and square
-    /// leaves, or continuous Hermite bark and triangle leaves.
+    /// leaves, or continuous Hermite bark and triangle leaves (or leaf
+    /// cards), textured when [`SceneSpec::textures`] says so.
     Mesh,
 }
 
-/// One of the assignment's eight scenes.
+/// One of the scenes: the assignment's eight, then Sylva's own.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SceneId {
     /// Skeleton, deterministic.
@@ -40,16 +49,32 @@ pub enum SceneId {
     D1,
     /// Hermite model in the wind.
     D2,
+    /// A textured species-like tree (bark maps, leaf cards) in the wind:
+    /// Sylva's own, not the assignment's (no reference picture).
+    E1,
 }
 
 /// Why a scene name was not understood.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown scene `{0}`: expected one of a1, a2, b1, b2, c1, c2, d1, d2")]
+#[error("unknown scene `{0}`: expected one of a1, a2, b1, b2, c1, c2, d1, d2, e1")]
 pub struct UnknownScene(pub String);
 
 impl SceneId {
     /// All scenes, in order.
-    pub const ALL: [SceneId; 8] = [
+    pub const ALL: [SceneId; 9] = [
+        SceneId::A1,
+        SceneId::A2,
+        SceneId::B1,
+        SceneId::B2,
+        SceneId::C1,
+        SceneId::C2,
+        SceneId::D1,
+        SceneId::D2,
+        SceneId::E1,
+    ];
+    /// The assignment's eight scenes, each with a reference picture
+    /// (`../shared/reference`).
+    pub const ASSIGNMENT: [SceneId; 8] = [
         SceneId::A1,
         SceneId::A2,
         SceneId::B1,
@@ -59,7 +84,11 @@ impl SceneId {
         SceneId::D1,
         SceneId::D2,
     ];
-    /// Its lower-case name (`a1` ... `d2`).
+    /// Whether it is one of the assignment's scenes (with a reference picture).
+    pub fn is_assignment(self) -> bool {
+        self != SceneId::E1
+    }
+    /// Its lower-case name (`a1` ... `e1`).
     pub fn name(self) -> &'static str {
         match self {
             SceneId::A1 => "a1",
@@ -70,9 +99,10 @@ impl SceneId {
             SceneId::C2 => "c2",
             SceneId::D1 => "d1",
             SceneId::D2 => "d2",
+            SceneId::E1 => "e1",
         }
     }
-    /// Parses `a1` ... `d2` (any case).
+    /// Parses `a1` ... `e1` (any case).
     pub fn parse(s: &str) -> Result<SceneId, UnknownScene> {
         SceneId::ALL
             .into_iter()
@@ -112,6 +142,10 @@ pub struct SceneSpec {
     pub world: World,
     /// Bark and leaves.
     pub materials: Materials,
+    /// The textures of the mesh view, made by [`crate::texture`] from
+    /// these options (their seed replaced by the scene's); `None`: flat
+    /// colours ([`SceneSpec::materials`]), as in the assignment's scenes.
+    pub textures: Option<TextureOptions>,
     /// Moved by the wind.
     pub animated: bool,
     /// The wind when animated: the assignment's model for D1 and D2, the
@@ -120,7 +154,8 @@ pub struct SceneSpec {
 }
 
 impl SceneSpec {
-    /// The description of scene `id` (the table of ../shared/reference/README.md).
+    /// The description of scene `id` (the assignment's: the table of
+    /// ../shared/reference/README.md).
     pub fn of(id: SceneId) -> SceneSpec {
         let cam = |y: f32, z: f32| Camera::looking(Vec3::new(0.0, y, z), Vec3::new(0.0, y, 0.0));
         let grow = |iterations, stochastic, simplify: bool| GrowOptions {
@@ -145,6 +180,7 @@ impl SceneSpec {
             camera: cam(3.0, 6.0),
             world: World::void(),
             materials: Materials::default(),
+            textures: None,
             animated: false,
             sim: SimParams::physical(),
         };
@@ -210,6 +246,44 @@ impl SceneSpec {
                 sim: SimParams::tp3(),
                 ..base
             },
+            SceneId::E1 => Self::e1(base),
+        }
+    }
+
+    /// E1: the silver birch (its own iterations) in Hermite bark with
+    /// smooth bark maps and ovate leaf cards from a 2 x 2 atlas, in the
+    /// assignment's world widened to its size, moved by the physical wind.
+    fn e1(base: SceneSpec) -> SceneSpec {
+        let [lo, hi] = E1_BOX.map(Vec3::from);
+        let cards = CardOptions::default().with_atlas(2, 2);
+        SceneSpec {
+            title: "textured birch in the wind",
+            preset: "silver-birch",
+            grow: GrowOptions::default(),
+            view: View::Mesh,
+            mesh: MeshOptions {
+                leaves: LeafKind::Cards,
+                cards,
+                leaves_density: 6,
+                leaves_cutoff: 4.0,
+                ..MeshOptions::default()
+            },
+            camera: Camera::framing(lo, hi, 16.0 / 9.0),
+            world: World::assignment().covering(lo, hi),
+            materials: Materials {
+                leaves_receive_shadows: true,
+                ..Materials::default()
+            },
+            textures: Some(
+                TextureOptions::new()
+                    .with_bark(BarkStyle::Smooth)
+                    .with_leaf(LeafForm::Ovate)
+                    .with_size(E1_TEXTURE_SIZE)
+                    .with_leaf_size(E1_TEXTURE_SIZE),
+            ),
+            animated: true,
+            sim: SimParams::physical(),
+            ..base
         }
     }
 

@@ -355,6 +355,7 @@ impl Params {
             ViewModel::Hermite => SceneId::C2,
         });
         let mut spec = template.spec();
+        let scene_has_mesh = spec.has_mesh();
         spec.grow.iterations = Some(g.iterations);
         spec.grow.stochastic = self.stochastic && g.is_stochastic();
         spec.grow.seed = self.seed;
@@ -370,10 +371,11 @@ impl Params {
         let leaves = self.model.has_mesh();
         spec.mesh.leaves_cutoff = if leaves { self.leaves_cutoff } else { 0.0 };
         spec.mesh.leaves_density = if leaves { self.leaves_density } else { 0 };
-        spec.world = if self.model.has_mesh() {
-            sylva::scene::World::assignment()
-        } else {
-            sylva::scene::World::void()
+        // A mesh scene keeps its own world (e1's is widened to its tree).
+        spec.world = match (self.model.has_mesh(), scene_has_mesh) {
+            (true, true) => spec.world,
+            (true, false) => sylva::scene::World::assignment(),
+            (false, _) => sylva::scene::World::void(),
         };
         if self.model.has_mesh() {
             // One lit tree: A2's row of ten is a skeleton picture.
@@ -446,7 +448,7 @@ mod tests {
             assert_eq!(spec.tree_offsets.len(), want.tree_offsets.len(), "{id:?}");
             assert_eq!(p.wind.playing, want.animated, "{id:?}");
             assert_eq!(p.wind.sim_params(), want.sim, "{id:?}");
-            assert_eq!(g.axiom, sylva::preset::get("small-tree").unwrap().axiom);
+            assert_eq!(g.axiom, sylva::preset::get(want.preset).unwrap().axiom);
             // The editor's text says the scene's iterations.
             assert_eq!(Some(g.iterations), want.grow.iterations, "{id:?}");
             assert_eq!(

@@ -560,6 +560,7 @@ fn scene_widget(id: SceneId) -> &'static str {
         SceneId::C2 => "scene-c2",
         SceneId::D1 => "scene-d1",
         SceneId::D2 => "scene-d2",
+        SceneId::E1 => "scene-e1",
     }
 }
 
