@@ -233,7 +233,7 @@ fn mesh_fs(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4
     if (material.flags.y > 0.5 && !front) {
         n = -n;
     }
-    return shade(material.color.rgb, n, in.world);
+    return shade(material.color.rgb, n, in.world, 0.0);
 }
 
 // A texture's colour as the legacy model shades it: display-encoded.
@@ -255,8 +255,11 @@ fn bark_tex_fs(in: TexturedOut) -> @location(0) vec4<f32> {
         let b = sign(in.tangent.w) * cross(n, t);
         n = normalize(t * mapped.x - b * mapped.y + n * mapped.z);
     }
-    return shade(albedo_of(base), n, in.world);
+    return shade(albedo_of(base), n, in.world, 0.0);
 }
+
+// How much of the sun a thin leaf lets through to its other side.
+const LEAF_TRANSLUCENCY: f32 = 0.6;
 
 // Leaf cards: the atlas's colour, cut at alpha one half, lit on both sides.
 @fragment
@@ -269,7 +272,7 @@ fn leaf_tex_fs(in: TexturedOut, @builtin(front_facing) front: bool) -> @location
     if (!front) {
         n = -n;
     }
-    return shade(albedo_of(texel), n, in.world);
+    return shade(albedo_of(texel), n, in.world, LEAF_TRANSLUCENCY);
 }
 
 // The alpha-tested leaves' depth pre-pass: the same cut, no colour.
@@ -281,14 +284,15 @@ fn cutout_fs(in: TexturedOut) -> @location(0) vec4<f32> {
     return vec4<f32>(0.0);
 }
 
-// The legacy model's light at `world` on a surface of `albedo` facing `n`.
-fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>) -> vec4<f32> {
+// The legacy model's light at `world` on a surface of `albedo` facing `n`;
+// `translucency` of the sun reaching the back of the surface passes through.
+fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>, translucency: f32) -> vec4<f32> {
     // Ambient and hemisphere (three.js: mix(ground, sky, 0.5 * n.y + 0.5)).
     var irradiance = g.ambient.rgb + mix(g.hemi_ground.rgb, g.hemi_sky.rgb, 0.5 * n.y + 0.5);
     var specular = vec3<f32>(0.0);
     if (g.sun_dir.w > 0.5) {
         let l = g.sun_dir.xyz;
-        let dot_nl = max(dot(n, l), 0.0);
+        let dot_nl = max(dot(n, l), 0.0) + translucency * max(-dot(n, l), 0.0);
         var visible = 1.0;
         if (material.flags.w > 0.5) {
             visible = sun_visibility(world);

@@ -200,7 +200,7 @@ fn sampler(device: &wgpu::Device, address: wgpu::AddressMode, label: &str) -> wg
         mag_filter: wgpu::FilterMode::Linear,
         min_filter: wgpu::FilterMode::Linear,
         mipmap_filter: wgpu::MipmapFilterMode::Linear,
-        anisotropy_clamp: 4,
+        anisotropy_clamp: 1,
         ..Default::default()
     })
 }

@@ -15,6 +15,26 @@ const E1_BOX: [[f32; 3]; 2] = [[-2.6, 0.0, -3.3], [2.3, 8.3, 2.5]];
 /// E1's bark maps' and leaf atlas's side, pixels.
 const E1_TEXTURE_SIZE: u32 = 512;
 
+/// Where E1's sun stands (it shines at the origin).
+const E1_SUN: Vec3 = Vec3::new(5.0, 12.0, 7.0);
+
+/// E1's world: the assignment's sky, ground and lights, the sun moved from
+/// overhead to the front right (so the trunk's bark is lit and the shadow
+/// falls behind the tree), its shadow camera widened to the box `lo..hi`.
+fn e1_world(lo: Vec3, hi: Vec3) -> World {
+    let mut w = World::assignment().covering(lo, hi);
+    if let Some(sun) = &mut w.sun {
+        sun.position = E1_SUN;
+        sun.target = Vec3::new(0.0, 0.0, 0.0);
+        if let Some(sh) = &mut sun.shadow {
+            let reach = (hi - lo).length();
+            sh.half_extent = reach * 0.6;
+            sh.far = 15.0 + 2.0 * reach;
+        }
+    }
+    w
+}
+
 /// How a scene shows its tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum View {
@@ -255,7 +275,7 @@ impl SceneSpec {
     /// assignment's world widened to its size, moved by the physical wind.
     fn e1(base: SceneSpec) -> SceneSpec {
         let [lo, hi] = E1_BOX.map(Vec3::from);
-        let cards = CardOptions::default().with_atlas(2, 2);
+        let cards = CardOptions::default().with_atlas(2, 2).with_size(4.5, 0.6);
         SceneSpec {
             title: "textured birch in the wind",
             preset: "silver-birch",
@@ -264,16 +284,13 @@ impl SceneSpec {
             mesh: MeshOptions {
                 leaves: LeafKind::Cards,
                 cards,
-                leaves_density: 6,
-                leaves_cutoff: 4.0,
+                leaves_density: 16,
+                leaves_cutoff: 0.5,
                 ..MeshOptions::default()
             },
-            camera: Camera::framing(lo, hi, 16.0 / 9.0),
-            world: World::assignment().covering(lo, hi),
-            materials: Materials {
-                leaves_receive_shadows: true,
-                ..Materials::default()
-            },
+            camera: Camera::looking(Vec3::new(0.0, 2.4, 6.2), Vec3::new(0.0, 4.1, 0.0)),
+            world: e1_world(lo, hi),
+            materials: Materials::default(),
             textures: Some(
                 TextureOptions::new()
                     .with_bark(BarkStyle::Smooth)
