@@ -63,7 +63,7 @@ fn trunk_texture(img: &RgbaImage, spec: &SceneSpec, sk: &sylva::Skeleton) -> (f3
         .collect();
     let bark = samples
         .iter()
-        .filter(|p| !near(p, SKY, 12) && !(p[1] > p[0] + 12 && p[1] > p[2] + 12))
+        .filter(|p| !(near(p, SKY, 12) || p[1] > p[0] + 12 && p[1] > p[2] + 12))
         .count();
     let l: Vec<f32> = samples.iter().map(|p| luminance(p)).collect();
     let mean = l.iter().sum::<f32>() / l.len() as f32;
@@ -183,6 +183,21 @@ fn e1_draws_a_textured_tree_with_cut_leaves_in_the_wind() {
         "cut leaves cast {shadow} shadow pixels, opaque cards {solid_shadow}"
     );
     assert_eq!(tex.leaves.cols * tex.leaves.rows, 4);
+
+    // The depth pre-pass cuts the leaves as the colour pass does.
+    let mut off = Offscreen::new(&gpu, W, H).unwrap();
+    off.renderer.set_depth_prepass(true);
+    let drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, joints).unwrap();
+    let prepass = drawn.with_frame(&spec, |f| off.render(&gpu, f)).unwrap();
+    let differ = img
+        .pixels()
+        .zip(prepass.pixels())
+        .filter(|(p, q)| (0..3).any(|c| (p[c] as i32 - q[c] as i32).abs() > 24))
+        .count();
+    assert!(
+        differ < (W * H / 200) as usize,
+        "{differ} pixels differ with the pre-pass"
+    );
 
     // The wind moves it.
     let later = draw(&gpu, &spec, &content, joints, Some((&trees[0], 2.0)));
