@@ -270,7 +270,7 @@ impl SceneSpec {
         }
     }
 
-    /// E1: the silver birch (its own iterations) in Hermite bark with
+    /// E1: the silver birch (9 iterations, its own) in Hermite bark with
     /// smooth bark maps and ovate leaf cards from a 2 x 2 atlas, in the
     /// assignment's world widened to its size, moved by the physical wind.
     fn e1(base: SceneSpec) -> SceneSpec {
@@ -279,7 +279,10 @@ impl SceneSpec {
         SceneSpec {
             title: "textured birch in the wind",
             preset: "silver-birch",
-            grow: GrowOptions::default(),
+            grow: GrowOptions {
+                iterations: Some(9),
+                ..GrowOptions::default()
+            },
             view: View::Mesh,
             mesh: MeshOptions {
                 leaves: LeafKind::Cards,
