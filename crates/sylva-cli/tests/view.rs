@@ -232,6 +232,19 @@ impl Viewer {
         )
     }
 
+    /// Clicks widget `name` of a page just opened, once the page's layout
+    /// has settled (a grid sizes its columns over its first frames, which
+    /// can take a second on a loaded machine).
+    fn click_settled(&mut self, d: &Display, win: &str, name: &str) {
+        self.drain();
+        let needle = format!("widget {name} at ");
+        if !self.seen.iter().any(|l| l.contains(&needle)) {
+            self.wait_for(&needle, 30);
+        }
+        std::thread::sleep(Duration::from_millis(800));
+        self.click(d, win, name);
+    }
+
     /// Clicks widget `name` of window `win`.
     fn click(&mut self, d: &Display, win: &str, name: &str) {
         let (x, y) = self.widget(name);
@@ -1068,7 +1081,7 @@ fn a_png_of_the_view_has_no_overlay() {
     v.wait_for("tree 1:", 90);
     let win = v.window(&d);
     v.click(&d, &win, "tab-export");
-    v.click(&d, &win, "export-png");
+    v.click_settled(&d, &win, "export-png");
     v.wait_for("wrote", 60);
     let png = dir.path().join("tree.png");
     let img = image::open(&png).unwrap().to_rgba8();
@@ -1352,9 +1365,6 @@ fn the_wind_page_picks_the_model() {
         viewer_with_window(&d, &["small-tree", "--size", "1024x640", "--no-settings"]);
     assert!(said(&v, "wind model physical"), "{}", v.seen.join("\n"));
     v.click(&d, &win, "tab-wind");
-    // The page's grid settles its columns over its first frames.
-    v.wait_for("widget wind-model-tp3 at", 30);
-    std::thread::sleep(Duration::from_millis(800));
-    v.click(&d, &win, "wind-model-tp3");
+    v.click_settled(&d, &win, "wind-model-tp3");
     v.wait_for("wind model tp3 picked", 30);
 }

@@ -300,10 +300,27 @@ impl<'a> Glb<'a> {
         self.floats(arrays, "VEC2", Some(ARRAY_BUFFER), false)
     }
 
-    /// Tangents (xyz unit, w the handedness).
+    /// Tangents (xyz unit, w the handedness), streamed with w negated: a
+    /// [`Mesh`]'s bitangent `w * normal × tangent` runs along +v, while
+    /// glTF's runs along the normal texture's +Y, toward the image's top
+    /// row, which is -v (glTF 2.0, 3.9.3 and `normalTexture`).
     pub(crate) fn vec4s(&mut self, data: &'a [Vec4]) -> usize {
-        let arrays: &'a [[f32; 4]] = bytemuck::cast_slice(data);
-        self.floats(arrays, "VEC4", Some(ARRAY_BUFFER), false)
+        let n = data.len();
+        self.produced(
+            FLOAT,
+            n,
+            "VEC4",
+            16 * n,
+            Some(ARRAY_BUFFER),
+            Box::new(move |w| {
+                let mut out = Gather::new(w, 16 * n);
+                for t in data {
+                    let g = [t.x, t.y, t.z, -t.w];
+                    out.put(bytemuck::cast_slice(&g.map(f32::to_le_bytes)))?;
+                }
+                out.finish()
+            }),
+        )
     }
 
     /// 4x4 matrices (inverse bind matrices), no target.
@@ -620,6 +637,24 @@ mod tests {
         let bytes = g.finish().unwrap();
         let bin = &bytes[bytes.len() - 8..];
         assert_eq!(bin, [b'a', b'b', b'c', 0, 7, 0, 0, 0]);
+    }
+
+    #[test]
+    fn tangents_leave_with_gltf_handedness() {
+        // A mesh's w = +1 puts the bitangent along +v; glTF wants it toward
+        // the texture's top (-v), so the file says -1, xyz kept.
+        let t = [
+            Vec4::new(1.0, 0.0, 0.0, 1.0),
+            Vec4::new(0.0, 0.0, 1.0, -1.0),
+        ];
+        let mut g = Glb::new();
+        assert_eq!(g.vec4s(&t), 0);
+        let bytes = g.finish().unwrap();
+        let bin: Vec<f32> = bytes[bytes.len() - 32..]
+            .chunks(4)
+            .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        assert_eq!(bin, [1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 1.0, 1.0]);
     }
 
     #[test]
