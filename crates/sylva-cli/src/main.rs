@@ -37,7 +37,7 @@ enum Command {
     Check(commands::check::Args),
     /// Run the wind-and-gravity model headless and print per-second stability figures.
     Simulate(commands::simulate::Args),
-    /// Draw a scene (a1..d2) or any tree into a PNG, or its animation in the wind into a GIF/APNG.
+    /// Draw a scene (a1..e1) or any tree into a PNG, or its animation in the wind into a GIF/APNG.
     Render(commands::render::Args),
     /// Open the interactive viewer: scenes, presets, a live grammar editor, the wind.
     View(commands::view::Args),

@@ -30,7 +30,7 @@ fn help_lists_the_closed_sets_of_values() {
             &["render", "-h"],
             &[
                 "[possible values: skeleton, simplification, segments, rough, hermite]",
-                "[possible values: a1, a2, b1, b2, c1, c2, d1, d2]",
+                "[possible values: a1, a2, b1, b2, c1, c2, d1, d2, e1]",
             ],
         ),
         (&["presets", "-h"], &["small-tree", "willow", "weed"]),
@@ -91,9 +91,9 @@ fn bad_values_and_flags_are_usage_errors() {
         exits(&refs, 2, needles);
     }
     exits(
-        &["render", "--scene", "e1", "-o", png],
+        &["render", "--scene", "e2", "-o", png],
         2,
-        &["invalid value 'e1' for '--scene <SCENE>'"],
+        &["invalid value 'e2' for '--scene <SCENE>'"],
     );
     exits(
         &["render", "small-tree", "--size", "10", "-o", png],
