@@ -96,3 +96,56 @@ fn mesh_flags_of_a_source_are_checked_before_any_work() {
     );
     assert!(!png.exists());
 }
+
+/// A species preset's keys (leaf cards, bark and leaf textures) reach the
+/// picture as they reach `generate`'s files: textured differs from
+/// `--no-textures`; the user's PNGs and bark textures without cards are
+/// refused with what to do instead, before any file is written.
+#[test]
+fn a_source_is_drawn_with_its_textures() {
+    let dir = tempfile::tempdir().unwrap();
+    let draw = |name: &str, extra: &[&str]| {
+        let png = dir.path().join(name);
+        let mut args = vec!["render", "silver-birch", "-n", "6", "--size", "160x90"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", png.to_str().unwrap()]);
+        let o = sylva(&args);
+        (o, png)
+    };
+    let (o, textured) = draw("textured.png", &["--texture-size", "64"]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let (o, flat) = draw("flat.png", &["--no-textures"]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let (a, b) = (
+        image::open(&textured).unwrap().to_rgb8(),
+        image::open(&flat).unwrap().to_rgb8(),
+    );
+    let differ = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+    assert!(differ > 20, "textures change the picture ({differ} pixels)");
+    for (extra, needle) in [
+        (
+            &["--bark-texture", "mine.png"][..],
+            "--bark-texture mine.png: sylva render draws Sylva's own textures",
+        ),
+        (
+            &["--leaves", "triangles", "--bark-style", "plated"][..],
+            "sylva render draws textures with leaf cards",
+        ),
+    ] {
+        let (o, png) = draw("refused.png", extra);
+        let err = text(&o).1;
+        assert_eq!(o.status.code(), Some(1), "{extra:?}: {err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+        assert!(!png.exists(), "{extra:?}: nothing written");
+    }
+    let o = sylva(&[
+        "render",
+        "--scene",
+        "e1",
+        "--bark-style",
+        "plated",
+        "-o",
+        "x.png",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+}

@@ -9,7 +9,7 @@ use crate::rng::Pcg32;
 use rayon::prelude::*;
 
 /// Cells across and down in every atlas.
-const GRID: u32 = 2;
+const GRID: u32 = super::LEAF_ATLAS_GRID;
 
 /// The leaf atlas of `form`, `size x size` pixels, a 2 x 2 grid of variants
 /// made from `seed`, laid out as the module's docs say.

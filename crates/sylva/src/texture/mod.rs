@@ -41,6 +41,8 @@ pub const MIN_SIZE: u32 = 16;
 pub const MAX_SIZE: u32 = 8192;
 /// The default side of the bark maps and of the leaf atlas.
 pub const DEFAULT_SIZE: u32 = 1024;
+/// Cells across and down of every leaf atlas Sylva makes (variants of one form).
+pub const LEAF_ATLAS_GRID: u32 = 2;
 
 /// A bark pattern.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
