@@ -317,21 +317,7 @@ fn skinned_mesh<'a>(
         }),
     );
     attributes.insert("JOINTS_0".into(), json!(joints_0));
-    let weights_0 = g.produced(
-        FLOAT,
-        n,
-        "VEC4",
-        16 * n,
-        Some(ARRAY_BUFFER),
-        Box::new(move |w| {
-            let mut out = Gather::new(w, 16 * n);
-            for v in 0..n {
-                let (_, wt) = pair(v)?;
-                out.put(bytemuck::cast_slice(&wt.map(f32::to_le_bytes)))?;
-            }
-            out.finish()
-        }),
-    );
+    let weights_0 = g.produced_floats(n, "VEC4", move |v| Ok(pair(v)?.1));
     attributes.insert("WEIGHTS_0".into(), json!(weights_0));
     let indices = g.indices(&mesh.indices);
     let m = g.mesh(name, attributes, indices, material);

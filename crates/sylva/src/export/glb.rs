@@ -288,6 +288,31 @@ impl<'a> Glb<'a> {
         self.accessor(view, component_type, count, ty, None)
     }
 
+    /// `count` float elements of `ty` (`N` floats each) made one by one by
+    /// `element` as the file is written, for the vertex-array target.
+    pub(crate) fn produced_floats<const N: usize>(
+        &mut self,
+        count: usize,
+        ty: &str,
+        element: impl Fn(usize) -> io::Result<[f32; N]> + 'a,
+    ) -> usize {
+        let len = 4 * N * count;
+        self.produced(
+            FLOAT,
+            count,
+            ty,
+            len,
+            Some(ARRAY_BUFFER),
+            Box::new(move |w| {
+                let mut out = Gather::new(w, len);
+                for i in 0..count {
+                    out.put(bytemuck::cast_slice(&element(i)?.map(f32::to_le_bytes)))?;
+                }
+                out.finish()
+            }),
+        )
+    }
+
     /// Vertex positions (with the bounds glTF requires) or normals.
     pub(crate) fn vec3s(&mut self, data: &'a [Vec3], with_bounds: bool) -> usize {
         let arrays: &'a [[f32; 3]] = bytemuck::cast_slice(data);
@@ -305,22 +330,10 @@ impl<'a> Glb<'a> {
     /// glTF's runs along the normal texture's +Y, toward the image's top
     /// row, which is -v (glTF 2.0, 3.9.3 and `normalTexture`).
     pub(crate) fn vec4s(&mut self, data: &'a [Vec4]) -> usize {
-        let n = data.len();
-        self.produced(
-            FLOAT,
-            n,
-            "VEC4",
-            16 * n,
-            Some(ARRAY_BUFFER),
-            Box::new(move |w| {
-                let mut out = Gather::new(w, 16 * n);
-                for t in data {
-                    let g = [t.x, t.y, t.z, -t.w];
-                    out.put(bytemuck::cast_slice(&g.map(f32::to_le_bytes)))?;
-                }
-                out.finish()
-            }),
-        )
+        self.produced_floats(data.len(), "VEC4", move |i| {
+            let t = data[i];
+            Ok([t.x, t.y, t.z, -t.w])
+        })
     }
 
     /// 4x4 matrices (inverse bind matrices), no target.
