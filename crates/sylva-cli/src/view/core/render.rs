@@ -134,10 +134,15 @@ impl RenderThread {
         }
     }
 
-    /// Asks for a frame (replacing any request not yet started).
-    pub fn request(&mut self, r: Request) {
+    /// Asks for a frame (replacing any request not yet started; a PNG that
+    /// request asked for goes with this one, so a moving tree's next frame
+    /// never drops it).
+    pub fn request(&mut self, mut r: Request) {
         self.version += 1;
         let mut q = lock(&self.shared.request);
+        if r.export.is_none() {
+            r.export = q.1.as_mut().and_then(|old| old.export.take());
+        }
         q.0 = self.version;
         q.1 = Some(r);
         self.shared.wake.notify_all();
@@ -392,8 +397,14 @@ fn render_loop(gpu: Gpu, s: &Shared, wake: impl Fn()) {
                 return;
             }
             seen = q.0;
-            match q.1.clone() {
-                Some(r) => r,
+            match q.1.as_mut() {
+                // The PNG goes with the frame that starts: the request left
+                // in the slot asks for none.
+                Some(p) => {
+                    let r = p.clone();
+                    p.export = None;
+                    r
+                }
                 None => continue,
             }
         };
