@@ -1,7 +1,7 @@
 //! Bark: a height field and a base colour from tileable noise per style,
 //! and the normal map from the same height field (Sobel on the torus).
 
-use super::noise::{hash01, mix, scale, smoothstep, to_rgba8, Fbm, Grid, Worley};
+use super::noise::{hash01, mix, quantize, scale, smoothstep, to_rgba8, Fbm, Grid, Worley};
 use super::{validate_size, BarkMaps, BarkStyle, Image};
 use rayon::prelude::*;
 
@@ -78,7 +78,7 @@ fn normal_map(height: &[f32], size: u32, depth: f32) -> Image {
             // Surface z = depth * h; +Y is toward -v, so its slope flips sign.
             let (nx, ny) = (-k * du, k * dv);
             let len = (nx * nx + ny * ny + 1.0).sqrt().recip();
-            let q = |c: f32| ((c * len * 0.5 + 0.5) * 255.0 + 0.5) as u8;
+            let q = |c: f32| quantize(c * len * 0.5 + 0.5);
             *p = [q(nx), q(ny), q(1.0), 255];
         }
     });

@@ -36,27 +36,30 @@ pub fn leaf_atlas(form: LeafForm, size: u32, seed: u64) -> LeafAtlas {
     let cs = cell as f32;
     let inv = 1.0 / size as f32;
     let mut pixels = vec![[0u8; 4]; n * n];
+    let pixel = 1.0 / cs;
     pixels.par_chunks_mut(n).enumerate().for_each(|(y, row)| {
         let cy = y % cell;
         // Cell coordinates: x right from the centre line, y up from the base.
-        let py = 1.0 - (cy as f32 + 0.5) / cs;
+        let py = 1.0 - (cy as f32 + 0.5) * pixel;
         let v = (y as f32 + 0.5) * inv;
-        for (x, p) in row.iter_mut().enumerate() {
-            let k = (y / cell) * GRID as usize + x / cell;
-            let px = ((x % cell) as f32 + 0.5) / cs - 0.5;
-            let at = Texel {
-                px,
-                py,
-                u: (x as f32 + 0.5) * inv,
-                v,
-                pixel: 1.0 / cs,
-            };
-            let (d, col) = match &variants[k] {
-                Variant::Blade(b) => b.shade(&at, &tint, &net),
-                Variant::Fascicle(f) => f.shade(&at, &tint),
-            };
-            // d: signed distance to the silhouette in cell units, < 0 inside.
-            *p = to_rgba8(col, (0.5 - d * cs).clamp(0.0, 1.0));
+        let first = (y / cell) * GRID as usize;
+        for (c, cells) in row.chunks_mut(cell).enumerate() {
+            let variant = &variants[first + c];
+            for (i, p) in cells.iter_mut().enumerate() {
+                let at = Texel {
+                    px: (i as f32 + 0.5) * pixel - 0.5,
+                    py,
+                    u: ((c * cell + i) as f32 + 0.5) * inv,
+                    v,
+                    pixel,
+                };
+                let (d, col) = match variant {
+                    Variant::Blade(b) => b.shade(&at, &tint, &net),
+                    Variant::Fascicle(f) => f.shade(&at, &tint),
+                };
+                // d: signed distance to the silhouette in cell units, < 0 inside.
+                *p = to_rgba8(col, 0.5 - d * cs);
+            }
         }
     });
     LeafAtlas {

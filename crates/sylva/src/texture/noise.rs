@@ -28,9 +28,28 @@ pub fn floor(x: f32) -> i32 {
     i - i32::from(x < i as f32)
 }
 
+/// The lattice cell of `x` and the position in it: `(i, x - i)` with the
+/// fraction in [0, 1] (1 only where `x` is an integer, taken as the end of
+/// the cell below: interpolation is continuous there, so the value is the
+/// same), for `|x|` below 2^21. Found by rounding with the float adder,
+/// cheaper than a checked float-to-integer conversion per lookup.
+#[inline(always)]
+pub fn lattice(x: f32) -> (i32, f32) {
+    // 1.5 * 2^23: adding it leaves `x - 0.5` rounded to an integer in the
+    // mantissa's low bits.
+    const MAGIC: f32 = 12_582_912.0;
+    let r = (x - 0.5) + MAGIC;
+    let i = r.to_bits() as i32 - MAGIC.to_bits() as i32;
+    (i, x - (r - MAGIC))
+}
+
 /// Smoothstep of `x` between `a` and `b` (0 below, 1 above).
+///
+/// Multiplies by the reciprocal of `b - a`, which folds to a constant
+/// where the edges are constants: no division per pixel.
+#[inline(always)]
 pub fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
-    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
+    let t = ((x - a) * (1.0 / (b - a))).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }
 
@@ -48,10 +67,26 @@ pub fn scale(c: [f32; 3], k: f32) -> [f32; 3] {
     [c[0] * k, c[1] * k, c[2] * k]
 }
 
+/// `x` in [0, 1] (clamped) as an 8-bit channel, rounded to nearest.
+#[inline(always)]
+pub fn quantize(x: f32) -> u8 {
+    // Adding 1.5 * 2^23 rounds to an integer held in the low mantissa bits,
+    // without the checks of a saturating float-to-integer conversion.
+    const MAGIC: f32 = 12_582_912.0;
+    (x.clamp(0.0, 1.0) * 255.0 + MAGIC)
+        .to_bits()
+        .wrapping_sub(MAGIC.to_bits()) as u8
+}
+
 /// An sRGB colour in [0, 1] as opaque 8-bit channels.
+#[inline(always)]
 pub fn to_rgba8(c: [f32; 3], alpha: f32) -> [u8; 4] {
-    let q = |x: f32| (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
-    [q(c[0]), q(c[1]), q(c[2]), q(alpha)]
+    [
+        quantize(c[0]),
+        quantize(c[1]),
+        quantize(c[2]),
+        quantize(alpha),
+    ]
 }
 
 /// Gradient noise with period `nx` across and `ny` down (powers of two).
@@ -158,10 +193,18 @@ impl Fbm {
 
 /// A smooth periodic field tabulated on a grid and read back by bilinear
 /// interpolation: a fraction of the cost of evaluating it per pixel.
+///
+/// Each cell keeps its four corners side by side, so a lookup is one index
+/// and one 16-byte load: textures read several grids per pixel.
 pub struct Grid {
-    w: u32,
-    h: u32,
-    values: Vec<f32>,
+    /// Cells across and down (powers of two) as floats, for scaling.
+    wf: f32,
+    hf: f32,
+    mask_x: u32,
+    mask_y: u32,
+    shift: u32,
+    /// Per cell, row-major: its corners `[(0,0), (1,0), (0,1), (1,1)]`.
+    cells: Vec<[f32; 4]>,
 }
 
 /// Grid samples per cell of a field's finest lattice.
@@ -175,33 +218,46 @@ impl Grid {
         let (fx, fy) = field.finest();
         let w = (fx * SAMPLES_PER_CELL).min(size);
         let h = (fy * SAMPLES_PER_CELL).min(size);
-        let mut values = vec![0f32; (w * h) as usize];
-        values
-            .par_chunks_mut(w as usize)
-            .enumerate()
-            .for_each(|(j, row)| {
-                let v = j as f32 / h as f32;
-                for (i, x) in row.iter_mut().enumerate() {
-                    *x = field.at(i as f32 / w as f32, v);
-                }
-            });
-        Grid { w, h, values }
+        debug_assert!(w.is_power_of_two() && h.is_power_of_two());
+        let (wu, hu) = (w as usize, h as usize);
+        let mut values = vec![0f32; wu * hu];
+        values.par_chunks_mut(wu).enumerate().for_each(|(j, row)| {
+            let v = j as f32 / h as f32;
+            for (i, x) in row.iter_mut().enumerate() {
+                *x = field.at(i as f32 / w as f32, v);
+            }
+        });
+        let at = |i: usize, j: usize| values[(j % hu) * wu + i % wu];
+        let cells = (0..wu * hu)
+            .map(|k| {
+                let (i, j) = (k % wu, k / wu);
+                [at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)]
+            })
+            .collect();
+        Grid {
+            wf: w as f32,
+            hf: h as f32,
+            mask_x: w - 1,
+            mask_y: h - 1,
+            shift: w.trailing_zeros(),
+            cells,
+        }
     }
 
     /// The field at texture coordinates `(u, v)` (period 1 in both).
     #[inline(always)]
     pub fn at(&self, u: f32, v: f32) -> f32 {
-        let x = u * self.w as f32;
-        let y = v * self.h as f32;
-        let (xf, yf) = (floor(x), floor(y));
-        let (tx, ty) = (x - xf as f32, y - yf as f32);
-        let (mx, my) = (self.w - 1, self.h - 1);
-        let x0 = (xf as u32) & mx;
-        let y0 = (yf as u32) & my;
-        let (x1, y1) = ((x0 + 1) & mx, (y0 + 1) & my);
-        let at = |i: u32, j: u32| self.values[(j * self.w + i) as usize];
-        let a = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * tx;
-        let b = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * tx;
+        let (xf, tx) = lattice(u * self.wf);
+        let (yf, ty) = lattice(v * self.hf);
+        let i =
+            ((((yf as u32) & self.mask_y) << self.shift) | ((xf as u32) & self.mask_x)) as usize;
+        debug_assert!(i < self.cells.len());
+        // SAFETY: the row is masked below the height and the column below
+        // the width, both powers of two with `width << shift`, so `i` is
+        // below `width * height`, the number of cells.
+        let [c00, c10, c01, c11] = unsafe { *self.cells.get_unchecked(i) };
+        let a = c00 + (c10 - c00) * tx;
+        let b = c01 + (c11 - c01) * tx;
         a + (b - a) * ty
     }
 }
@@ -215,8 +271,6 @@ pub struct Cell {
     pub f2: f32,
     /// The nearest point's cell (an index, the same across the wrap).
     pub id: u32,
-    /// The offset from the nearest point, in cells (unweighted).
-    pub d: [f32; 2],
 }
 
 /// Worley noise: one jittered feature point per cell of an `nx x ny` grid
@@ -248,47 +302,75 @@ impl Worley {
     /// 1: features flattened vertically).
     #[inline]
     pub fn at(&self, u: f32, v: f32, ky: f32) -> Cell {
-        let x = u * self.nx as f32;
-        let y = v * self.ny as f32;
-        let (cx, cy) = (floor(x), floor(y));
+        let (cx, fx) = lattice(u * self.nx as f32);
+        let (cy, fy) = lattice(v * self.ny as f32);
         let (mx, my) = (self.nx as i32 - 1, self.ny as i32 - 1);
-        let mut best = Cell {
-            f1: f32::MAX,
-            f2: f32::MAX,
-            id: 0,
-            d: [0.0; 2],
-        };
-        let mut b1 = f32::MAX;
-        let mut b2 = f32::MAX;
+        let ky2 = ky * ky;
+        let (mut b1, mut b2, mut best) = (f32::MAX, f32::MAX, 0);
         for j in -1..=1 {
-            let gy = cy + j;
-            let row = ((gy & my) as u32) * self.nx;
+            let row = (((cy + j) & my) as u32) * self.nx;
+            // Offsets from the point's own cell's corner.
+            let oy = fy - j as f32;
             for i in -1..=1 {
-                let gx = cx + i;
-                let id = row + (gx & mx) as u32;
-                let p = self.points[id as usize];
-                let dx = x - (gx as f32 + p[0]);
-                let dy = y - (gy as f32 + p[1]);
-                let dd = dx * dx + dy * dy * ky * ky;
-                if dd < b1 {
-                    b2 = b1;
-                    b1 = dd;
-                    best.id = id;
-                    best.d = [dx, dy];
-                } else if dd < b2 {
-                    b2 = dd;
-                }
+                let id = row + ((cx + i) & mx) as u32;
+                debug_assert!((id as usize) < self.points.len());
+                // SAFETY: the row is masked below `ny` and the column below
+                // `nx`, so `id` is below `nx * ny`, the number of points.
+                let p = unsafe { *self.points.get_unchecked(id as usize) };
+                let dx = (fx - i as f32) - p[0];
+                let dy = oy - p[1];
+                let dd = dx * dx + dy * dy * ky2;
+                // Selects rather than branches: which point is nearer is
+                // random, so branches on it would be mispredicted often.
+                let nearer = dd < b1;
+                b2 = if nearer { b1 } else { b2.min(dd) };
+                b1 = if nearer { dd } else { b1 };
+                best = if nearer { id } else { best };
             }
         }
-        best.f1 = b1.sqrt();
-        best.f2 = b2.sqrt();
-        best
+        Cell {
+            f1: b1.sqrt(),
+            f2: b2.sqrt(),
+            id: best,
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn quantize_rounds_and_clamps() {
+        for (x, q) in [
+            (-1.0, 0),
+            (0.0, 0),
+            (0.5 / 255.0 - 1e-4, 0),
+            (0.4, 102),
+            (1.0, 255),
+            (7.0, 255),
+        ] {
+            assert_eq!(quantize(x), q, "{x}");
+        }
+        for k in 0..=255u32 {
+            assert_eq!(quantize(k as f32 / 255.0), k as u8);
+        }
+    }
+
+    #[test]
+    fn lattice_cells_hold_their_point() {
+        for x in [
+            -2.5f32, -2.0, -0.3, -0.0, 0.0, 0.7, 1.0, 3.999, 1023.75, -1e5, 1e6,
+        ] {
+            let (i, t) = lattice(x);
+            assert!((0.0..=1.0).contains(&t), "{x}: {t}");
+            assert_eq!(i as f32 + t, x, "{x}");
+            assert!(
+                i == x.floor() as i32 || (t == 1.0 && i == x as i32 - 1),
+                "{x}: {i}"
+            );
+        }
+    }
 
     #[test]
     fn floor_matches_the_library() {
