@@ -13,8 +13,8 @@ use std::path::PathBuf;
 use sylva::lsystem::Look;
 use sylva::mesh::{self, Junctions, LeafKind, MeshOptions, Model};
 use sylva::pipeline::{BarkSource, LeafSource, TextureChoice};
-use sylva::scene::SceneId;
-use sylva::texture::{BarkStyle, LeafForm};
+use sylva::scene::{SceneId, SceneSpec};
+use sylva::texture::{BarkStyle, LeafForm, TextureOptions, LEAF_ATLAS_GRID};
 
 /// The bark models a mesh can be built with (`--model` of `generate`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -172,7 +172,66 @@ pub struct Dress {
     pub crossed: bool,
 }
 
+impl Dress {
+    /// Dresses `spec`, a source's scene, for drawing: these leaves, and the
+    /// textures the renderer draws, which are Sylva's own maps on the bark
+    /// and on leaf cards together (the renderer takes a scene's bark and
+    /// atlas as a pair). The user's PNG files, and a textured bark without
+    /// cards, are refused with what to do instead.
+    pub fn put_on(&self, spec: &mut SceneSpec) -> Result<()> {
+        spec.mesh.leaves = self.leaves;
+        spec.mesh.cards = spec.mesh.cards.with_crossed(self.crossed);
+        spec.textures = self.drawn()?;
+        if spec.textures.is_some() {
+            spec.mesh.cards = spec.mesh.cards.with_atlas(LEAF_ATLAS_GRID, LEAF_ATLAS_GRID);
+        }
+        Ok(())
+    }
+
+    /// The textures drawn for this dress (see [`Dress::put_on`]).
+    fn drawn(&self) -> Result<Option<TextureOptions>> {
+        let choice = &self.textures;
+        if choice.is_empty() {
+            return Ok(None);
+        }
+        let own =
+            "the renderer draws Sylva's own textures; your PNG files go into generate's exports";
+        let bark = match &choice.bark {
+            Some(BarkSource::Style(s)) => *s,
+            Some(BarkSource::File(p)) => bail!("--bark-texture {}: {own}", p.display()),
+            None => Default::default(),
+        };
+        let leaf = match &choice.leaves {
+            Some(LeafSource::Form(f)) => *f,
+            Some(LeafSource::File { path, .. }) => bail!("--leaf-texture {}: {own}", path.display()),
+            None => bail!(
+                "a textured bark with {}: textures are drawn with leaf cards; add --leaves cards (or the grammar's `leaves: cards`), or --no-textures",
+                match self.leaves {
+                    LeafKind::Auto => "the model's own leaves".to_string(),
+                    k => format!("--leaves {}", k.name()),
+                }
+            ),
+        };
+        Ok(Some(
+            TextureOptions::new()
+                .with_bark(bark)
+                .with_leaf(leaf)
+                .with_size(choice.size)
+                .with_leaf_size(choice.size),
+        ))
+    }
+}
+
 impl TextureArgs {
+    /// No texture flag given: the grammar's keys alone decide (the viewer,
+    /// which has no texture flags).
+    pub fn none() -> TextureArgs {
+        TextureArgs {
+            texture_size: sylva::texture::DEFAULT_SIZE,
+            ..TextureArgs::default()
+        }
+    }
+
     /// The first texture flag given, as the command line spells it.
     pub fn first_flag(&self) -> Option<&'static str> {
         [

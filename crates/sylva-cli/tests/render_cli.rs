@@ -125,11 +125,11 @@ fn a_source_is_drawn_with_its_textures() {
     for (extra, needle) in [
         (
             &["--bark-texture", "mine.png"][..],
-            "--bark-texture mine.png: sylva render draws Sylva's own textures",
+            "--bark-texture mine.png: the renderer draws Sylva's own textures",
         ),
         (
             &["--leaves", "triangles", "--bark-style", "plated"][..],
-            "sylva render draws textures with leaf cards",
+            "textures are drawn with leaf cards",
         ),
     ] {
         let (o, png) = draw("refused.png", extra);

@@ -10,11 +10,8 @@ use clap::ValueEnum;
 use std::fmt;
 use std::path::PathBuf;
 use std::time::Instant;
-use sylva::mesh::LeafKind;
 use sylva::pipeline::Event;
-use sylva::pipeline::{BarkSource, LeafSource, TextureChoice};
 use sylva::scene::{self, Animated, Camera, GrownTree, SceneId, SceneSpec, View};
-use sylva::texture::{TextureOptions, LEAF_ATLAS_GRID};
 use sylva::Tree;
 use sylva_render::animation::{self, AnimationEncoder, AnimationFormat};
 use sylva_render::{Gpu, Offscreen, SceneGpu};
@@ -147,12 +144,7 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
     let dress = a
         .textures
         .resolve(a.mesh.leaves, &tree.grammar().look, a.grow.seed)?;
-    spec.mesh.leaves = dress.leaves;
-    spec.mesh.cards = spec.mesh.cards.with_crossed(dress.crossed);
-    spec.textures = drawn_textures(&dress.textures, dress.leaves)?;
-    if spec.textures.is_some() {
-        spec.mesh.cards = spec.mesh.cards.with_atlas(LEAF_ATLAS_GRID, LEAF_ATLAS_GRID);
-    }
+    dress.put_on(&mut spec)?;
     spec.mesh.validate().map_err(|e| mesh_flag_error(&e))?;
     let mut progress = Progress::new();
     let trees = spec.grow_grammar(tree.grammar(), a.grow.seed, &mut |e: &Event| {
@@ -175,39 +167,6 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
     spec.camera = Camera::framing(lo, hi, aspect);
     spec.world = spec.world.covering(lo, hi);
     Ok((spec, trees))
-}
-
-/// The textures `sylva render` draws for a source's tree, from what the
-/// flags and the grammar chose: Sylva's own maps, on the bark and on leaf
-/// cards together (the renderer takes a scene's bark and atlas as a pair).
-fn drawn_textures(choice: &TextureChoice, leaves: LeafKind) -> Result<Option<TextureOptions>> {
-    if choice.is_empty() {
-        return Ok(None);
-    }
-    let own = "sylva render draws Sylva's own textures; your PNG files go into generate's exports";
-    let bark = match &choice.bark {
-        Some(BarkSource::Style(s)) => *s,
-        Some(BarkSource::File(p)) => bail!("--bark-texture {}: {own}", p.display()),
-        None => Default::default(),
-    };
-    let leaf = match &choice.leaves {
-        Some(LeafSource::Form(f)) => *f,
-        Some(LeafSource::File { path, .. }) => bail!("--leaf-texture {}: {own}", path.display()),
-        None => bail!(
-            "a textured bark with {}: sylva render draws textures with leaf cards; add --leaves cards, or --no-textures",
-            match leaves {
-                LeafKind::Auto => "the model's own leaves".to_string(),
-                k => format!("--leaves {}", k.name()),
-            }
-        ),
-    };
-    Ok(Some(
-        TextureOptions::new()
-            .with_bark(bark)
-            .with_leaf(leaf)
-            .with_size(choice.size)
-            .with_leaf_size(choice.size),
-    ))
 }
 
 /// Runs the command.

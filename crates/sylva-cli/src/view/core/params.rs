@@ -7,6 +7,7 @@
 //! persist it as JSON.
 
 use super::text::{self, Format, Key};
+use crate::args::TextureArgs;
 use serde::{Deserialize, Serialize};
 use sylva::lsystem::{self, Grammar};
 use sylva::mesh;
@@ -371,6 +372,17 @@ impl Params {
         let leaves = self.model.has_mesh();
         spec.mesh.leaves_cutoff = if leaves { self.leaves_cutoff } else { 0.0 };
         spec.mesh.leaves_density = if leaves { self.leaves_density } else { 0 };
+        if leaves && self.scene_id().is_none() {
+            // A preset's or file's tree is dressed as its grammar's
+            // `leaves:`, `bark:` and `leaf:` keys say, as `sylva render`
+            // dresses it; a textured bark without leaf cards, which the
+            // renderer cannot draw, stays in flat colours.
+            if let Ok(dress) = TextureArgs::none().resolve(None, &g.look, self.seed) {
+                // The only refusal (bark without cards) leaves the textures
+                // off, with the leaves already set.
+                let _ = dress.put_on(&mut spec);
+            }
+        }
         // A mesh scene keeps its own world (e1's is widened to its tree).
         spec.world = match (self.model.has_mesh(), scene_has_mesh) {
             (true, true) => spec.world,
@@ -487,6 +499,50 @@ mod tests {
         let ternary = sylva::preset::get("ternary").unwrap();
         p.take_grammar_mode(&ternary);
         assert!(!p.stochastic);
+    }
+
+    #[test]
+    fn presets_and_files_are_dressed_as_their_grammar_says() {
+        let dressed = |source: Source, text: &str| {
+            let mut p = Params::of_scene(SceneId::C2);
+            p.leave_scene();
+            p.source = source;
+            p.text = text.to_string();
+            let g = p.parse().unwrap();
+            p.spec(&g)
+        };
+        let preset = |name: &str| {
+            dressed(
+                Source::Preset(name.into()),
+                sylva::preset::text(name).unwrap(),
+            )
+        };
+        let grid = sylva::texture::LEAF_ATLAS_GRID;
+        let birch = preset("silver-birch");
+        assert_eq!(birch.mesh.leaves, mesh::LeafKind::Cards);
+        let tex = birch.textures.expect("the birch is textured");
+        assert_eq!(tex.bark, sylva::texture::BarkStyle::Smooth);
+        assert_eq!((birch.mesh.cards.cols, birch.mesh.cards.rows), (grid, grid));
+        assert!(!birch.mesh.cards.crossed);
+        let spruce = preset("norway-spruce");
+        assert!(spruce.textures.is_some() && spruce.mesh.cards.crossed);
+        // The assignment's presets stay flat with their own leaves.
+        let small = preset("small-tree");
+        assert!(small.textures.is_none());
+        assert_eq!(small.mesh.leaves, mesh::LeafKind::Auto);
+        // A textured bark on triangles cannot be drawn: flat, triangles kept.
+        let bark_only = dressed(
+            Source::File("bark.lsys".into()),
+            "axiom: F\nleaves: triangles\nbark: plated\nF -> F[+F]F\n",
+        );
+        assert!(bark_only.textures.is_none());
+        assert_eq!(bark_only.mesh.leaves, mesh::LeafKind::Triangles);
+        // A scene keeps its own dress.
+        let p = Params::of_scene(SceneId::E1);
+        assert_eq!(
+            p.spec(&p.parse().unwrap()).textures,
+            SceneId::E1.spec().textures
+        );
     }
 
     #[test]
