@@ -45,12 +45,17 @@ pub struct MeshArgs {
     /// Points per ring (sides of a rough cylinder).
     #[arg(long, default_value_t = 5, value_name = "R")]
     pub radial_divisions: u32,
-    /// Branches thinner than alpha * CUTOFF at their start carry leaves.
-    #[arg(long, default_value_t = 0.1, value_name = "CUTOFF")]
-    pub leaves_cutoff: f32,
-    /// Leaves per leafy branch.
-    #[arg(long, default_value_t = 10, value_name = "N")]
-    pub leaves_density: u32,
+    /// Branches thinner than alpha * CUTOFF at their start carry leaves
+    /// [default: the grammar's `leaves_cutoff:`, else 0.1].
+    #[arg(long, value_name = "CUTOFF")]
+    pub leaves_cutoff: Option<f32>,
+    /// Leaves per leafy branch [default: the grammar's `leaves_density:`, else 10].
+    #[arg(long, value_name = "N")]
+    pub leaves_density: Option<u32>,
+    /// A leaf card's length, a multiple of alpha [default: the grammar's
+    /// `leaf_size:`, else 1].
+    #[arg(long, value_name = "SIZE")]
+    pub leaf_size: Option<f32>,
     /// Refuse meshes with more vertices than this (bark and leaves together); the memory
     /// budget (--max-memory) also bounds them, at 49 bytes per vertex and 12 per triangle.
     #[arg(long, default_value_t = mesh::options::DEFAULT_MAX_VERTICES)]
@@ -327,14 +332,23 @@ impl From<JunctionsArg> for Junctions {
 }
 
 impl MeshArgs {
-    /// The library's options for bark model `model`, with the leaves' seed.
-    pub fn options(&self, model: Model, seed: u64) -> MeshOptions {
-        MeshOptions::new()
-            .with_model(model)
+    /// The library's options for bark model `model`, with the leaves' seed,
+    /// for a grammar whose keys say `look` (the flags win over its leaf
+    /// density, cutoff and card size).
+    pub fn options(&self, model: Model, seed: u64, look: &Look) -> MeshOptions {
+        let mut opts = look.dress(MeshOptions::new());
+        if let Some(c) = self.leaves_cutoff {
+            opts.leaves_cutoff = c;
+        }
+        if let Some(n) = self.leaves_density {
+            opts.leaves_density = n;
+        }
+        if let Some(size) = self.leaf_size {
+            opts.cards = opts.cards.with_size(size, opts.cards.width);
+        }
+        opts.with_model(model)
             .with_length_divisions(self.length_divisions)
             .with_radial_divisions(self.radial_divisions)
-            .with_leaves_cutoff(self.leaves_cutoff)
-            .with_leaves_density(self.leaves_density)
             .with_seed(seed)
             .with_max_vertices(self.max_vertices)
             .with_junctions(self.junctions.map_or(Junctions::Shared, Junctions::from))

@@ -115,6 +115,10 @@ pub fn mesh_flag_error(e: &sylva::mesh::MeshError) -> anyhow::Error {
     use sylva::mesh::MeshError;
     let text = e.to_string();
     anyhow::anyhow!(match e {
+        // The card length is the one card option with a flag of its own.
+        MeshError::InvalidOption { option, .. } if *option == "cards.size" => {
+            format!("--{}", text.replacen(option, "leaf-size", 1))
+        }
         MeshError::InvalidOption { option, .. } => {
             format!("--{}", text.replacen(option, &option.replace('_', "-"), 1))
         }

@@ -522,3 +522,67 @@ fn a_textured_obj_writes_its_pngs_beside_the_mtl_or_none_of_its_files() {
         .collect();
     assert_eq!(left, ["tree_bark_normal.png"]);
 }
+
+/// The `leaves:` line of `generate`'s report: (vertices, leafy branches, per branch).
+fn leaf_report(out: &str) -> (u64, u64, u64) {
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("leaves:"))
+        .unwrap_or_else(|| panic!("no leaves line: {out}"));
+    let nums: Vec<u64> = line
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    (nums[0], nums[2], nums[3])
+}
+
+#[test]
+fn the_grammars_leaf_keys_set_how_many_leaves_and_flags_win() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("keys.lsys");
+    std::fs::write(
+        &g,
+        "axiom: FA\nalpha: 0.2\niterations: 3\nleaves: cards\nleaves_density: 3\nleaves_cutoff: 10\nleaf_size: 2\nA -> F[+FA][-FA]\n",
+    )
+    .unwrap();
+    let glb = dir.path().join("t.glb");
+    let (g, glb) = (g.to_str().unwrap(), glb.to_str().unwrap());
+    let keys = leaf_report(&generate(&[g, "--no-textures", "-o", glb]));
+    assert!(keys.1 > 0, "every branch is leafy at cutoff 10: {keys:?}");
+    assert_eq!(keys, (keys.1 * 3 * 4, keys.1, 3), "three cards per branch");
+    let flags = leaf_report(&generate(&[
+        g,
+        "--no-textures",
+        "--leaves-density",
+        "5",
+        "--leaves-cutoff",
+        "0",
+        "-o",
+        glb,
+    ]));
+    assert_eq!(flags, (0, 0, 5), "the flags win: no leafy branch below 0");
+    // A bad key is refused at its place, a bad flag by its name; nothing written.
+    std::fs::write(
+        dir.path().join("bad.lsys"),
+        "axiom: FA\nleaf_size: 0\nA -> F\n",
+    )
+    .unwrap();
+    let bad = dir.path().join("bad.lsys");
+    let never = dir.path().join("never.glb");
+    let never = never.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec![bad.to_str().unwrap(), "-o", never],
+            "bad.lsys:2:12: `leaf_size`: `0` is not a number above 0",
+        ),
+        (vec![g, "--leaf-size", "0", "-o", never], "--leaf-size = 0"),
+    ] {
+        let mut a = vec!["generate"];
+        a.extend(args);
+        let o = sylva(&a);
+        let err = text(&o).1;
+        assert_eq!(o.status.code(), Some(1), "{a:?}: {err}");
+        assert!(err.contains(needle), "{a:?}: {err}");
+        assert!(!Path::new(never).exists(), "{a:?}: nothing written");
+    }
+}

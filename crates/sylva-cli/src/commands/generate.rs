@@ -197,7 +197,9 @@ pub fn run(a: Args) -> Result<()> {
             .chain(&texture_files),
     )?;
     a.animate.options(format == Format::Glb)?;
-    let mut opts = a.mesh.options(a.model.into(), a.tree.grow.seed);
+    let mut opts = a
+        .mesh
+        .options(a.model.into(), a.tree.grow.seed, &source.grammar().look);
     opts.validate().map_err(|e| mesh_flag_error(&e))?;
     let print = print_size(&a, format)?;
     if format == Format::Stl {

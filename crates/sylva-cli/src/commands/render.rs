@@ -139,8 +139,10 @@ fn prepare(a: &mut Args, aspect: f32) -> Result<(SceneSpec, Vec<GrownTree>)> {
     let mut spec = a.model.template().spec();
     spec.grow = a.grow.options(a.simplify);
     spec.grow.validate().map_err(flag_error)?;
-    spec.mesh = a.mesh.options(spec.mesh.model, a.grow.seed);
     let tree = Tree::load(source)?;
+    spec.mesh = a
+        .mesh
+        .options(spec.mesh.model, a.grow.seed, &tree.grammar().look);
     let dress = a
         .textures
         .resolve(a.mesh.leaves, &tree.grammar().look, a.grow.seed)?;

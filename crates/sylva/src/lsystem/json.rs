@@ -79,8 +79,9 @@ fn preset(obj: &Map<String, Value>, source: &str, name: &str) -> Result<Grammar,
         ) && !Look::is_key(key)
         {
             return Err(fail(format!(
-                "unknown key `{}` (known: theta, alpha, decay, iters, str, dict, leaves, bark, leaf)",
-                super::expr::excerpt(key)
+                "unknown key `{}` (known: theta, alpha, decay, iters, str, dict, {})",
+                super::expr::excerpt(key),
+                Look::KEYS.join(", ")
             )));
         }
     }
@@ -104,10 +105,15 @@ fn preset(obj: &Map<String, Value>, source: &str, name: &str) -> Result<Grammar,
     }
     for key in Look::KEYS {
         if let Some(v) = obj.get(key) {
-            let text = v
-                .as_str()
-                .ok_or_else(|| fail(format!("`{key}` is not a string")))?;
-            g.look.set(key, text).map_err(fail)?;
+            // The leaves' numbers may be JSON numbers or strings.
+            let text = match v {
+                Value::Number(n) => n.to_string(),
+                _ => v
+                    .as_str()
+                    .ok_or_else(|| fail(format!("`{key}` is not a string")))?
+                    .to_string(),
+            };
+            g.look.set(key, &text).map_err(fail)?;
         }
     }
     g.iterations = match obj.get("iters") {

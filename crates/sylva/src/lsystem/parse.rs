@@ -41,7 +41,7 @@ impl fmt::Display for ParseError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParseErrorKind {
     /// A `key:` that the format does not know.
-    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations, turtle, leaves, bark, leaf)")]
+    #[error("unknown key `{0}` (known: name, axiom, theta, alpha, decay, iterations, turtle, leaves, bark, leaf, leaves_density, leaves_cutoff, leaf_size)")]
     UnknownKey(String),
     /// A `key:` that the textbook dialect does not know.
     #[error("unknown key `{key}` (known: {known})")]

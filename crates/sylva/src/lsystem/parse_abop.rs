@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 /// The keys of the textbook dialect.
 const KEYS: &str =
-    "name, axiom, theta, alpha, decay, iterations, turtle, define, ignore, length, width_scale, tropism, elasticity, leaves, bark, leaf";
+    "name, axiom, theta, alpha, decay, iterations, turtle, define, ignore, length, width_scale, tropism, elasticity, leaves, bark, leaf, leaves_density, leaves_cutoff, leaf_size";
 
 /// Is `b` a module symbol in `turtle: abop` (a symbol of the assignment's
 /// dialect other than `( ) , : < >`, which are syntax here)?
@@ -877,7 +877,8 @@ elasticity: 0.2
         }
         assert!(err("A -> B\n").to_string().contains("no `axiom:` line"));
         let long = format!("axiom: A\n{} : 1\n", "k".repeat(100_000));
-        assert!(err(&long).to_string().len() < 200);
+        // The key is excerpted: the message stays a line (it lists the known keys).
+        assert!(err(&long).to_string().len() < 300);
         let e = parse("turtle: lpy\naxiom: A\n", "g.lsys").unwrap_err();
         assert_eq!((e.line, e.column), (1, 9));
         assert!(e.to_string().contains("unknown turtle `lpy`"));

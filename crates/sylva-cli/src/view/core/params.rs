@@ -8,6 +8,11 @@
 
 use super::text::{self, Format, Key};
 use crate::args::TextureArgs;
+
+/// The most leaves per branch the panel offers.
+pub const MAX_VIEW_LEAVES_DENSITY: u32 = 100;
+/// The largest leaves cutoff the panel offers.
+pub const MAX_VIEW_LEAVES_CUTOFF: f32 = 10.0;
 use serde::{Deserialize, Serialize};
 use sylva::lsystem::{self, Grammar};
 use sylva::mesh;
@@ -302,6 +307,13 @@ impl Params {
     /// is shown stochastic, one without deterministic.
     pub fn take_grammar_mode(&mut self, g: &Grammar) {
         self.stochastic = g.is_stochastic();
+        // The leaves it asks for; where it does not say, the panel's stay.
+        if let Some(n) = g.look.leaves_density {
+            self.leaves_density = n.min(MAX_VIEW_LEAVES_DENSITY);
+        }
+        if let Some(c) = g.look.leaves_cutoff {
+            self.leaves_cutoff = c.min(MAX_VIEW_LEAVES_CUTOFF);
+        }
     }
 
     /// The text's format.
@@ -373,6 +385,9 @@ impl Params {
         spec.mesh.leaves_cutoff = if leaves { self.leaves_cutoff } else { 0.0 };
         spec.mesh.leaves_density = if leaves { self.leaves_density } else { 0 };
         if leaves && self.scene_id().is_none() {
+            if let Some(size) = g.look.leaf_size {
+                spec.mesh.cards = spec.mesh.cards.with_size(size, spec.mesh.cards.width);
+            }
             // A preset's or file's tree is dressed as its grammar's
             // `leaves:`, `bark:` and `leaf:` keys say, as `sylva render`
             // dresses it; a textured bark without leaf cards, which the
@@ -413,11 +428,11 @@ impl Params {
         self.length_divisions = self.length_divisions.clamp(1, 64);
         self.radial_divisions = self.radial_divisions.clamp(3, 64);
         self.leaves_cutoff = if self.leaves_cutoff.is_finite() {
-            self.leaves_cutoff.clamp(0.0, 10.0)
+            self.leaves_cutoff.clamp(0.0, MAX_VIEW_LEAVES_CUTOFF)
         } else {
             0.1
         };
-        self.leaves_density = self.leaves_density.min(100);
+        self.leaves_density = self.leaves_density.min(MAX_VIEW_LEAVES_DENSITY);
         let w = &mut self.wind;
         let d = Wind::default();
         w.speed = finite(w.speed, d.speed).clamp(0.0, sylva::sim::params::MAX_WIND_SPEED);
