@@ -123,7 +123,7 @@ impl Mesh {
     /// the filling pass is the first to touch them (no separate zeroing pass).
     pub fn zeroed(vertices: usize, triangles: usize) -> Mesh {
         let v3 = || -> Vec<Vec3> { bytemuck::allocation::cast_vec(vec![[0f32; 3]; vertices]) };
-        Mesh {
+        let m = Mesh {
             positions: v3(),
             normals: v3(),
             uvs: bytemuck::allocation::cast_vec(vec![[0f32; 2]; vertices]),
@@ -131,8 +131,40 @@ impl Mesh {
             joints: vec![[0; 2]; vertices],
             weights: vec![[0.0; 2]; vertices],
             indices: vec![0; 3 * triangles],
+        };
+        huge_pages(&m.positions);
+        huge_pages(&m.normals);
+        huge_pages(&m.uvs);
+        huge_pages(&m.tangents);
+        huge_pages(&m.joints);
+        huge_pages(&m.weights);
+        huge_pages(&m.indices);
+        m
+    }
+}
+
+/// Asks the kernel to back the whole 2 MiB pages inside `v`'s buffer with
+/// transparent huge pages before anything touches them: one fault per
+/// 2 MiB instead of 512, where faulting in fresh pages is most of the cost
+/// of filling a large mesh. Only a hint (Linux with THP in `madvise` or
+/// `always` mode); elsewhere, or when refused, nothing changes.
+fn huge_pages<T>(v: &[T]) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = v.as_ptr() as usize;
+        let end = start + std::mem::size_of_val(v);
+        let (lo, hi) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+        if hi > lo {
+            // SAFETY: [lo, hi) lies inside `v`'s allocation; MADV_HUGEPAGE
+            // changes how its pages are backed, never their contents.
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
         }
     }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
 }
 
 /// Prefix sums: `off[i]` = sum of `count(j)` for `j < i`, `n + 1` entries.
