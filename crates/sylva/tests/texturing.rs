@@ -67,16 +67,21 @@ fn carded(g: &Grown, grid: Option<(u32, u32)>) -> TreeMesh {
 
 #[test]
 fn the_look_keys_parse_in_every_format_and_bad_values_say_where() {
-    let tp3 = "axiom: F\nleaves: cards\nbark: smooth\nleaf: lobed\n";
+    let keys = "leaves: cards\nbark: smooth\nleaf: lobed\nleaves_density: 7\nleaves_cutoff: 0.25\nleaf_size: 3\n";
     let want = Look {
         leaves: Some(LeafKind::Cards),
         bark: Some(BarkStyle::Smooth),
         leaf: Some(LeafForm::Lobed),
+        leaves_density: Some(7),
+        leaves_cutoff: Some(0.25),
+        leaf_size: Some(3.0),
     };
-    assert_eq!(lsystem::parse(tp3, "t.lsys").unwrap().look, want);
-    let abop = "turtle: abop\naxiom: F(1)\nleaves: cards\nbark: smooth\nleaf: lobed\n";
-    assert_eq!(lsystem::parse(abop, "a.lsys").unwrap().look, want);
-    let json = r#"{"str": "F", "leaves": "cards", "bark": "smooth", "leaf": "lobed"}"#;
+    let tp3 = format!("axiom: F\n{keys}");
+    assert_eq!(lsystem::parse(&tp3, "t.lsys").unwrap().look, want);
+    let abop = format!("turtle: abop\naxiom: F(1)\n{keys}");
+    assert_eq!(lsystem::parse(&abop, "a.lsys").unwrap().look, want);
+    let json = r#"{"str": "F", "leaves": "cards", "bark": "smooth", "leaf": "lobed",
+        "leaves_density": 7, "leaves_cutoff": "0.25", "leaf_size": 3}"#;
     assert_eq!(
         lsystem::json::parse_json(json, "j.json", None)
             .unwrap()
@@ -103,6 +108,19 @@ fn the_look_keys_parse_in_every_format_and_bad_values_say_where() {
             .contains("`leaves`: `cones` is not one of cards, triangles, squares"),
         "{e}"
     );
+    let e = lsystem::parse("axiom: F\nleaves_density: 2.5\n", "t.lsys").unwrap_err();
+    assert_eq!((e.line, e.column), (2, 17), "{e}");
+    assert!(
+        e.to_string().contains("not a whole number in 0..=1000"),
+        "{e}"
+    );
+    let e =
+        lsystem::json::parse_json(r#"{"str": "F", "leaf_size": -1}"#, "j.json", None).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("`leaf_size`: `-1` is not a number above 0"),
+        "{e}"
+    );
     let e = lsystem::parse("axiom: F\nleaf: ovate\nleaf: lobed\n", "t.lsys").unwrap_err();
     assert!(e.to_string().contains("given twice"), "{e}");
     let e = lsystem::json::parse_json(r#"{"str": "F", "leaf": 3}"#, "j.json", None).unwrap_err();
@@ -125,6 +143,9 @@ fn species_presets_ask_for_cards_and_textures_and_the_assignments_do_not() {
             leaves: Some(LeafKind::Cards),
             bark: Some(BarkStyle::Plated),
             leaf: Some(LeafForm::Needles),
+            leaves_density: Some(12),
+            leaves_cutoff: Some(1.0),
+            leaf_size: Some(10.0),
         }
     );
     assert_eq!(
@@ -133,6 +154,9 @@ fn species_presets_ask_for_cards_and_textures_and_the_assignments_do_not() {
             leaves: Some(LeafKind::Cards),
             bark: Some(BarkStyle::Smooth),
             leaf: Some(LeafForm::Ovate),
+            leaves_density: Some(16),
+            leaves_cutoff: Some(0.5),
+            leaf_size: Some(4.5),
         }
     );
     for name in ["small-tree", "fan-tree", "tiny-tree"] {

@@ -35,7 +35,29 @@ pub struct TexturePngs {
     pub leaves: Option<Vec<u8>>,
 }
 
+impl BarkPngs {
+    /// Sylva's bark maps, both encoded (side by side).
+    pub fn of(maps: &crate::texture::BarkMaps) -> BarkPngs {
+        let (base_color, normal) =
+            rayon::join(|| maps.base_color.to_png(), || maps.normal.to_png());
+        BarkPngs {
+            base_color,
+            normal: Some(normal),
+        }
+    }
+}
+
 impl TexturePngs {
+    /// Sylva's bark maps and leaf atlas (a scene's [`crate::texture::Textures`]),
+    /// encoded side by side.
+    pub fn of(t: &crate::texture::Textures) -> TexturePngs {
+        let (bark, leaves) = rayon::join(|| BarkPngs::of(&t.bark), || t.leaves.image.to_png());
+        TexturePngs {
+            bark: Some(bark),
+            leaves: Some(leaves),
+        }
+    }
+
     /// Whether any surface is textured.
     pub fn is_empty(&self) -> bool {
         self.bark.is_none() && self.leaves.is_none()

@@ -107,7 +107,7 @@ fn preset(obj: &Map<String, Value>, source: &str, name: &str) -> Result<Grammar,
         if let Some(v) = obj.get(key) {
             // The leaves' numbers may be JSON numbers or strings.
             let text = match v {
-                Value::Number(n) => n.to_string(),
+                Value::Number(n) if Look::NUMBER_KEYS.contains(&key) => n.to_string(),
                 _ => v
                     .as_str()
                     .ok_or_else(|| fail(format!("`{key}` is not a string")))?

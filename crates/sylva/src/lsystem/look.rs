@@ -41,6 +41,9 @@ impl Look {
         "leaf_size",
     ];
 
+    /// The keys whose values are numbers.
+    pub const NUMBER_KEYS: [&'static str; 3] = ["leaves_density", "leaves_cutoff", "leaf_size"];
+
     /// Whether `key` is one of [`Look::KEYS`].
     pub fn is_key(key: &str) -> bool {
         Look::KEYS.contains(&key)

@@ -764,9 +764,21 @@ impl Grown {
         mesh: &TreeMesh,
         clip: &Clip,
     ) -> Result<(), Error> {
+        self.write_animated_glb_with(path, mesh, clip, None)
+    }
+
+    /// [`Grown::write_animated_glb`] with the materials textured by `pngs`
+    /// when given, the images embedded (as [`TreeMesh::write_glb_with`]).
+    pub fn write_animated_glb_with(
+        &self,
+        path: impl AsRef<Path>,
+        mesh: &TreeMesh,
+        clip: &Clip,
+        pngs: Option<&TexturePngs>,
+    ) -> Result<(), Error> {
         let out = check_output(path.as_ref())?;
         let mut outputs = Outputs::new();
-        self.write_animated_glb_to(&mut outputs, &out, mesh, clip, None)?;
+        self.write_animated_glb_to(&mut outputs, &out, mesh, clip, pngs)?;
         commit(outputs, &out)
     }
 

@@ -148,13 +148,7 @@ impl Grown {
             || {
                 choice.bark.as_ref().map(|b| match b {
                     BarkSource::Style(style) => {
-                        let maps = texture::bark(*style, size, seed);
-                        let (base_color, normal) =
-                            rayon::join(|| maps.base_color.to_png(), || maps.normal.to_png());
-                        Ok::<_, Error>(BarkPngs {
-                            base_color,
-                            normal: Some(normal),
-                        })
+                        Ok::<_, Error>(BarkPngs::of(&texture::bark(*style, size, seed)))
                     }
                     BarkSource::File(path) => Ok(BarkPngs {
                         base_color: read_png(path)?.0,

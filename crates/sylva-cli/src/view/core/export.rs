@@ -7,6 +7,7 @@ use super::worker::Built;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use sylva::export::animated::AnimationOptions;
+use sylva::export::TexturePngs;
 use sylva::mesh::{Model, TreeMesh};
 use sylva::sim::SimParams;
 
@@ -59,26 +60,44 @@ pub fn export(
     params: SimParams,
 ) -> Result<String> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    // The textures on screen go into the file, as generate writes them.
+    let encode = || b.content.textures.as_ref().map(TexturePngs::of);
+    let textured = if b.content.textures.is_some() {
+        ", textured"
+    } else {
+        ""
+    };
     match (ext, animated) {
         ("glb", None) => {
-            mesh.write_glb(path)?;
-            Ok(format!("wrote {} (static glTF)", path.display()))
+            mesh.write_glb_with(path, encode().as_ref())?;
+            Ok(format!("wrote {} (static glTF{textured})", path.display()))
         }
         ("glb", Some(opts)) => {
             let t = b.trees.first().context("no tree to export")?;
             let (_, clip) = t.tree.record(&params, &opts)?;
-            t.tree.write_animated_glb(path, mesh, &clip)?;
+            t.tree
+                .write_animated_glb_with(path, mesh, &clip, encode().as_ref())?;
             Ok(format!(
-                "wrote {} ({} s of wind at {} fps)",
+                "wrote {} ({} s of wind at {} fps{textured})",
                 path.display(),
                 opts.seconds,
                 opts.fps
             ))
         }
         ("obj", None) => {
-            mesh.write_obj(path)?;
+            let pngs = encode();
+            mesh.write_obj_with(path, pngs.as_ref())?;
             let mtl = path.with_extension("mtl");
-            Ok(format!("wrote {} and {}", path.display(), mtl.display()))
+            let images = if pngs.is_some() {
+                " and the textures beside it"
+            } else {
+                ""
+            };
+            Ok(format!(
+                "wrote {} and {}{images}",
+                path.display(),
+                mtl.display()
+            ))
         }
         ("obj", Some(_)) => bail!("OBJ has no animation: choose .glb animated"),
         _ => bail!(
@@ -136,6 +155,39 @@ mod tests {
         assert!(dir.path().join("t.mtl").exists());
         assert!(export(&dir.path().join("t.stl"), &b, &m, None, SimParams::tp3()).is_err());
         assert!(export(&obj, &b, &m, Some(clip(1.0, 10.0)), SimParams::tp3()).is_err());
+        // The assignment's scenes are flat.
+        let flat = sylva::export::read_glb_materials(&std::fs::read(&glb).unwrap()).unwrap();
+        assert!(flat.iter().all(|m| m.base_color.is_none()));
+    }
+
+    #[test]
+    fn a_textured_tree_is_exported_with_its_textures() {
+        let dir = tempfile::tempdir().unwrap();
+        let b = built(SceneId::E1);
+        let tex = b.content.textures.as_ref().expect("e1 is textured");
+        let m = mesh_of(&b, 3, 0.1, 10).unwrap();
+        let glb = dir.path().join("t.glb");
+        let msg = export(&glb, &b, &m, None, SimParams::physical()).unwrap();
+        assert!(msg.contains("textured"), "{msg}");
+        let anim = dir.path().join("a.glb");
+        export(&anim, &b, &m, Some(clip(1.0, 10.0)), SimParams::physical()).unwrap();
+        for file in [&glb, &anim] {
+            let mats = sylva::export::read_glb_materials(&std::fs::read(file).unwrap()).unwrap();
+            let get = |name: &str| mats.iter().find(|m| m.name == name).unwrap();
+            let (bark, leaves) = (get("bark"), get("leaves"));
+            let side = tex.bark.base_color.width;
+            assert_eq!(bark.base_color.as_ref().unwrap().width, side, "{file:?}");
+            assert!(bark.normal.is_some(), "{file:?}");
+            assert!(
+                leaves.base_color.is_some() && leaves.alpha_mode == "MASK",
+                "{file:?}"
+            );
+        }
+        let obj = dir.path().join("t.obj");
+        export(&obj, &b, &m, None, SimParams::physical()).unwrap();
+        for png in ["t_bark.png", "t_bark_normal.png", "t_leaves.png"] {
+            assert!(dir.path().join(png).exists(), "{png}");
+        }
     }
 
     #[test]
