@@ -166,6 +166,23 @@ fn a_species_preset_generates_a_textured_tree_that_validates_and_loads_in_three_
             && out.contains("alpha MASK at 0.5, double-sided"),
         "{out}"
     );
+    // And in JSON, each mesh with its material.
+    let o = sylva(&["check", "--json", glb.to_str().unwrap()]);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let of = |name: &str| {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["name"] == name)
+            .unwrap()["material"]
+            .clone()
+    };
+    let (bark, leaves) = (of("bark"), of("leaves"));
+    assert_eq!(bark["base_color"]["width"], 256, "{bark}");
+    assert_eq!(bark["normal"]["mime_type"], "image/png", "{bark}");
+    assert_eq!(leaves["alpha_mode"], "MASK", "{leaves}");
+    assert_eq!(leaves["alpha_cutoff"], 0.5, "{leaves}");
+    assert_eq!(leaves["double_sided"], true, "{leaves}");
 }
 
 #[test]

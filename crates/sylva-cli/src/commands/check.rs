@@ -234,7 +234,15 @@ pub fn run(a: Args) -> Result<()> {
             .zip(&solids)
             .map(|((m, r), s)| {
                 let f = failures(&m.name, r);
-                serde_json::json!({ "name": m.name, "ok": f.is_empty(), "report": r, "solid": s })
+                // The mesh's material (a .glb's, of the same name), or null.
+                let material = materials.iter().find(|mat| mat.name == m.name);
+                serde_json::json!({
+                    "name": m.name,
+                    "ok": f.is_empty(),
+                    "report": r,
+                    "solid": s,
+                    "material": material,
+                })
             })
             .collect();
         println!("{}", serde_json::to_string_pretty(&v)?);
