@@ -496,16 +496,24 @@ fn space_gives_a_different_tree() {
         field(&second, "fingerprint"),
         "space must grow another tree:\n{first}\n{second}"
     );
-    std::thread::sleep(Duration::from_millis(800));
-    let after = screenshot(&d, dir.path(), "after.png");
     // The 3D views differ (the panel's seed field too, but look at the tree).
+    // The new tree's frame follows its build by one 3D frame or more on a
+    // loaded machine: look until it shows, for up to 20 s.
     let (w, h) = (before.width().min(1024), before.height().min(640));
-    let changed = fraction(&before, (460, 0, w, h), |_| true) > 0.0
-        && (460..w)
-            .flat_map(|x| (0..h).map(move |y| (x, y)))
-            .filter(|&(x, y)| before.get_pixel(x, y) != after.get_pixel(x, y))
-            .count()
-            > 500;
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    let changed = loop {
+        std::thread::sleep(Duration::from_millis(500));
+        let after = screenshot(&d, dir.path(), "after.png");
+        let changed = fraction(&before, (460, 0, w, h), |_| true) > 0.0
+            && (460..w)
+                .flat_map(|x| (0..h).map(move |y| (x, y)))
+                .filter(|&(x, y)| before.get_pixel(x, y) != after.get_pixel(x, y))
+                .count()
+                > 500;
+        if changed || std::time::Instant::now() > deadline {
+            break changed;
+        }
+    };
     assert!(changed, "the picture did not change after space");
     assert!(v.alive());
 }
