@@ -3,7 +3,8 @@
 //! density 10), on one core and on all cores; welded against shared-ring
 //! junctions on the same tree; plus the peak memory the build uses beyond the
 //! meshes it returns, measured by a counting allocator. Leaf cards against
-//! today's triangles on SmallTree 11 iterations, per leaf.
+//! today's triangles on SmallTree 11 iterations and on norway-spruce with
+//! its own leaves, per leaf.
 
 // `criterion_group!` defines a public function it cannot document.
 #![allow(missing_docs)]
@@ -24,14 +25,37 @@ struct Counting;
 static LIVE: AtomicUsize = AtomicUsize::new(0);
 static PEAK: AtomicUsize = AtomicUsize::new(0);
 
+/// Counts `size` more live bytes.
+fn grew(size: usize) {
+    let now = LIVE.fetch_add(size, Relaxed) + size;
+    PEAK.fetch_max(now, Relaxed);
+}
+
+// Zeroed allocations and reallocations go to the system's own (calloc's
+// fresh zero pages, mremap), as without the counter: the defaults would
+// zero and copy by hand, and the timings would not be the real program's.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         let p = System.alloc(l);
         if !p.is_null() {
-            let now = LIVE.fetch_add(l.size(), Relaxed) + l.size();
-            PEAK.fetch_max(now, Relaxed);
+            grew(l.size());
         }
         p
+    }
+    unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
+        let p = System.alloc_zeroed(l);
+        if !p.is_null() {
+            grew(l.size());
+        }
+        p
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, size: usize) -> *mut u8 {
+        let q = System.realloc(p, l, size);
+        if !q.is_null() {
+            LIVE.fetch_sub(l.size(), Relaxed);
+            grew(size);
+        }
+        q
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         System.dealloc(p, l);
@@ -169,5 +193,32 @@ fn checks(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, meshes, leaf_kinds, checks);
+/// Cards against triangles on a species preset's own tree and leaves
+/// (its grammar's density, cutoff and card size), throughput in leaves.
+fn species_leaves(c: &mut Criterion) {
+    let grown = sylva::Tree::from_preset("norway-spruce")
+        .unwrap()
+        .grow()
+        .unwrap();
+    let (sk, alpha) = (grown.skeleton(), grown.alpha());
+    let look = grown.grammar().look;
+    let opts = look.dress(MeshOptions::new());
+    let (cutoff, density) = (opts.leaves_cutoff, opts.leaves_density);
+    let leafy = mesh::options::leafy_branches(sk, alpha, cutoff);
+    let mut group = c.benchmark_group("leaves/norway-spruce");
+    group.sample_size(20);
+    group.throughput(Throughput::Elements(leafy * density as u64));
+    group.bench_function("triangles", |b| {
+        b.iter(|| leaves::leaves(sk, alpha, cutoff, density, LeafShape::Triangle, 0))
+    });
+    for (name, crossed) in [("cards", false), ("cards-crossed", true)] {
+        let cards_opts = opts.cards.with_crossed(crossed);
+        group.bench_function(name, |b| {
+            b.iter(|| cards::cards(sk, alpha, cutoff, density, &cards_opts, 0))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, meshes, leaf_kinds, species_leaves, checks);
 criterion_main!(benches);
