@@ -31,6 +31,72 @@ pub fn orient3d(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
     orient3d_exact(a, b, c, d)
 }
 
+/// [`orient3d`] against one fixed triangle `a`, `b`, `c`: its plane's
+/// normal and error-bound terms are computed once, so testing a point costs
+/// a dot product; the exact predicate decides what the filter cannot.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Plane {
+    a: DVec3,
+    b: DVec3,
+    c: DVec3,
+    normal: DVec3,
+    /// Absolute values of the normal's terms (its share of the permanent).
+    bound: DVec3,
+}
+
+impl Plane {
+    /// The plane of `a`, `b`, `c` (in [`orient3d`]'s order).
+    #[inline]
+    pub(crate) fn new(a: DVec3, b: DVec3, c: DVec3) -> Self {
+        let (e, f) = (b - a, c - a);
+        let normal = e.cross(f);
+        let bound = DVec3::new(
+            (e.y * f.z).abs() + (e.z * f.y).abs(),
+            (e.z * f.x).abs() + (e.x * f.z).abs(),
+            (e.x * f.y).abs() + (e.y * f.x).abs(),
+        );
+        Plane {
+            a,
+            b,
+            c,
+            normal,
+            bound,
+        }
+    }
+
+    /// The sign of `orient3d(a, b, c, d)`: `(a - d) . ((b - a) x (c - a))`
+    /// with the same operations, so the same error bound, as [`orient3d`].
+    #[inline]
+    pub(crate) fn orient(&self, d: DVec3) -> f64 {
+        let w = self.a - d;
+        let det = w.dot(self.normal);
+        if det.abs() > O3D_BOUND * w.abs().dot(self.bound) {
+            return det;
+        }
+        self.exact(d)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn exact(&self, d: DVec3) -> f64 {
+        orient3d(self.a, self.b, self.c, d)
+    }
+
+    /// The plane's unit normal (towards the points [`Plane::orient`] calls
+    /// above) and its offset `n . a`, in floating point; None when the
+    /// three points are (nearly) collinear.
+    #[inline]
+    pub(crate) fn unit(&self) -> Option<(DVec3, f64)> {
+        let len = self.normal.length();
+        let floor = 1e-12 * self.bound.element_sum().max(f64::MIN_POSITIVE);
+        if len.is_nan() || len <= floor {
+            return None;
+        }
+        let n = self.normal / len;
+        Some((n, n.dot(self.a)))
+    }
+}
+
 /// Positive when `a`, `b`, `c` turn counter-clockwise, negative clockwise,
 /// zero when collinear; only the sign is meaningful. Exact for finite inputs.
 pub fn orient2d(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
@@ -205,6 +271,34 @@ mod tests {
         assert!(orient3d(a, b, c, above) < 0.0);
         let below = DVec3::new(1e8 + 0.5, 1e8 + 0.25, 1.0 - f64::EPSILON / 2.0);
         assert!(orient3d(a, b, c, below) > 0.0);
+    }
+
+    #[test]
+    fn a_fixed_plane_agrees_with_orient3d() {
+        let mut s = 777u64;
+        let mut r = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..2000 {
+            let v: Vec<DVec3> = (0..3).map(|_| DVec3::new(r(), r(), r())).collect();
+            let plane = Plane::new(v[0], v[1], v[2]);
+            // Random points, and points on the plane or within an ulp of it.
+            let d = if k % 2 == 0 {
+                DVec3::new(r(), r(), r())
+            } else {
+                let (x, y) = (r(), r());
+                let p = v[0] + (v[1] - v[0]) * x + (v[2] - v[0]) * y;
+                p + DVec3::splat(f64::EPSILON * r())
+            };
+            assert_eq!(
+                plane.orient(d).signum(),
+                orient3d(v[0], v[1], v[2], d).signum(),
+                "{v:?} {d:?}"
+            );
+        }
     }
 
     #[test]

@@ -10,67 +10,206 @@
 //! ring only when they are neighbours on it: the wrapping only tries such
 //! candidates, which also keeps it away from the rings' coplanar points.
 
+#[cfg(test)]
 use crate::mesh::predicates::orient3d;
+use crate::mesh::predicates::Plane;
 use glam::DVec3;
+
+/// Reusable buffers of [`hub`] (one per worker, so hubs allocate nothing).
+#[derive(Default)]
+pub(crate) struct Scratch {
+    /// Directed edges with a face on one side and none yet on the other.
+    open: EdgeSet,
+    /// Edges still to wrap from, with a likely apex.
+    todo: Vec<(u32, u32, u32)>,
+    /// Per ring: the unit direction of its centre, the cosine and sine of
+    /// an angle that holds every point of it, and its points' largest norm.
+    caps: Vec<(DVec3, f64, f64, f64)>,
+}
+
+/// A set of directed edges: open addressing with linear probing, sized for
+/// every edge a hub can insert, so it never fills.
+#[derive(Default)]
+struct EdgeSet {
+    slots: Vec<u64>,
+    len: usize,
+}
+
+const EMPTY: u64 = u64::MAX;
+const GONE: u64 = u64::MAX - 1;
+
+impl EdgeSet {
+    /// Empties the set, with room for `cap` insertions.
+    fn reset(&mut self, cap: usize) {
+        let size = (4 * cap).next_power_of_two().max(16);
+        self.slots.clear();
+        self.slots.resize(size, EMPTY);
+        self.len = 0;
+    }
+
+    #[inline]
+    fn slot(&self, k: u64) -> usize {
+        (k.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32) as usize & (self.slots.len() - 1)
+    }
+
+    fn insert(&mut self, x: u32, y: u32) {
+        let k = (x as u64) << 32 | y as u64;
+        let mut i = self.slot(k);
+        while self.slots[i] < GONE {
+            i = (i + 1) & (self.slots.len() - 1);
+        }
+        self.slots[i] = k;
+        self.len += 1;
+    }
+
+    /// Removes edge `(x, y)`; false if it was not in the set.
+    fn remove(&mut self, x: u32, y: u32) -> bool {
+        let k = (x as u64) << 32 | y as u64;
+        let mut i = self.slot(k);
+        loop {
+            match self.slots[i] {
+                EMPTY => return false,
+                v if v == k => {
+                    self.slots[i] = GONE;
+                    self.len -= 1;
+                    return true;
+                }
+                _ => i = (i + 1) & (self.slots.len() - 1),
+            }
+        }
+    }
+}
+
+/// Angular slack of the ring bounds (radians): far above their rounding.
+const CAP_SLACK: f64 = 1e-6;
 
 /// Triangles of the hub of `m = points.len() / r` rings of `r` points each,
 /// ring-major, every ring counter-clockwise seen from outside its cap; the
 /// triangles are counter-clockwise seen from outside. None when the points
 /// are not in the position the construction needs (caps that overlap).
-pub(crate) fn hub(points: &[DVec3], r: usize, out: &mut Vec<[u32; 3]>) -> Option<()> {
+///
+/// Each edge is wrapped by taking, among its candidates, the one that
+/// leaves every other below the plane through the edge and it (exact
+/// `orient3d`). All candidates lie on one side of the face already on the
+/// edge, so a candidate below the current best's plane stays below every
+/// later best's: a whole ring whose bounding cap lies below it is skipped.
+pub(crate) fn hub(
+    points: &[DVec3],
+    r: usize,
+    s: &mut Scratch,
+    out: &mut Vec<[u32; 3]>,
+) -> Option<()> {
     let n = points.len();
     let m = n / r;
     let want = m * (r + 2) - 4;
     let start = out.len();
-    let ring = |p: usize| p / r;
-    let next = |p: usize| ring(p) * r + (p % r + 1) % r;
-    let prev = |p: usize| ring(p) * r + (p % r + r - 1) % r;
-    let adjacent = |a: usize, b: usize| next(a) == b || prev(a) == b;
-    // Directed edges with a face on one side and none yet on the other.
-    let mut open: Vec<(u32, u32)> = (0..n).map(|p| (p as u32, next(p) as u32)).collect();
-    let mut todo = open.clone();
-    while let Some((x, y)) = todo.pop() {
-        let Some(k) = open.iter().position(|&e| e == (x, y)) else {
+    let ru = r as u32;
+    // Neighbours of `p` on its ring (`base`: the ring's first point).
+    let next = |p: u32, base: u32| if p + 1 == base + ru { base } else { p + 1 };
+    let prev = |p: u32, base: u32| if p == base { base + ru - 1 } else { p - 1 };
+    s.caps.clear();
+    for ring in points.chunks_exact(r) {
+        let c = ring
+            .iter()
+            .map(|q| q.normalize())
+            .sum::<DVec3>()
+            .normalize();
+        let cos = ring
+            .iter()
+            .map(|q| q.normalize().dot(c))
+            .fold(1.0f64, f64::min);
+        let beta = cos.clamp(-1.0, 1.0).acos() + CAP_SLACK;
+        let norm = ring.iter().map(|q| q.length()).fold(0.0f64, f64::max) * (1.0 + 1e-12);
+        if !(c.is_finite() && beta.is_finite()) {
+            return None;
+        }
+        s.caps.push((c, beta.cos(), beta.sin(), norm));
+    }
+    // Every edge inserted: the ring edges and at most two per triangle.
+    s.open.reset(n + 2 * want);
+    s.todo.clear();
+    // Ring edges are wrapped first, in order around each ring (the stack is
+    // popped from its end), each hinting the next with its apex.
+    for g in (0..m as u32).rev() {
+        let base = g * ru;
+        for p in (base..base + ru).rev() {
+            s.open.insert(p, next(p, base));
+            s.todo.push((p, next(p, base), u32::MAX));
+        }
+    }
+    let mut hint = u32::MAX;
+    while let Some((x, y, h)) = s.todo.pop() {
+        if !s.open.remove(x, y) {
             continue;
-        };
-        open.swap_remove(k);
+        }
         if out.len() - start >= want {
             return None;
         }
-        let (xu, yu) = (x as usize, y as usize);
-        let valid = |p: usize| {
-            if p == xu || p == yu {
-                return false;
+        let (rx, ry) = (x / ru, y / ru);
+        let (a, b) = (points[y as usize], points[x as usize]);
+        // Candidates: on a ring edge, any point of another ring; on an edge
+        // between two rings, those rings' neighbours of x and y and any
+        // point of a third ring.
+        let mut best = u32::MAX;
+        let mut plane = Plane::new(a, b, a);
+        let take = |q: u32, best: &mut u32, plane: &mut Plane| {
+            let pq = points[q as usize];
+            if *best == u32::MAX || plane.orient(pq) < 0.0 {
+                *best = q;
+                *plane = Plane::new(a, b, pq);
             }
-            if ring(xu) == ring(yu) {
-                return ring(p) != ring(xu);
-            }
-            (ring(p) != ring(xu) || adjacent(p, xu)) && (ring(p) != ring(yu) || adjacent(p, yu))
         };
-        let (a, b) = (points[yu], points[xu]);
-        let mut best: Option<usize> = None;
-        for q in (0..n).filter(|&q| valid(q)) {
-            match best {
-                None => best = Some(q),
-                Some(p) if orient3d(a, b, points[p], points[q]) < 0.0 => best = Some(q),
-                _ => {}
+        let h = if h != u32::MAX { h } else { hint };
+        if h != u32::MAX && h / ru != rx && h / ru != ry {
+            take(h, &mut best, &mut plane);
+        }
+        if rx != ry {
+            let (bx, by) = (rx * ru, ry * ru);
+            for q in [prev(x, bx), next(x, bx), prev(y, by), next(y, by)] {
+                take(q, &mut best, &mut plane);
             }
         }
-        let p = best? as u32;
+        // The unit normal and offset of the best's plane, and that best.
+        let mut unit = (u32::MAX, None);
+        for g in 0..m as u32 {
+            if g == rx || g == ry {
+                continue;
+            }
+            if best != u32::MAX {
+                if unit.0 != best {
+                    unit = (best, plane.unit());
+                }
+                if let Some((nrm, off)) = unit.1 {
+                    let (c, cb, sb, norm) = s.caps[g as usize];
+                    let cg = nrm.dot(c);
+                    let top = if cg >= cb {
+                        1.0
+                    } else {
+                        cg * cb + (1.0 - cg * cg).max(0.0).sqrt() * sb
+                    };
+                    if top * norm + 1e-9 < off {
+                        continue;
+                    }
+                }
+            }
+            for q in g * ru..(g + 1) * ru {
+                take(q, &mut best, &mut plane);
+            }
+        }
+        if best == u32::MAX {
+            return None;
+        }
+        let p = best;
+        hint = p;
         out.push([y, x, p]);
-        for e in [(x, p), (p, y)] {
-            match open.iter().position(|&o| o == (e.1, e.0)) {
-                Some(k) => {
-                    open.swap_remove(k);
-                }
-                None => {
-                    open.push(e);
-                    todo.push(e);
-                }
+        for (e0, e1) in [(x, p), (p, y)] {
+            if !s.open.remove(e1, e0) {
+                s.open.insert(e0, e1);
+                s.todo.push((e0, e1, y));
             }
         }
     }
-    (open.is_empty() && out.len() - start == want).then_some(())
+    (s.open.len == 0 && out.len() - start == want).then_some(())
 }
 
 #[cfg(test)]
@@ -118,7 +257,8 @@ mod tests {
         ] {
             let pts = rings(&dirs, r, 0.3);
             let mut t = Vec::new();
-            hub(&pts, r, &mut t).unwrap();
+            hub(&pts, r, &mut Scratch::default(), &mut t).unwrap();
+            assert!(is_hull(&pts, &t));
             let m = dirs.len();
             assert_eq!(t.len(), m * (r + 2) - 4);
             // With the ring facets (fans), every directed edge has its twin.
@@ -146,9 +286,54 @@ mod tests {
         }
     }
 
+    /// Every triangle of `t` leaves every point of `pts` on or below its plane.
+    fn is_hull(pts: &[DVec3], t: &[[u32; 3]]) -> bool {
+        t.iter().all(|f| {
+            let [a, b, c] = f.map(|i| pts[i as usize]);
+            pts.iter().all(|&q| orient3d(a, b, c, q) >= 0.0)
+        })
+    }
+
+    #[test]
+    fn random_hubs_are_convex_hulls() {
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..300 {
+            let m = 2 + case % 6;
+            let r = 3 + (case / 6) % 10;
+            let dirs: Vec<DVec3> = (0..m)
+                .map(|_| {
+                    let z = 2.0 * rnd() - 1.0;
+                    let phi = std::f64::consts::TAU * rnd();
+                    let s = (1.0 - z * z).sqrt();
+                    DVec3::new(s * phi.cos(), s * phi.sin(), z)
+                })
+                .collect();
+            // Caps a little narrower than half the closest pair's angle.
+            let mut gap = std::f64::consts::PI;
+            for i in 0..m {
+                for j in 0..i {
+                    gap = gap.min(dirs[i].angle_between(dirs[j]));
+                }
+            }
+            let alpha = (0.45 * gap * (0.2 + 0.8 * rnd())).min(0.9);
+            let pts = rings(&dirs, r, alpha);
+            let mut t = Vec::new();
+            hub(&pts, r, &mut Scratch::default(), &mut t)
+                .unwrap_or_else(|| panic!("case {case}: m {m} r {r} alpha {alpha}"));
+            assert_eq!(t.len(), m * (r + 2) - 4);
+            assert!(is_hull(&pts, &t), "case {case}");
+        }
+    }
+
     #[test]
     fn overlapping_caps_are_refused() {
         let pts = rings(&[DVec3::NEG_Y, DVec3::Y, DVec3::new(0.1, 1.0, 0.0)], 6, 0.4);
-        assert!(hub(&pts, 6, &mut Vec::new()).is_none());
+        assert!(hub(&pts, 6, &mut Scratch::default(), &mut Vec::new()).is_none());
     }
 }

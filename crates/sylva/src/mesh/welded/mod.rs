@@ -85,8 +85,9 @@ pub fn bark_into(
         table: &table,
     };
     fill(mesh, &voff, &toff, |items, mut out, vblock, tblock| {
+        let mut bufs = HubBuffers::default();
         for i in items {
-            if !ctx.node(i, &mut out, vblock, tblock) {
+            if !ctx.node(i, &mut out, vblock, tblock, &mut bufs) {
                 failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
         }
@@ -94,6 +95,19 @@ pub fn bark_into(
     let mut report = plan.report;
     report.failed_hubs = failed.into_inner();
     report
+}
+
+/// A worker's reusable buffers for its hubs.
+#[derive(Default)]
+struct HubBuffers {
+    /// Mesh vertices of every port's ring.
+    verts: Vec<u32>,
+    /// Their directions from the hub's centre.
+    points: Vec<DVec3>,
+    tris: Vec<[u32; 3]>,
+    /// Summed face normals per ring vertex.
+    normals: Vec<Vec3>,
+    hull: hull::Scratch,
 }
 
 /// What every node's filling reads.
@@ -128,7 +142,14 @@ impl Ctx<'_> {
     }
 
     /// Fills node `i` (its tube, caps and hub); false if its hub failed.
-    fn node(&self, i: usize, out: &mut Slices<'_>, vblock: u32, tblock: u32) -> bool {
+    fn node(
+        &self,
+        i: usize,
+        out: &mut Slices<'_>,
+        vblock: u32,
+        tblock: u32,
+        bufs: &mut HubBuffers,
+    ) -> bool {
         let (l, rd) = (self.plan.l, self.plan.r);
         let ru = rd as usize + 1;
         let sk = self.sk;
@@ -227,7 +248,7 @@ impl Ctx<'_> {
         }
         let _ = v;
         match self.plan.hub_of[i] {
-            Some(h) => self.hub_faces(i, h as usize, out, vblock, &mut ti),
+            Some(h) => self.hub_faces(i, h as usize, out, vblock, &mut ti, bufs),
             None => true,
         }
     }
@@ -281,12 +302,14 @@ impl Ctx<'_> {
         out: &mut Slices<'_>,
         vblock: u32,
         ti: &mut usize,
+        bufs: &mut HubBuffers,
     ) -> bool {
         let hub = &self.plan.hubs[h];
         let r = self.plan.r;
         let ru = r as usize;
         // Mesh vertices of every port's ring, counter-clockwise around its outward direction.
-        let mut verts: Vec<u32> = Vec::with_capacity(hub.count as usize * ru);
+        let verts = &mut bufs.verts;
+        verts.clear();
         if hub.has_parent {
             let ring = self.ring_index(i, self.plan.l);
             verts.extend((0..r).map(|j| ring + (r - j) % r));
@@ -298,21 +321,18 @@ impl Ctx<'_> {
         }
         let local = |g: u32| (g - vblock) as usize;
         let c = hub.centre.as_dvec3();
-        let mut tris = Vec::with_capacity(hub.count as usize * (ru + 2));
+        let tris = &mut bufs.tris;
         let mut ok = false;
         for attempt in 0..3 {
             // A tiny radial jitter breaks exact symmetric ties between rings.
             let amp = [1e-9, 1e-6, 1e-4][attempt];
-            let pts: Vec<DVec3> = verts
-                .iter()
-                .enumerate()
-                .map(|(k, &g)| {
-                    let d = (out.positions[local(g)].as_dvec3() - c).normalize();
-                    d * (1.0 + amp * jitter(k as u64 + 977 * i as u64))
-                })
-                .collect();
+            bufs.points.clear();
+            bufs.points.extend(verts.iter().enumerate().map(|(k, &g)| {
+                let d = (out.positions[local(g)].as_dvec3() - c).normalize();
+                d * (1.0 + amp * jitter(k as u64 + 977 * i as u64))
+            }));
             tris.clear();
-            if hull::hub(&pts, ru, &mut tris).is_some() {
+            if hull::hub(&bufs.points, ru, &mut bufs.hull, tris).is_some() {
                 ok = true;
                 break;
             }
@@ -326,7 +346,9 @@ impl Ctx<'_> {
             *ti += 3 * want;
             return false;
         }
-        let mut acc = vec![Vec3::ZERO; verts.len()];
+        let acc = &mut bufs.normals;
+        acc.clear();
+        acc.resize(verts.len(), Vec3::ZERO);
         for (k, t) in tris.iter().enumerate() {
             let g = t.map(|p| verts[p as usize]);
             out.indices[*ti + 3 * k..*ti + 3 * k + 3].copy_from_slice(&g);
