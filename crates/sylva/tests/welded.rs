@@ -241,3 +241,95 @@ proptest! {
         }
     }
 }
+
+/// Largest angle (radians) between the normals of two faces of `m` that
+/// share an edge, both with their centroid within `reach` of `at`.
+fn largest_crease(m: &sylva::mesh::Mesh, at: glam::Vec3, reach: f32) -> f32 {
+    use std::collections::HashMap;
+    // Edges by their end positions (a ring's seam copies share positions).
+    let key = |v: u32| m.positions[v as usize].to_array().map(f32::to_bits);
+    let mut faces: HashMap<_, Vec<glam::Vec3>> = HashMap::new();
+    for t in m.triangles() {
+        let [a, b, c] = t.map(|v| m.positions[v as usize]);
+        if ((a + b + c) / 3.0 - at).length() > reach {
+            continue;
+        }
+        let n = (b - a).cross(c - a).normalize();
+        for (x, y) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let (kx, ky) = (key(x), key(y));
+            faces
+                .entry(if kx < ky { (kx, ky) } else { (ky, kx) })
+                .or_default()
+                .push(n);
+        }
+    }
+    let mut worst = (0.0f32, [0u32; 3]);
+    for (k, n) in &faces {
+        if n.len() == 2 {
+            let a = n[0].dot(n[1]).clamp(-1.0, 1.0).acos();
+            if a > worst.0 {
+                worst = (a, k.0);
+            }
+        }
+    }
+    let p = glam::Vec3::from_array(worst.1.map(f32::from_bits));
+    eprintln!("worst at {:.3}", (p - at).length());
+    worst.0
+}
+
+/// A trunk from the origin to (0, 1, 0) of radius 0.1 and `n` children of
+/// length 1 and radius `a` at `spread` from its axis, evenly around it.
+fn fork(n: usize, spread: f32, a: f32) -> Skeleton {
+    use glam::Vec3;
+    let mut sk = Skeleton::default();
+    let t = sk.push(None, Vec3::ZERO, Vec3::Y, 0.1, 0.1);
+    for k in 0..n {
+        let phi = std::f32::consts::TAU * k as f32 / n as f32 + 0.3;
+        let d = Vec3::new(
+            spread.sin() * phi.cos(),
+            spread.cos(),
+            spread.sin() * phi.sin(),
+        );
+        sk.push(Some(t), Vec3::Y, Vec3::Y + d, a, a * 0.8);
+    }
+    sk
+}
+
+/// The crease of the hub and collars of forks of 2 to 5 children, nearly
+/// parallel to perpendicular, thin to thicker than the trunk, in units of
+/// the tubes' own facet angle `2 pi / R`, and the forks stay closed
+/// manifolds without crossing faces. Measured today (README): at R 8 every
+/// fork whose collars fit (no separated port) stays within 1.3 facets (most
+/// within one), at R 16 and 24 within 1.7 and 2.3; collars made thinner to
+/// fit (nearly parallel thick children) reach 3.6. The hull of the bare
+/// rings, before fillets and fillers, reached 4.9.
+#[test]
+fn collars_bend_about_as_much_as_the_tubes_facets() {
+    for (r, fitting, thinned) in [(8u32, 1.3f32, 1.7f32), (16, 1.7, 2.8), (24, 2.3, 3.7)] {
+        let mut ratios = Vec::new();
+        for n in 2..=5 {
+            for deg in [10.0f32, 30.0, 60.0, 90.0] {
+                for a in [0.02f32, 0.06, 0.1, 0.14] {
+                    let sk = fork(n, deg.to_radians(), a);
+                    let (crossing, rep) = assert_welded(&sk, 8, r).unwrap();
+                    let (m, _) = welded::bark(&sk, 8, r);
+                    let ratio =
+                        largest_crease(&m, glam::Vec3::Y, 0.5) * r as f32 / std::f32::consts::TAU;
+                    let what = format!(
+                        "R {r}, {n} children at {deg} deg, radius {a}: {ratio:.2} facets, {rep:?}"
+                    );
+                    if rep.separated_ports == 0 {
+                        assert_eq!(crossing, 0, "{what}");
+                        assert!(ratio < fitting, "{what}");
+                    } else {
+                        assert!(ratio < thinned, "{what}");
+                    }
+                    ratios.push(ratio);
+                }
+            }
+        }
+        ratios.sort_by(f32::total_cmp);
+        let median = ratios[ratios.len() / 2];
+        assert!(median < 1.6, "R {r}: median {median:.2} facets");
+    }
+}

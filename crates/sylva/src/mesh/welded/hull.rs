@@ -22,7 +22,9 @@ pub(crate) struct Scratch {
     open: EdgeSet,
     /// Edges still to wrap from, with a likely apex.
     todo: Vec<(u32, u32, u32)>,
-    /// Per ring: the unit direction of its centre, the cosine and sine of
+    /// Point ranges of the rings, then of the filler groups.
+    ranges: Vec<(u32, u32)>,
+    /// Per range: the unit direction of its centre, the cosine and sine of
     /// an angle that holds every point of it, and its points' largest norm.
     caps: Vec<(DVec3, f64, f64, f64)>,
 }
@@ -83,50 +85,62 @@ impl EdgeSet {
 /// Angular slack of the ring bounds (radians): far above their rounding.
 const CAP_SLACK: f64 = 1e-6;
 
-/// Triangles of the hub of `m = points.len() / r` rings of `r` points each,
-/// ring-major, every ring counter-clockwise seen from outside its cap; the
-/// triangles are counter-clockwise seen from outside. None when the points
-/// are not in the position the construction needs (caps that overlap).
+/// Triangles of the hub of `m` rings of `r` points each (`points[..m * r]`,
+/// ring-major, every ring counter-clockwise seen from outside its cap) and
+/// filler points (the rest, in groups of neighbours starting at
+/// `groups`), all on or near the unit sphere; the triangles are
+/// counter-clockwise seen from outside. None when the points are not in the
+/// position the construction needs (caps that overlap or hold a point).
 ///
 /// Each edge is wrapped by taking, among its candidates, the one that
 /// leaves every other below the plane through the edge and it (exact
 /// `orient3d`). All candidates lie on one side of the face already on the
 /// edge, so a candidate below the current best's plane stays below every
-/// later best's: a whole ring whose bounding cap lies below it is skipped.
+/// later best's: a whole ring or group whose bounding cap lies below it is
+/// skipped.
 pub(crate) fn hub(
     points: &[DVec3],
     r: usize,
+    m: usize,
+    groups: &[u32],
     s: &mut Scratch,
     out: &mut Vec<[u32; 3]>,
 ) -> Option<()> {
     let n = points.len();
-    let m = n / r;
-    let want = m * (r + 2) - 4;
+    let rings = (m * r) as u32;
+    let want = 2 * (n - m * r) + m * (r + 2) - 4;
     let start = out.len();
     let ru = r as u32;
     // Neighbours of `p` on its ring (`base`: the ring's first point).
     let next = |p: u32, base: u32| if p + 1 == base + ru { base } else { p + 1 };
     let prev = |p: u32, base: u32| if p == base { base + ru - 1 } else { p - 1 };
+    // The ring of `p`, or NONE for a filler point.
+    const NONE: u32 = u32::MAX;
+    let ring_of = |p: u32| if p < rings { p / ru } else { NONE };
+    s.ranges.clear();
+    s.ranges
+        .extend((0..m as u32).map(|g| (g * ru, (g + 1) * ru)));
+    for (k, &g) in groups.iter().enumerate() {
+        let end = groups.get(k + 1).copied().unwrap_or(n as u32);
+        s.ranges.push((g, end));
+    }
     s.caps.clear();
-    for ring in points.chunks_exact(r) {
-        let c = ring
-            .iter()
-            .map(|q| q.normalize())
-            .sum::<DVec3>()
-            .normalize();
-        let cos = ring
+    for &(lo, hi) in &s.ranges {
+        let set = &points[lo as usize..hi as usize];
+        let c = set.iter().map(|q| q.normalize()).sum::<DVec3>().normalize();
+        let cos = set
             .iter()
             .map(|q| q.normalize().dot(c))
             .fold(1.0f64, f64::min);
         let beta = cos.clamp(-1.0, 1.0).acos() + CAP_SLACK;
-        let norm = ring.iter().map(|q| q.length()).fold(0.0f64, f64::max) * (1.0 + 1e-12);
+        let norm = set.iter().map(|q| q.length()).fold(0.0f64, f64::max) * (1.0 + 1e-12);
         if !(c.is_finite() && beta.is_finite()) {
             return None;
         }
         s.caps.push((c, beta.cos(), beta.sin(), norm));
     }
     // Every edge inserted: the ring edges and at most two per triangle.
-    s.open.reset(n + 2 * want);
+    s.open.reset(m * r + 2 * want);
     s.todo.clear();
     // Ring edges are wrapped first, in order around each ring (the stack is
     // popped from its end), each hinting the next with its apex.
@@ -134,10 +148,10 @@ pub(crate) fn hub(
         let base = g * ru;
         for p in (base..base + ru).rev() {
             s.open.insert(p, next(p, base));
-            s.todo.push((p, next(p, base), u32::MAX));
+            s.todo.push((p, next(p, base), NONE));
         }
     }
-    let mut hint = u32::MAX;
+    let mut hint = NONE;
     while let Some((x, y, h)) = s.todo.pop() {
         if !s.open.remove(x, y) {
             continue;
@@ -145,37 +159,45 @@ pub(crate) fn hub(
         if out.len() - start >= want {
             return None;
         }
-        let (rx, ry) = (x / ru, y / ru);
+        let (rx, ry) = (ring_of(x), ring_of(y));
         let (a, b) = (points[y as usize], points[x as usize]);
-        // Candidates: on a ring edge, any point of another ring; on an edge
-        // between two rings, those rings' neighbours of x and y and any
-        // point of a third ring.
-        let mut best = u32::MAX;
+        // Candidates: no point of x's or y's ring but their neighbours on it
+        // (none on a ring edge), any point of another ring, any filler but
+        // x and y.
+        let mut best = NONE;
         let mut plane = Plane::new(a, b, a);
         let take = |q: u32, best: &mut u32, plane: &mut Plane| {
             let pq = points[q as usize];
-            if *best == u32::MAX || plane.orient(pq) < 0.0 {
+            if *best == NONE || plane.orient(pq) < 0.0 {
                 *best = q;
                 *plane = Plane::new(a, b, pq);
             }
         };
-        let h = if h != u32::MAX { h } else { hint };
-        if h != u32::MAX && h / ru != rx && h / ru != ry {
+        let h = if h != NONE { h } else { hint };
+        if h != NONE
+            && h != x
+            && h != y
+            && (ring_of(h) == NONE || (ring_of(h) != rx && ring_of(h) != ry))
+        {
             take(h, &mut best, &mut plane);
         }
         if rx != ry {
-            let (bx, by) = (rx * ru, ry * ru);
-            for q in [prev(x, bx), next(x, bx), prev(y, by), next(y, by)] {
-                take(q, &mut best, &mut plane);
+            for (p, rp) in [(x, rx), (y, ry)] {
+                if rp != NONE {
+                    let base = rp * ru;
+                    take(prev(p, base), &mut best, &mut plane);
+                    take(next(p, base), &mut best, &mut plane);
+                }
             }
         }
         // The unit normal and offset of the best's plane, and that best.
-        let mut unit = (u32::MAX, None);
-        for g in 0..m as u32 {
+        let mut unit = (NONE, None);
+        for (g, &(lo, hi)) in s.ranges.iter().enumerate() {
+            let g = g as u32;
             if g == rx || g == ry {
                 continue;
             }
-            if best != u32::MAX {
+            if best != NONE {
                 if unit.0 != best {
                     unit = (best, plane.unit());
                 }
@@ -192,11 +214,13 @@ pub(crate) fn hub(
                     }
                 }
             }
-            for q in g * ru..(g + 1) * ru {
-                take(q, &mut best, &mut plane);
+            for q in lo..hi {
+                if q != x && q != y {
+                    take(q, &mut best, &mut plane);
+                }
             }
         }
-        if best == u32::MAX {
+        if best == NONE {
             return None;
         }
         let p = best;
@@ -257,7 +281,7 @@ mod tests {
         ] {
             let pts = rings(&dirs, r, 0.3);
             let mut t = Vec::new();
-            hub(&pts, r, &mut Scratch::default(), &mut t).unwrap();
+            hub(&pts, r, dirs.len(), &[], &mut Scratch::default(), &mut t).unwrap();
             assert!(is_hull(&pts, &t));
             let m = dirs.len();
             assert_eq!(t.len(), m * (r + 2) - 4);
@@ -324,7 +348,7 @@ mod tests {
             let alpha = (0.45 * gap * (0.2 + 0.8 * rnd())).min(0.9);
             let pts = rings(&dirs, r, alpha);
             let mut t = Vec::new();
-            hub(&pts, r, &mut Scratch::default(), &mut t)
+            hub(&pts, r, dirs.len(), &[], &mut Scratch::default(), &mut t)
                 .unwrap_or_else(|| panic!("case {case}: m {m} r {r} alpha {alpha}"));
             assert_eq!(t.len(), m * (r + 2) - 4);
             assert!(is_hull(&pts, &t), "case {case}");
@@ -334,6 +358,6 @@ mod tests {
     #[test]
     fn overlapping_caps_are_refused() {
         let pts = rings(&[DVec3::NEG_Y, DVec3::Y, DVec3::new(0.1, 1.0, 0.0)], 6, 0.4);
-        assert!(hub(&pts, 6, &mut Scratch::default(), &mut Vec::new()).is_none());
+        assert!(hub(&pts, 6, 3, &[], &mut Scratch::default(), &mut Vec::new()).is_none());
     }
 }

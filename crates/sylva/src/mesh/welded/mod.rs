@@ -36,8 +36,10 @@ use super::hermite::{bark_v, cap, quad_row, CapAt, CAP_V};
 use super::Mesh;
 use crate::curve::rmf_step;
 use crate::skeleton::Skeleton;
-use glam::{DVec3, Vec2, Vec3};
-use plan::{hub_rings_offset, node_counts, ring_radius, ring_sample, Plan, Start};
+use glam::{DVec3, Vec2};
+use plan::{
+    fillet, hub_rings_offset, node_counts, port_rings, ring_radius, ring_sample, Plan, Start,
+};
 
 /// Vertex and triangle counts of the welded bark of `sk` (what
 /// [`bark_into`] makes), with the plan's report.
@@ -105,8 +107,10 @@ struct HubBuffers {
     /// Their directions from the hub's centre.
     points: Vec<DVec3>,
     tris: Vec<[u32; 3]>,
-    /// Summed face normals per ring vertex.
-    normals: Vec<Vec3>,
+    /// First points of the hub's filler groups.
+    groups: Vec<u32>,
+    /// Per port of the hub being written: its hub ring's skin and uv v.
+    ports: Vec<([u32; 2], [f32; 2], f32)>,
     hull: hull::Scratch,
 }
 
@@ -129,16 +133,27 @@ impl Ctx<'_> {
                 Start::Shared(p) => return self.ring_index(p as usize, l),
                 Start::Hub { owner, port } => {
                     let h = &self.plan.hubs[self.plan.hub_of[owner as usize].unwrap() as usize];
-                    let nth = port - h.first - h.has_parent as u32;
-                    return self.voff[owner as usize]
-                        + hub_rings_offset(self.plan, owner as usize)
-                        + (r + 1) * nth;
+                    return self.port_ring(owner as usize, h, port - h.first, 0);
                 }
                 Start::Cap => return self.voff[i],
             }
         }
         let own_first = (tube.start == Start::Cap) as u32;
         self.voff[i] + (r + 1) * (k - 1 + own_first)
+    }
+
+    /// First vertex of ring `j` of the fillet of port `q` (0 is the parent's,
+    /// when there is one) of hub `h`, owned by node `owner`.
+    fn port_ring(&self, owner: usize, h: &plan::Hub, q: u32, j: u32) -> u32 {
+        let (l, r, k) = (self.plan.l, self.plan.r, self.plan.k);
+        if h.has_parent && q == 0 {
+            if j == 0 {
+                return self.ring_index(owner, l);
+            }
+            return self.voff[owner] + hub_rings_offset(self.plan, owner) + (r + 1) * (j - 1);
+        }
+        let before = h.has_parent as u32 * (k + 1) + (q - h.has_parent as u32) * (k + 2);
+        self.voff[owner] + hub_rings_offset(self.plan, owner) + (r + 1) * (before + j)
     }
 
     /// Fills node `i` (its tube, caps and hub); false if its hub failed.
@@ -220,8 +235,8 @@ impl Ctx<'_> {
             }
             let last = prev;
             if let Some(h) = self.plan.hub_of[i] {
-                // The children's collar rings come right after the tube's rings.
-                v = self.hub_rings(h as usize, v, out);
+                // The hub's fillets come right after the tube's rings.
+                v = self.hub_rings(h as usize, v, out, vblock, &mut ti, bufs);
             }
             if tube.start == Start::Cap {
                 let (x0, t0) = ring_sample(tube, node.p1, axis, 0, l);
@@ -244,7 +259,7 @@ impl Ctx<'_> {
                 cap(out, &mut v, &mut ti, vblock, last, at, id, rd, false);
             }
         } else if let Some(h) = self.plan.hub_of[i] {
-            v = self.hub_rings(h as usize, v, out);
+            v = self.hub_rings(h as usize, v, out, vblock, &mut ti, bufs);
         }
         let _ = v;
         match self.plan.hub_of[i] {
@@ -253,15 +268,32 @@ impl Ctx<'_> {
         }
     }
 
-    /// Writes the collar rings of hub `h`'s child ports from slice vertex `v` on.
-    fn hub_rings(&self, h: usize, mut v: usize, out: &mut Slices<'_>) -> usize {
-        let hub = &self.plan.hubs[h];
-        let inv_r = 1.0 / self.plan.r as f32;
-        for k in hub.has_parent as u32..hub.count {
-            let p = self.plan.ports[(hub.first + k) as usize];
+    /// Writes hub `h`'s fillets from slice vertex `v` on and their quads from
+    /// slice index `ti` on: the parent port's fillet rings and hub ring (its
+    /// tube's last ring starts it), then each child port's tube ring, fillet
+    /// rings and hub ring, then the hub's filler points. Returns the next
+    /// slice vertex.
+    fn hub_rings(
+        &self,
+        h: usize,
+        mut v: usize,
+        out: &mut Slices<'_>,
+        vblock: u32,
+        ti: &mut usize,
+        bufs: &mut HubBuffers,
+    ) -> usize {
+        let plan = self.plan;
+        let hub = &plan.hubs[h];
+        let (rd, k) = (plan.r, plan.k);
+        let inv_r = 1.0 / rd as f32;
+        let quads = 6 * rd as usize;
+        bufs.ports.clear();
+        for q in 0..hub.count {
+            let p = plan.ports[(hub.first + q) as usize];
+            let parent = hub.has_parent && q == 0;
             let c = p.node as usize;
             let cn = &self.sk.nodes[c];
-            let tube = self.plan.tubes[c].as_ref().expect("a port's tube");
+            let tube = plan.tubes[c].as_ref().expect("a port's tube");
             let len = cn.length();
             let slope = if len > 0.0 {
                 (cn.a1 - cn.a0) / len
@@ -269,32 +301,103 @@ impl Ctx<'_> {
                 0.0
             };
             let inv_norm = (1.0 + slope * slope).sqrt().recip();
-            let centre = p.centre_of(hub.centre);
-            let (_, t) = ring_sample(tube, cn.p1, cn.axis(), 0, self.plan.l);
+            // The tube's direction at its ring here, and its frame.
+            let t = if parent { -p.dir } else { p.dir };
             let b = t.cross(p.normal);
-            let s = tube.s0;
-            let j2 = [cn.parent.map_or(p.node, |q| q.0), p.node];
-            let vcoord = tube.v_start + bark_v(cn.a0, cn.a1, len, s);
-            let rd = self.plan.r as usize;
-            for j in 0..=rd {
-                let (co, si) = self.table[j % rd];
-                let dir = p.normal * co + b * si;
-                out.vertex(
-                    v + j,
-                    centre + dir * p.radius,
-                    (dir - t * slope) * inv_norm,
-                    Vec2::new(j as f32 * inv_r, vcoord),
-                    (b * co - p.normal * si).extend(1.0),
-                    j2,
-                    [1.0 - s, s],
-                );
+            let grand = cn.parent.map_or(p.node, |g| g.0);
+            let root_like = parent && tube.start == Start::Cap && cn.parent.is_none();
+            // uv v runs with the branch: up the parent's fillet, down a child's.
+            let (mut vcoord, sign) = if parent {
+                (tube.v_start + bark_v(cn.a0, cn.a1, len, tube.s1), 1.0)
+            } else {
+                (tube.v_start + bark_v(cn.a0, cn.a1, len, tube.s0), -1.0)
+            };
+            let (mut px, mut py, _, _) = fillet(&p, hub.rho, 0, k);
+            let mut prev = self.ring_index(c, plan.l);
+            for j in parent as u32..=k + 1 {
+                let (x, y, nx, ny) = fillet(&p, hub.rho, j, k);
+                let ds = ((x - px).powi(2) + (y - py).powi(2)).sqrt();
+                vcoord += sign * ds / (std::f32::consts::PI * (y + py)).max(f32::MIN_POSITIVE);
+                (px, py) = (x, y);
+                let s = if parent { 1.0 - x / len } else { x / len };
+                let s = if s.is_finite() {
+                    s.clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                let (j2, w2) = if parent && (root_like || s >= 1.0) {
+                    ([p.node, p.node], [1.0, 0.0])
+                } else {
+                    ([grand, p.node], [1.0 - s, s])
+                };
+                let axial = hub.centre + p.dir * x;
+                for col in 0..=rd as usize {
+                    let (co, si) = self.table[col % rd as usize];
+                    let dir = p.normal * co + b * si;
+                    let n = if j == 0 {
+                        (dir - t * slope) * inv_norm
+                    } else {
+                        (p.dir * nx + dir * ny).normalize_or(dir)
+                    };
+                    out.vertex(
+                        v + col,
+                        axial + dir * y,
+                        n,
+                        Vec2::new(col as f32 * inv_r, vcoord),
+                        (b * co - p.normal * si).extend(1.0),
+                        j2,
+                        w2,
+                    );
+                }
+                let cur = vblock + v as u32;
+                if j > 0 {
+                    // Along the tube's direction: the parent's fillet runs
+                    // towards the hub, a child's away from it.
+                    let (from, to) = if parent { (prev, cur) } else { (cur, prev) };
+                    quad_row(&mut out.indices[*ti..*ti + quads], from, to, rd);
+                    *ti += quads;
+                }
+                prev = cur;
+                v += rd as usize + 1;
+                if j == k + 1 {
+                    bufs.ports.push((j2, w2, vcoord));
+                }
             }
-            v += rd + 1;
         }
+        // Filler points: the sphere's normal, the skin and uv v of the port
+        // whose cap is nearest, u by the angle around its direction.
+        let ports = &plan.ports[hub.first as usize..(hub.first + hub.count) as usize];
+        plan::fillers(ports, rd, hub.turn, |d, _| {
+            let (q, p) = ports
+                .iter()
+                .enumerate()
+                .min_by(|x, y| {
+                    let gap = |p: &plan::Port| d.dot(p.dir).clamp(-1.0, 1.0).acos() - p.alpha;
+                    gap(x.1).total_cmp(&gap(y.1))
+                })
+                .expect("a hub has ports");
+            let (j2, w2, vcoord) = bufs.ports[q];
+            let b = p.dir.cross(p.normal);
+            let around = d.dot(b).atan2(d.dot(p.normal)) / std::f32::consts::TAU;
+            let tangent = p
+                .dir
+                .cross(d)
+                .normalize_or(crate::curve::any_perpendicular(d));
+            out.vertex(
+                v,
+                hub.centre + d * hub.rho,
+                d,
+                Vec2::new(around.rem_euclid(1.0), vcoord),
+                tangent.extend(1.0),
+                j2,
+                w2,
+            );
+            v += 1;
+        });
         v
     }
 
-    /// Triangulates hub `h` of node `i` and smooths its rings' normals.
+    /// Triangulates hub `h` of node `i`.
     fn hub_faces(
         &self,
         i: usize,
@@ -307,18 +410,29 @@ impl Ctx<'_> {
         let hub = &self.plan.hubs[h];
         let r = self.plan.r;
         let ru = r as usize;
+        let first_filler =
+            self.voff[i] + hub_rings_offset(self.plan, i) + (r + 1) * port_rings(self.plan, hub);
         // Mesh vertices of every port's ring, counter-clockwise around its outward direction.
         let verts = &mut bufs.verts;
         verts.clear();
-        if hub.has_parent {
-            let ring = self.ring_index(i, self.plan.l);
-            verts.extend((0..r).map(|j| ring + (r - j) % r));
+        for q in 0..hub.count {
+            let ring = self.port_ring(i, hub, q, self.plan.k + 1);
+            if hub.has_parent && q == 0 {
+                verts.extend((0..r).map(|j| ring + (r - j) % r));
+            } else {
+                verts.extend(ring..ring + r);
+            }
         }
-        let mut ring = self.voff[i] + hub_rings_offset(self.plan, i);
-        for _ in hub.has_parent as u32..hub.count {
-            verts.extend(ring..ring + r);
-            ring += r + 1;
-        }
+        bufs.groups.clear();
+        let mut next = verts.len() as u32;
+        let ports = &self.plan.ports[hub.first as usize..(hub.first + hub.count) as usize];
+        plan::fillers(ports, r, hub.turn, |_, starts| {
+            if starts {
+                bufs.groups.push(next);
+            }
+            next += 1;
+        });
+        verts.extend(first_filler..first_filler + hub.fill);
         let local = |g: u32| (g - vblock) as usize;
         let c = hub.centre.as_dvec3();
         let tris = &mut bufs.tris;
@@ -332,12 +446,13 @@ impl Ctx<'_> {
                 d * (1.0 + amp * jitter(k as u64 + 977 * i as u64))
             }));
             tris.clear();
-            if hull::hub(&bufs.points, ru, &mut bufs.hull, tris).is_some() {
+            let m = hub.count as usize;
+            if hull::hub(&bufs.points, ru, m, &bufs.groups, &mut bufs.hull, tris).is_some() {
                 ok = true;
                 break;
             }
         }
-        let want = hub.count as usize * (ru + 2) - 4;
+        let want = hub.count as usize * (ru + 2) + 2 * hub.fill as usize - 4;
         if !ok {
             // Left degenerate (reported): every slot one vertex repeated.
             for k in 0..want {
@@ -346,35 +461,12 @@ impl Ctx<'_> {
             *ti += 3 * want;
             return false;
         }
-        let acc = &mut bufs.normals;
-        acc.clear();
-        acc.resize(verts.len(), Vec3::ZERO);
+        // The hub rings' normals are the sphere's, set with their fillets.
         for (k, t) in tris.iter().enumerate() {
             let g = t.map(|p| verts[p as usize]);
             out.indices[*ti + 3 * k..*ti + 3 * k + 3].copy_from_slice(&g);
-            let [a, b, cc] = g.map(|x| out.positions[local(x)]);
-            let n = (b - a).cross(cc - a);
-            for &p in t {
-                acc[p as usize] += n;
-            }
         }
         *ti += 3 * want;
-        for (k, &g) in verts.iter().enumerate() {
-            let tube_n = out.normals[local(g)];
-            let hub_n = acc[k].normalize_or_zero();
-            let n = (tube_n + hub_n).normalize_or(tube_n);
-            let old = out.tangents[local(g)];
-            let tangent = super::tangents::orthonormal(n, old.truncate(), Vec3::ZERO);
-            let tangent = tangent.truncate().extend(old.w);
-            out.normals[local(g)] = n;
-            out.tangents[local(g)] = tangent;
-            // Vertex j = 0 of a ring: its seam copy j = R takes the same.
-            if k % ru == 0 {
-                let twin = local(g) + ru;
-                out.normals[twin] = n;
-                out.tangents[twin] = tangent;
-            }
-        }
         true
     }
 }

@@ -17,6 +17,14 @@ const GAP_SHARE: f32 = 0.8;
 const THETA_MIN: f32 = 0.02;
 /// Most of a tube's length that one collar may take.
 const COLLAR_SHARE: f32 = 0.45;
+/// Ratio of a hub ring's radius to its tube's (how much a collar flares),
+/// and the least one a collar is given before its tube is made thinner.
+const FLARE: f32 = 1.25;
+const FLARE_MIN: f32 = 1.05;
+/// Axial length of a collar's fillet, as a share of its hub ring's radius.
+const FILLET: f32 = 0.5;
+/// Length of the fillet's Bezier handles, as a share of its length and flare.
+const HANDLE: f32 = 0.55;
 
 /// Where a tube starts.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,8 +63,10 @@ pub(crate) struct Tube {
     pub end_cap: bool,
 }
 
-/// A port of a hub: a ring around `centre + dir * dist`, perpendicular to
-/// `dir`, of radius `radius`, its first point along `normal`.
+/// A port of a hub: its tube ends (or starts) at a ring around
+/// `centre + dir * dist`, perpendicular to `dir`, of radius `radius`, its
+/// first point along `normal`; a fillet of rings flares from there to the
+/// hub's ring, on the hub's sphere at angle `alpha` around `dir`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Port {
     /// The node whose tube meets the hub here.
@@ -65,12 +75,20 @@ pub(crate) struct Port {
     pub dist: f32,
     pub radius: f32,
     pub normal: Vec3,
+    /// Angular radius of the hub's ring seen from the hub's centre.
+    pub alpha: f32,
 }
 
 /// A branch point meshed as one hub.
 #[derive(Clone, Debug)]
 pub(crate) struct Hub {
     pub centre: Vec3,
+    /// Radius of the sphere that holds the hub's rings.
+    pub rho: f32,
+    /// Filler points on that sphere between the rings (see [`fillers`]).
+    pub fill: u32,
+    /// Turn of the fillers' grid, so hubs at one point do not share them.
+    pub turn: f32,
     /// Whether `ports[first]` is the owner's own (parent) port.
     pub has_parent: bool,
     /// This hub's ports: `ports[first..first + count]` of [`Plan::ports`].
@@ -98,6 +116,8 @@ pub struct WeldReport {
 pub(crate) struct Plan {
     pub l: u32,
     pub r: u32,
+    /// Rings of a fillet between its tube's ring and its hub's.
+    pub k: u32,
     /// Per node: its tube (None: no geometry).
     pub tubes: Vec<Option<Tube>>,
     /// Per node: the hub it owns (at its end, or at its point for a zero-length root).
@@ -127,15 +147,110 @@ pub(crate) fn node_counts(plan: &Plan, i: usize) -> (u32, u32) {
     }
     if let Some(h) = plan.hub_of[i] {
         let h = &plan.hubs[h as usize];
-        let children = h.count - h.has_parent as u32;
-        v += (r + 1) * children;
-        t += h.count * (r + 2) - 4;
+        v += (r + 1) * port_rings(plan, h) + h.fill;
+        t += h.count * (2 * r * (plan.k + 1) + r + 2) + 2 * h.fill - 4;
     }
     (v, t)
 }
 
-/// Vertex offset, within its owner's range, of the first ring of the hub's
-/// child ports.
+/// Fillet rings between a tube's ring and its hub's ring, for `r` radial
+/// divisions: enough that the turn from tube to hub (a quarter turn at
+/// most), spread over them and their two ends, stays under a facet's
+/// angle `2 pi / r`.
+pub(crate) fn fillet_rings(r: u32) -> u32 {
+    r.div_ceil(4).saturating_sub(1).max(1)
+}
+
+/// Spacing of a hub's filler points (radians) for `r` radial divisions:
+/// under a facet's angle, so the hub's triangles bend no more than a tube's.
+fn filler_spacing(r: u32) -> f32 {
+    0.9 * std::f32::consts::TAU / r as f32
+}
+
+/// Calls `f(direction, starts_group)` for each filler point of a hub whose
+/// ports are `ports`, for `r` radial divisions, its grid turned by `turn` of a step: an equal-area grid of
+/// latitude bands around the first port's direction, less the points within
+/// half a spacing of a port's cap, so the hub's triangles stay small. Runs of
+/// neighbouring points in one band form groups (of at most six), which the
+/// hull bounds as one.
+pub(crate) fn fillers(ports: &[Port], r: u32, turn: f32, mut f: impl FnMut(Vec3, bool)) {
+    let s = filler_spacing(r);
+    let u = ports[0].dir;
+    let a = any_perpendicular(u);
+    let b = u.cross(a);
+    let limits: Vec<f32> = ports
+        .iter()
+        .map(|p| {
+            let lim = p.alpha + 0.5 * s;
+            if lim < std::f32::consts::PI {
+                lim.cos()
+            } else {
+                -2.0
+            }
+        })
+        .collect();
+    let bands = (std::f32::consts::PI / s).round().max(1.0) as u32;
+    for i in 0..bands {
+        let theta = (i as f32 + 0.5) * std::f32::consts::PI / bands as f32;
+        let (st, ct) = theta.sin_cos();
+        let count = (std::f32::consts::TAU * st / s).round().max(1.0) as u32;
+        let mut run = 0;
+        for j in 0..count {
+            let phi =
+                (j as f32 + 0.5 * (i % 2) as f32 + turn) * std::f32::consts::TAU / count as f32;
+            let (sp, cp) = phi.sin_cos();
+            let d = u * ct + (a * cp + b * sp) * st;
+            if ports.iter().zip(&limits).any(|(p, &c)| d.dot(p.dir) >= c) {
+                run = 0;
+                continue;
+            }
+            f(d, run == 0);
+            run = (run + 1) % 6;
+        }
+    }
+}
+
+/// Rings hub `h` writes: its parent port's fillet and hub ring (the tube's
+/// own last ring starts it), and each child port's tube ring, fillet and hub ring.
+pub(crate) fn port_rings(plan: &Plan, h: &Hub) -> u32 {
+    let children = h.count - h.has_parent as u32;
+    (plan.k + 1) * h.has_parent as u32 + (plan.k + 2) * children
+}
+
+/// Ring `j` of port `p`'s fillet on a hub of radius `rho`, `j = 0` its
+/// tube's ring and `j = k + 1` its hub ring: the distance along the port's
+/// direction, the radius, and the outward normal's components along the
+/// direction and away from the axis. A cubic Bezier leaves the tube along
+/// its axis and meets the hub's sphere tangentially.
+pub(crate) fn fillet(p: &Port, rho: f32, j: u32, k: u32) -> (f32, f32, f32, f32) {
+    let (sa, ca) = p.alpha.sin_cos();
+    let (x3, y3) = (rho * ca, rho * sa);
+    let (x0, y0) = (p.dist, p.radius);
+    let len = (x0 - x3).max(0.0);
+    let flare = (y3 - y0).max(0.0);
+    let (x1, y1) = (x0 - HANDLE * len, y0);
+    let (x2, y2) = (x3 + HANDLE * flare * sa, y3 - HANDLE * flare * ca);
+    let t = j as f32 / (k + 1) as f32;
+    let u = 1.0 - t;
+    let (d0, d1, d2) = (3.0 * u * u, 6.0 * u * t, 3.0 * t * t);
+    let dx = d0 * (x1 - x0) + d1 * (x2 - x1) + d2 * (x3 - x2);
+    let dy = d0 * (y1 - y0) + d1 * (y2 - y1) + d2 * (y3 - y2);
+    let norm = (dx * dx + dy * dy).sqrt().max(f32::MIN_POSITIVE);
+    if j > k {
+        // Exactly on the sphere.
+        return (x3, y3, ca, sa);
+    }
+    let (b0, b1, b2, b3) = (u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t);
+    (
+        b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3,
+        b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3,
+        dy / norm,
+        -dx / norm,
+    )
+}
+
+/// Vertex offset, within its owner's range, of the first ring its hub
+/// writes (its parent port's fillet, then the child ports').
 pub(crate) fn hub_rings_offset(plan: &Plan, owner: usize) -> u32 {
     match &plan.tubes[owner] {
         Some(t) => (plan.r + 1) * (plan.l + (t.start == Start::Cap) as u32),
@@ -228,6 +343,7 @@ impl Plan {
         let mut plan = Plan {
             l,
             r,
+            k: fillet_rings(r),
             tubes: vec![None; n],
             hub_of: vec![None; n],
             hubs: Vec::new(),
@@ -430,38 +546,58 @@ impl Plan {
             cand[i].1 = turned;
             separated[i] = true;
         }
-        // Angular radius each ring may take, then the collar distances.
-        let rho = cand.iter().map(|c| c.2).fold(0.0f32, f32::max);
+        // Angular radius each ring may take, then the hub's sphere: wide
+        // enough that every ring flares from its tube, small enough that
+        // every collar fits its branch.
+        let alphas: Vec<f32> = cand
+            .iter()
+            .enumerate()
+            .map(|(i, &(_, dir, a, _))| {
+                let mut alpha = ALPHA_MAX;
+                for (j, o) in cand.iter().enumerate() {
+                    if j != i {
+                        let theta = dir.dot(o.1).clamp(-1.0, 1.0).acos();
+                        alpha = alpha.min(theta * GAP_SHARE * a / (a + o.2));
+                    }
+                }
+                alpha
+            })
+            .collect();
+        let mut need = 0.0f32;
+        let mut fit = f32::INFINITY;
+        for (c, &alpha) in cand.iter().zip(&alphas) {
+            let (sa, ca) = alpha.sin_cos();
+            need = need.max(FLARE * c.2 / sa);
+            fit = fit.min(c.3 / (ca + FILLET * sa));
+        }
+        let rho = need.min(fit);
         let first = self.ports.len() as u32;
-        for (i, &(nd, dir, a, maxd)) in cand.iter().enumerate() {
-            let mut alpha = ALPHA_MAX;
-            for (j, o) in cand.iter().enumerate() {
-                if j != i {
-                    let theta = dir.dot(o.1).clamp(-1.0, 1.0).acos();
-                    alpha = alpha.min(theta * GAP_SHARE * a / (a + o.2));
-                }
-            }
-            let mut dist = (a / alpha.tan()).max(rho);
-            let mut radius = a;
-            if dist > maxd {
-                dist = maxd;
-                radius = a.min(dist * alpha.tan());
-                if radius < a * 0.999 {
-                    separated[i] = true;
-                }
+        for (i, (&(nd, dir, a, _), &alpha)) in cand.iter().zip(&alphas).enumerate() {
+            let (sa, ca) = alpha.sin_cos();
+            let radius = a.min(rho * sa / FLARE_MIN);
+            if radius < a * 0.999 {
+                separated[i] = true;
             }
             self.ports.push(Port {
                 node: nd,
                 dir,
-                dist,
+                dist: rho * (ca + FILLET * sa),
                 radius,
                 normal: Vec3::ZERO,
+                alpha,
             });
         }
         self.report.separated_ports += separated.iter().filter(|&&s| s).count();
         let hub = self.hubs.len() as u32;
+        // The golden ratio's multiples: well spread, different for each owner.
+        let turn = (owner as f64 * 0.618_033_988_749_895).fract() as f32;
+        let mut fill = 0;
+        fillers(&self.ports[first as usize..], r, turn, |_, _| fill += 1);
         self.hubs.push(Hub {
             centre,
+            rho,
+            fill,
+            turn,
             has_parent: parent.is_some(),
             first,
             count: cand.len() as u32,
