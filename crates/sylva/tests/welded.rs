@@ -263,18 +263,11 @@ fn largest_crease(m: &sylva::mesh::Mesh, at: glam::Vec3, reach: f32) -> f32 {
                 .push(n);
         }
     }
-    let mut worst = (0.0f32, [0u32; 3]);
-    for (k, n) in &faces {
-        if n.len() == 2 {
-            let a = n[0].dot(n[1]).clamp(-1.0, 1.0).acos();
-            if a > worst.0 {
-                worst = (a, k.0);
-            }
-        }
-    }
-    let p = glam::Vec3::from_array(worst.1.map(f32::from_bits));
-    eprintln!("worst at {:.3}", (p - at).length());
-    worst.0
+    faces
+        .values()
+        .filter(|n| n.len() == 2)
+        .map(|n| n[0].dot(n[1]).clamp(-1.0, 1.0).acos())
+        .fold(0.0, f32::max)
 }
 
 /// A trunk from the origin to (0, 1, 0) of radius 0.1 and `n` children of
@@ -298,14 +291,14 @@ fn fork(n: usize, spread: f32, a: f32) -> Skeleton {
 /// The crease of the hub and collars of forks of 2 to 5 children, nearly
 /// parallel to perpendicular, thin to thicker than the trunk, in units of
 /// the tubes' own facet angle `2 pi / R`, and the forks stay closed
-/// manifolds without crossing faces. Measured today (README): at R 8 every
-/// fork whose collars fit (no separated port) stays within 1.3 facets (most
-/// within one), at R 16 and 24 within 1.7 and 2.3; collars made thinner to
-/// fit (nearly parallel thick children) reach 3.6. The hull of the bare
-/// rings, before fillets and fillers, reached 4.9.
+/// manifolds without crossing faces. Measured today (README): the median
+/// fork is within 1.01 facets at R 8 and 16 and 1.09 at R 24; a fork whose
+/// collars fit (no separated port) within 1.27, 1.53 and 2.0 facets;
+/// collars made thinner to fit (nearly parallel thick children) reach 3.8.
+/// The hull of the bare rings, before fillets and fillers, reached 4.9.
 #[test]
 fn collars_bend_about_as_much_as_the_tubes_facets() {
-    for (r, fitting, thinned) in [(8u32, 1.3f32, 1.7f32), (16, 1.7, 2.8), (24, 2.3, 3.7)] {
+    for (r, fitting, thinned) in [(8u32, 1.3f32, 1.7f32), (16, 1.6, 2.7), (24, 2.1, 3.9)] {
         let mut ratios = Vec::new();
         for n in 2..=5 {
             for deg in [10.0f32, 30.0, 60.0, 90.0] {
@@ -330,6 +323,6 @@ fn collars_bend_about_as_much_as_the_tubes_facets() {
         }
         ratios.sort_by(f32::total_cmp);
         let median = ratios[ratios.len() / 2];
-        assert!(median < 1.6, "R {r}: median {median:.2} facets");
+        assert!(median < 1.15, "R {r}: median {median:.2} facets");
     }
 }

@@ -230,7 +230,20 @@ pub(crate) fn fillet(p: &Port, rho: f32, j: u32, k: u32) -> (f32, f32, f32, f32)
     let flare = (y3 - y0).max(0.0);
     let (x1, y1) = (x0 - HANDLE * len, y0);
     let (x2, y2) = (x3 + HANDLE * flare * sa, y3 - HANDLE * flare * ca);
-    let t = j as f32 / (k + 1) as f32;
+    // Rings at equal turns of the tangent, from along the axis (pi) to
+    // along the sphere (pi / 2 + alpha): where the derivative, a quadratic
+    // Bezier, is parallel to the ring's direction.
+    let turn =
+        std::f32::consts::PI - (std::f32::consts::FRAC_PI_2 - p.alpha) * j as f32 / (k + 1) as f32;
+    let w = Vec3::new(turn.cos(), turn.sin(), 0.0);
+    let cross = |dx: f32, dy: f32| dx * w.y - dy * w.x;
+    let (c0, c1, c2) = (
+        cross(x1 - x0, y1 - y0),
+        cross(x2 - x1, y2 - y1),
+        cross(x3 - x2, y3 - y2),
+    );
+    let t = quadratic_root(c0 - 2.0 * c1 + c2, 2.0 * (c1 - c0), c0)
+        .unwrap_or(j as f32 / (k + 1) as f32);
     let u = 1.0 - t;
     let (d0, d1, d2) = (3.0 * u * u, 6.0 * u * t, 3.0 * t * t);
     let dx = d0 * (x1 - x0) + d1 * (x2 - x1) + d2 * (x3 - x2);
@@ -247,6 +260,25 @@ pub(crate) fn fillet(p: &Port, rho: f32, j: u32, k: u32) -> (f32, f32, f32, f32)
         dy / norm,
         -dx / norm,
     )
+}
+
+/// The root in [0, 1] of `a t^2 + b t + c` (the smallest, if two), if any.
+fn quadratic_root(a: f32, b: f32, c: f32) -> Option<f32> {
+    let ok = |t: f32| (0.0..=1.0).contains(&t).then_some(t);
+    if a.abs() <= 1e-6 * (b.abs() + c.abs()) {
+        return if b != 0.0 { ok(-c / b) } else { None };
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    // The stable pair: q / a and c / q.
+    let q = -0.5 * (b + b.signum() * disc.sqrt());
+    let (r0, r1) = (q / a, if q != 0.0 { c / q } else { q / a });
+    match (ok(r0.min(r1)), ok(r0.max(r1))) {
+        (Some(t), _) | (None, Some(t)) => Some(t),
+        _ => None,
+    }
 }
 
 /// Vertex offset, within its owner's range, of the first ring its hub
@@ -570,11 +602,17 @@ impl Plan {
             need = need.max(FLARE * c.2 / sa);
             fit = fit.min(c.3 / (ca + FILLET * sa));
         }
-        let rho = need.min(fit);
+        // The golden ratio's multiples: well spread, different for each
+        // owner. The sphere shrinks by up to a hundredth with it, so hubs at
+        // one point (overlapping branches) do not share their rings; only
+        // the flare is less for it, no tube thinner.
+        let turn = (owner as f64 * 0.618_033_988_749_895).fract() as f32;
+        let shrink = 1.0 - 0.01 * turn;
+        let rho = need.min(fit) * shrink;
         let first = self.ports.len() as u32;
         for (i, (&(nd, dir, a, _), &alpha)) in cand.iter().zip(&alphas).enumerate() {
             let (sa, ca) = alpha.sin_cos();
-            let radius = a.min(rho * sa / FLARE_MIN);
+            let radius = a.min(rho * sa / (FLARE_MIN * shrink));
             if radius < a * 0.999 {
                 separated[i] = true;
             }
@@ -589,8 +627,6 @@ impl Plan {
         }
         self.report.separated_ports += separated.iter().filter(|&&s| s).count();
         let hub = self.hubs.len() as u32;
-        // The golden ratio's multiples: well spread, different for each owner.
-        let turn = (owner as f64 * 0.618_033_988_749_895).fract() as f32;
         let mut fill = 0;
         fillers(&self.ports[first as usize..], r, turn, |_, _| fill += 1);
         self.hubs.push(Hub {
