@@ -1,17 +1,17 @@
-//! The surface of one hub: the convex hull of its ports' rings projected on
-//! the unit sphere around the branch point, without the rings' own facets,
-//! found by gift wrapping from the ring edges with exact predicates.
+//! The surface of one hub: the convex hull of its ports' hub rings and its
+//! filler points projected on the unit sphere around the branch point,
+//! without the rings' own facets, found by gift wrapping from the ring edges
+//! with exact predicates.
 //!
 //! Points on a sphere are all extreme, so the hull of `m` rings of `R` points
-//! has `2 m R - 4` triangles; when every ring's spherical cap holds no other
-//! point, each ring is one facet of `R - 2` triangles, and what is left, the
-//! hub, has `m (R + 2) - 4` triangles bounded by exactly the ring edges. Its
-//! triangles never hold three points of one ring, and two points of one
-//! ring only when they are neighbours on it: the wrapping only tries such
-//! candidates, which also keeps it away from the rings' coplanar points.
+//! and `F` filler points has `2 (m R + F) - 4` triangles; when every ring's
+//! spherical cap holds no other point, each ring is one facet of `R - 2`
+//! triangles, and what is left, the hub, has `m (R + 2) + 2 F - 4`
+//! triangles bounded by exactly the ring edges. Its triangles never hold
+//! three points of one ring, and two points of one ring only when they are
+//! neighbours on it: the wrapping only tries such candidates, which also
+//! keeps it away from the rings' coplanar points.
 
-#[cfg(test)]
-use crate::mesh::predicates::orient3d;
 use crate::mesh::predicates::Plane;
 use glam::DVec3;
 

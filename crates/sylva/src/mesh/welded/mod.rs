@@ -7,24 +7,30 @@
 //! skipped, branches equal to a sibling welded into it, coincident ports
 //! pulled apart) -> `hull` (each hub's triangles) -> [`Mesh`], filled in
 //! parallel. A node with one child continues into it through a shared ring,
-//! as in [`crate::mesh::hermite`]; a node with several children ends in a
-//! collar ring short of its end, each child starts from a collar ring of its
-//! own, straight along its axis, and the hub's triangles join those rings.
+//! as in [`crate::mesh::hermite`]; a node with several children owns a hub:
+//! a sphere around its end. Its tube ends at a ring short of the end, each
+//! child's starts at a ring of its own, straight along its axis; from each
+//! such tube ring a fillet of `K` rings flares out to a hub ring on the
+//! sphere, met tangentially, and the hub's triangles join the hub rings and
+//! filler points on the sphere between them.
 //!
 //! Vertex layout, node by node in id order: the tube's first ring (unless it
 //! continues its parent's last ring), its rings `1..=L` (with a hub, ring `L`
-//! is the parent's collar), the collar rings of its hub's children, a root's
-//! start-cap centre, a terminal's end-cap centre. Every ring has `R + 1`
-//! vertices, the seam column of [`crate::mesh::hermite`] (same u, v and
-//! tangent rules); a hub joins the rings' first `R` vertices, so its
-//! triangles take their uvs from the rings they touch (no seam inside a
-//! hub: its uvs are the rings' own, cylindrical by nearest ring), and the
-//! seam copy takes its twin's smoothed normal. Triangles: the tube's
-//! quads, the caps, the hub. Skinning: tube rings follow (parent, own node)
-//! with weights `(1 - s, s)`, `s` the fraction along the node (a root's rings
-//! and every `s = 1` ring their own node alone); a child's collar ring
-//! follows (parent, child) by its own fraction, so the hub blends from the
-//! parent into each child.
+//! is the parent's tube ring), then the hub's: the parent port's fillet and
+//! hub ring, each child port's tube ring, fillet and hub ring, the filler
+//! points; a root's start-cap centre, a terminal's end-cap centre. Every ring
+//! has `R + 1` vertices, the seam column of [`crate::mesh::hermite`] (same u,
+//! v and tangent rules; along a fillet v runs by arc length); a hub joins the
+//! hub rings' first `R` vertices, so its triangles take their uvs from the
+//! rings they touch (no seam inside a hub; a filler point takes its nearest
+//! port's, u by its angle around that port's axis). Normals are the
+//! fillet's and, on the sphere, the sphere's, so they are continuous across
+//! every seam. Triangles: the tube's quads, the fillets' quads, the caps,
+//! the hub. Skinning: tube rings follow (parent, own node) with weights
+//! `(1 - s, s)`, `s` the fraction along the node (a root's rings and every
+//! `s = 1` ring their own node alone); a child's fillet rings follow
+//! (parent, child) by their own fraction, a filler point its nearest port's
+//! hub ring, so the hub blends from the parent into each child.
 
 pub(crate) mod hull;
 pub(crate) mod plan;
@@ -107,7 +113,8 @@ struct HubBuffers {
     /// Their directions from the hub's centre.
     points: Vec<DVec3>,
     tris: Vec<[u32; 3]>,
-    /// First points of the hub's filler groups.
+    /// First points of the hub's filler groups (set by `hub_rings`, read by
+    /// `hub_faces`).
     groups: Vec<u32>,
     /// Per port of the hub being written: its hub ring's skin and uv v.
     ports: Vec<([u32; 2], [f32; 2], f32)>,
@@ -366,8 +373,15 @@ impl Ctx<'_> {
         }
         // Filler points: the sphere's normal, the skin and uv v of the port
         // whose cap is nearest, u by the angle around its direction.
+        // Their groups, for the hull: numbered after the rings' points.
         let ports = &plan.ports[hub.first as usize..(hub.first + hub.count) as usize];
-        plan::fillers(ports, rd, hub.turn, |d, _| {
+        bufs.groups.clear();
+        let mut next = hub.count * rd;
+        plan::fillers(ports, rd, hub.turn, |d, starts| {
+            if starts {
+                bufs.groups.push(next);
+            }
+            next += 1;
             let (q, p) = ports
                 .iter()
                 .enumerate()
@@ -423,15 +437,7 @@ impl Ctx<'_> {
                 verts.extend(ring..ring + r);
             }
         }
-        bufs.groups.clear();
-        let mut next = verts.len() as u32;
-        let ports = &self.plan.ports[hub.first as usize..(hub.first + hub.count) as usize];
-        plan::fillers(ports, r, hub.turn, |_, starts| {
-            if starts {
-                bufs.groups.push(next);
-            }
-            next += 1;
-        });
+        // (The filler groups were found as the fillers were written.)
         verts.extend(first_filler..first_filler + hub.fill);
         let local = |g: u32| (g - vblock) as usize;
         let c = hub.centre.as_dvec3();

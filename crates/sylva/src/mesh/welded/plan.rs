@@ -1,6 +1,7 @@
 //! The welded model's plan: which branches get a tube, where each tube
-//! starts and ends, the hubs at branch points with their ports (direction,
-//! collar distance and radius, frame), and every node's share of the mesh.
+//! starts and ends, the hubs at branch points with their sphere, filler
+//! points and ports (direction, tube ring distance and radius, cap angle,
+//! frame, fillet), and every node's share of the mesh.
 //! One pass over the nodes, parents first; the mesh is filled from it in
 //! parallel.
 
