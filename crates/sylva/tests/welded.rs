@@ -206,6 +206,24 @@ fn build_dispatches_and_counts_welded_bark() {
     assert_ne!(t.bark, shared.bark);
     // Thickened branches: no ring thinner than the minimum.
     let thick = mesh::build(&sk, g.alpha as f32, &o.with_min_radius(0.05)).unwrap();
+    // Counted on the thickened radii, as built (hubs depend on them): the
+    // STL path (`generate --min-radius`), through the pipeline.
+    let grown = sylva::Tree::from_preset("norway-spruce")
+        .unwrap()
+        .iterations(3)
+        .grow()
+        .unwrap();
+    let trunk = grown.skeleton().nodes[0].a0;
+    for share in [0.05, 0.2, 0.5] {
+        let o = o.with_min_radius(trunk * share).with_radial_divisions(8);
+        let t = grown.mesh(&o).unwrap();
+        let c = grown.mesh_counts(&o);
+        assert_eq!(
+            (t.bark.vertex_count() as u64, t.bark.triangle_count() as u64),
+            (c.bark_vertices, c.bark_triangles),
+            "min radius {share} of the trunk's"
+        );
+    }
     let rep = check::check(&thick.bark);
     assert_eq!((rep.boundary_edges, rep.non_manifold_edges), (0, 0));
     let bad = o.with_min_radius(-1.0);

@@ -618,7 +618,8 @@ impl Counts {
     /// The counts of `sk` dressed with `opts` (leaf size and cutoff scale
     /// `alpha`), its polygons (ABOP `{ . }`) included in the leaves. Welded
     /// bark is counted from its plan ([`super::welded::counts`]), which
-    /// depends on the skeleton's shape, not only on its topology.
+    /// depends on the skeleton's shape and radii (after `min_radius`), not
+    /// only on its topology.
     pub fn of(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Counts {
         let mut c = Counts::formula(
             Topology::of(sk),
@@ -629,6 +630,15 @@ impl Counts {
         c.leaf_vertices += v;
         c.leaf_triangles += t;
         if opts.model == Model::Hermite && opts.junctions == Junctions::Welded {
+            // Its hubs depend on the radii, so on the thickening too (a
+            // thickened skeleton stays the same when thickened again).
+            let thick;
+            let sk = if opts.min_radius > 0.0 {
+                thick = super::with_min_radius(sk, opts.min_radius);
+                &thick
+            } else {
+                sk
+            };
             let (v, t, _) = super::welded::counts(sk, opts.length_divisions, opts.radial_divisions);
             (c.bark_vertices, c.bark_triangles) = (v, t);
         }
