@@ -150,15 +150,28 @@ impl Output {
 /// Writes several outputs all or none: regular files are written into
 /// temporary files and moved into place together by [`Outputs::commit`];
 /// dropped without a commit (an error), it leaves none of them.
+///
+/// A file is in place (whole, under its name) once committed, but it stays
+/// in the page cache until the system writes it out; [`Outputs::with_sync`]
+/// makes each file durable (`fsync` before the rename) at the cost of
+/// waiting for the disk.
 #[derive(Debug, Default)]
 pub struct Outputs {
     staged: Vec<(PathBuf, Temp)>,
+    sync: bool,
 }
 
 impl Outputs {
-    /// No output yet.
+    /// No output yet; files are not synced to the disk.
     pub fn new() -> Outputs {
         Outputs::default()
+    }
+
+    /// These outputs, each regular file synced to the disk (`fsync`) before
+    /// it is moved into place when `sync` is true.
+    pub fn with_sync(mut self, sync: bool) -> Outputs {
+        self.sync = sync;
+        self
     }
 
     /// Writes `out` with `write`: a regular file into its temporary file
@@ -182,7 +195,9 @@ impl Outputs {
                 write(&mut w)?;
                 w.flush().map_err(OutputError::Io)?;
                 drop(w);
-                temp.file().sync_all().map_err(OutputError::Io)?;
+                if self.sync {
+                    temp.file().sync_all().map_err(OutputError::Io)?;
+                }
                 self.staged.push((target.clone(), temp));
                 Ok(())
             }
