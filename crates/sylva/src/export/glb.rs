@@ -16,7 +16,8 @@
 //! are left out (glTF forbids empty accessors).
 
 use super::materials::{Surface, TexturePngs};
-use super::ExportError;
+use super::quantize::{PositionQuant, UvQuant};
+use super::{Compression, ExportError, GlbOptions};
 use crate::color::Color;
 use crate::mesh::{Mesh, TreeMesh};
 use glam::{Mat4, Vec2, Vec3, Vec4};
@@ -74,6 +75,8 @@ pub(crate) enum Part<'a> {
     },
     /// Bytes borrowed and written as they are (PNG images).
     Bytes(&'a [u8]),
+    /// Bytes the builder owns (compressed streams).
+    OwnedBytes(Vec<u8>),
     /// Zero bytes (alignment).
     Zeros(usize),
 }
@@ -131,6 +134,7 @@ impl Part<'_> {
             Part::OwnedWords(w) => 4 * w.len(),
             Part::Produced { len, .. } => *len,
             Part::Bytes(b) => b.len(),
+            Part::OwnedBytes(b) => b.len(),
             Part::Zeros(n) => *n,
         }
     }
@@ -151,6 +155,7 @@ impl Part<'_> {
                 Ok(())
             }
             Part::Bytes(b) => w.write_all(b),
+            Part::OwnedBytes(b) => w.write_all(b),
             Part::Zeros(n) => w.write_all(&[0u8; 3][..*n]),
         }
     }
@@ -184,10 +189,16 @@ impl Write for Counted<'_> {
 pub(crate) struct Glb<'a> {
     parts: Vec<Part<'a>>,
     bin_len: usize,
-    buffer_views: Vec<Value>,
-    accessors: Vec<Value>,
+    /// How vertex data is stored ([`super::quantize`]).
+    pub(crate) compression: Compression,
+    /// Bytes of the meshopt fallback buffer (buffer 1, no data of its own).
+    pub(crate) fallback_len: usize,
+    extensions_used: Vec<&'static str>,
+    extensions_required: Vec<&'static str>,
+    pub(crate) buffer_views: Vec<Value>,
+    pub(crate) accessors: Vec<Value>,
     meshes: Vec<Value>,
-    materials: Vec<Value>,
+    pub(crate) materials: Vec<Value>,
     images: Vec<Value>,
     samplers: Vec<Value>,
     textures: Vec<Value>,
@@ -200,6 +211,24 @@ impl<'a> Glb<'a> {
     /// An empty GLB.
     pub(crate) fn new() -> Self {
         Glb::default()
+    }
+
+    /// An empty GLB whose vertex data will be stored as `compression` says.
+    pub(crate) fn compressed(compression: Compression) -> Self {
+        Glb {
+            compression,
+            ..Glb::new()
+        }
+    }
+
+    /// Names `extension` in `extensionsUsed` and `extensionsRequired`.
+    pub(crate) fn require(&mut self, extension: &'static str) {
+        if !self.extensions_required.contains(&extension) {
+            self.extensions_required.push(extension);
+        }
+        if !self.extensions_used.contains(&extension) {
+            self.extensions_used.push(extension);
+        }
     }
 
     /// Appends `part` as a buffer view (4-byte aligned) with an optional target.
@@ -498,8 +527,19 @@ impl<'a> Glb<'a> {
         put(&mut doc, "samplers", self.samplers);
         put(&mut doc, "accessors", self.accessors);
         put(&mut doc, "bufferViews", self.buffer_views);
-        if bin_len > 0 {
-            doc["buffers"] = json!([{ "byteLength": bin_len }]);
+        if bin_len > 0 || self.fallback_len > 0 {
+            let mut buffers = vec![json!({ "byteLength": bin_len })];
+            if self.fallback_len > 0 {
+                buffers.push(json!({
+                    "byteLength": self.fallback_len,
+                    "extensions": { "EXT_meshopt_compression": { "fallback": true } },
+                }));
+            }
+            doc["buffers"] = json!(buffers);
+        }
+        if !self.extensions_used.is_empty() {
+            doc["extensionsUsed"] = json!(self.extensions_used);
+            doc["extensionsRequired"] = json!(self.extensions_required);
         }
         for (k, v) in self.extra {
             doc[k] = v;
@@ -563,17 +603,70 @@ fn bounds_of<const N: usize>(data: &[[f32; N]]) -> (Vec<f32>, Vec<f32>) {
 /// The static tree as a GLB file: meshes `bark` and `leaves` (each left
 /// out when empty), one node each, with their flat-coloured materials.
 pub fn glb_bytes(tree: &TreeMesh) -> Result<Vec<u8>, ExportError> {
-    static_glb(tree, None).finish()
+    static_glb(tree, None, &GlbOptions::default())?.finish()
 }
 
 /// [`glb_bytes`] with the materials textured by `pngs` when given (flat
 /// colours for a surface they leave out).
 pub fn glb_bytes_with(tree: &TreeMesh, pngs: Option<&TexturePngs>) -> Result<Vec<u8>, ExportError> {
-    static_glb(tree, pngs).finish()
+    static_glb(tree, pngs, &GlbOptions::default())?.finish()
 }
 
-fn static_glb<'a>(tree: &'a TreeMesh, pngs: Option<&'a TexturePngs>) -> Glb<'a> {
-    let mut g = Glb::new();
+/// [`glb_bytes_with`] with the vertex data stored as `opts` say.
+pub fn glb_bytes_options(
+    tree: &TreeMesh,
+    pngs: Option<&TexturePngs>,
+    opts: &GlbOptions,
+) -> Result<Vec<u8>, ExportError> {
+    static_glb(tree, pngs, opts)?.finish()
+}
+
+/// The quantization of a tree's positions (both meshes under one
+/// transform, as one skin needs) when `g` quantizes.
+pub(crate) fn position_quant(g: &Glb, tree: &TreeMesh) -> Option<PositionQuant> {
+    (g.compression != Compression::None).then(|| PositionQuant::of(&[&tree.bark, &tree.leaves]))
+}
+
+impl<'a> Glb<'a> {
+    /// The attributes and indices of `surface`'s mesh under `material`,
+    /// quantized under `pq` when given; returns (attributes, indices).
+    pub(crate) fn surface_geometry(
+        &mut self,
+        surface: Surface,
+        mesh: &'a Mesh,
+        pngs: Option<&TexturePngs>,
+        material: usize,
+        pq: Option<PositionQuant>,
+    ) -> Result<(Map<String, Value>, usize), ExportError> {
+        let wanted = surface.attributes(pngs);
+        Ok(match pq {
+            None => (
+                self.mesh_attributes(mesh, wanted),
+                self.indices(&mesh.indices),
+            ),
+            Some(pq) => {
+                // Quantized uvs need a texture to carry their transform.
+                let uq = (surface.is_textured(pngs)
+                    && wanted.0
+                    && mesh.uvs.len() == mesh.vertex_count())
+                .then(|| UvQuant::of(&mesh.uvs));
+                let attributes = self.quantized_attributes(mesh, wanted, pq, uq)?;
+                if let Some(uq) = uq {
+                    self.transform_textures(material, uq);
+                }
+                (attributes, self.quantized_indices(mesh)?)
+            }
+        })
+    }
+}
+
+fn static_glb<'a>(
+    tree: &'a TreeMesh,
+    pngs: Option<&'a TexturePngs>,
+    opts: &GlbOptions,
+) -> Result<Glb<'a>, ExportError> {
+    let mut g = Glb::compressed(opts.compression);
+    let pq = position_quant(&g, tree);
     for surface in Surface::ALL {
         let mesh = surface.mesh(tree);
         if mesh.positions.is_empty() || mesh.indices.is_empty() {
@@ -581,13 +674,18 @@ fn static_glb<'a>(tree: &'a TreeMesh, pngs: Option<&'a TexturePngs>) -> Glb<'a> 
         }
         let name = surface.name();
         let material = g.surface_material(surface, pngs);
-        let attributes = g.mesh_attributes(mesh, surface.attributes(pngs));
-        let indices = g.indices(&mesh.indices);
+        let (attributes, indices) = g.surface_geometry(surface, mesh, pngs, material, pq)?;
         let m = g.mesh(name, attributes, indices, material);
-        let n = g.node(json!({ "name": name, "mesh": m }));
+        let mut node = json!({ "name": name, "mesh": m });
+        if let Some(pq) = pq {
+            // The integers' dequantization (KHR_mesh_quantization).
+            node["translation"] = json!(pq.offset.to_array());
+            node["scale"] = json!([pq.scale, pq.scale, pq.scale]);
+        }
+        let n = g.node(node);
         g.root(n);
     }
-    g
+    Ok(g)
 }
 
 /// Writes the static tree as GLB to `w`, streaming from the meshes' own
@@ -602,7 +700,20 @@ pub fn write_glb_with(
     pngs: Option<&TexturePngs>,
     w: &mut dyn Write,
 ) -> Result<(), ExportError> {
-    static_glb(tree, pngs).write_to(w)
+    static_glb(tree, pngs, &GlbOptions::default())?.write_to(w)
+}
+
+/// [`write_glb_with`] with the vertex data stored as `opts` say (plain
+/// floats stream from the meshes' buffers; quantized integers are made in
+/// bounded chunks as the file is written; meshopt streams are compressed
+/// before the first byte is written).
+pub fn write_glb_options(
+    tree: &TreeMesh,
+    pngs: Option<&TexturePngs>,
+    opts: &GlbOptions,
+    w: &mut dyn Write,
+) -> Result<(), ExportError> {
+    static_glb(tree, pngs, opts)?.write_to(w)
 }
 
 #[cfg(test)]

@@ -4,11 +4,23 @@
 //! images their textures show ([`read_glb_materials`]). Every offset and count is
 //! checked against the file; nothing here can panic or over-allocate on a
 //! malformed file.
+//!
+//! Quantized files (`KHR_mesh_quantization`) are decoded: integer
+//! positions through their mesh node's transform (a skinned mesh's: its
+//! first joint's rest transform times that joint's inverse bind matrix,
+//! where glTF puts the dequantization), normalized normals and uvs (the
+//! latter through their material's `KHR_texture_transform`); views
+//! compressed by meshoptimizer (`EXT_meshopt_compression`, attribute and
+//! triangle modes without filters) are decoded first, at most
+//! [`DECODE_FACTOR`] times the BIN chunk's bytes in all.
 
 use super::{NamedMesh, ReadError};
 use crate::mesh::Mesh;
-use glam::Vec3;
+use glam::{Mat4, Quat, Vec2, Vec3};
 use serde_json::Value;
+
+/// Decoded meshopt views may hold at most this many times the BIN chunk's bytes.
+pub const DECODE_FACTOR: u64 = 16;
 
 fn err(at: impl Into<String>, message: impl Into<String>) -> ReadError {
     ReadError::Glb {
@@ -73,11 +85,19 @@ fn chunks(bytes: &[u8]) -> Result<(Value, &[u8]), ReadError> {
 /// The meshes of a GLB file.
 pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
     let (doc, bin) = chunks(bytes)?;
+    let decoded = decode_meshopt_views(&doc, bin)?;
+    let decoded_len: u64 = decoded.iter().flatten().map(|v| v.len() as u64).sum();
     let reader = Reader {
         doc: &doc,
         bin,
-        budget: std::cell::Cell::new((bin.len() as u64).saturating_mul(READ_FACTOR).max(1 << 16)),
+        decoded,
+        budget: std::cell::Cell::new(
+            (bin.len() as u64 + decoded_len)
+                .saturating_mul(READ_FACTOR)
+                .max(1 << 16),
+        ),
     };
+    let transforms = mesh_transforms(&reader)?;
     let mut out = Vec::new();
     let meshes = doc
         .get("meshes")
@@ -109,16 +129,44 @@ pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
                 .get("POSITION")
                 .and_then(Value::as_u64)
                 .ok_or_else(|| err(&where_, "no POSITION"))?;
-            let positions = reader.vec3s(pos_acc as usize)?;
+            let (mut positions, quantized) = reader.vec3s(pos_acc as usize)?;
+            if quantized {
+                // Integers: into the mesh's frame through the dequantizing transform.
+                let m = transforms
+                    .get(mi)
+                    .copied()
+                    .flatten()
+                    .unwrap_or(Mat4::IDENTITY);
+                for p in &mut positions {
+                    *p = m.transform_point3(*p);
+                }
+            }
             let normals = match attrs.get("NORMAL").and_then(Value::as_u64) {
-                Some(a) => Some(reader.vec3s(a as usize)?),
+                Some(a) => {
+                    let (mut n, quantized) = reader.vec3s(a as usize)?;
+                    if quantized {
+                        for v in &mut n {
+                            *v = v.normalize_or_zero();
+                        }
+                    }
+                    Some(n)
+                }
                 None => None,
             };
             if normals.as_ref().is_some_and(|n| n.len() != positions.len()) {
                 return Err(err(&where_, "NORMAL and POSITION counts differ"));
             }
             let uvs = match attrs.get("TEXCOORD_0").and_then(Value::as_u64) {
-                Some(a) => reader.vec2s(a as usize)?,
+                Some(a) => {
+                    let (mut uvs, quantized) = reader.vec2s(a as usize)?;
+                    if quantized {
+                        let (offset, scale) = uv_transform(&doc, p);
+                        for uv in &mut uvs {
+                            *uv = offset + scale * *uv;
+                        }
+                    }
+                    uvs
+                }
                 None => Vec::new(),
             };
             if !uvs.is_empty() && uvs.len() != positions.len() {
@@ -276,14 +324,261 @@ pub fn read_glb_materials(bytes: &[u8]) -> Result<Vec<MaterialInfo>, ReadError> 
         .collect()
 }
 
+/// The `KHR_texture_transform` (offset, scale) of the base colour (else
+/// the normal) texture of primitive `p`'s material; none is the identity.
+fn uv_transform(doc: &Value, p: &Value) -> (Vec2, Vec2) {
+    let material = p
+        .get("material")
+        .and_then(Value::as_u64)
+        .and_then(|m| doc.get("materials")?.get(m as usize));
+    let t = material.and_then(|m| {
+        let slot = m
+            .get("pbrMetallicRoughness")
+            .and_then(|p| p.get("baseColorTexture"))
+            .or_else(|| m.get("normalTexture"))?;
+        slot.get("extensions")?.get("KHR_texture_transform")
+    });
+    let pair = |key: &str, default: f32| -> Vec2 {
+        let v = t.and_then(|t| t.get(key)).and_then(Value::as_array);
+        let at = |k: usize| {
+            v.and_then(|v| v.get(k))
+                .and_then(Value::as_f64)
+                .map_or(default, |x| x as f32)
+        };
+        Vec2::new(at(0), at(1))
+    };
+    (pair("offset", 0.0), pair("scale", 1.0))
+}
+
+/// Floats of `key` in `v` (`n` of them), or `None` when absent or malformed.
+fn floats<const N: usize>(v: &Value, key: &str) -> Option<[f32; N]> {
+    let a = v.get(key)?.as_array()?;
+    if a.len() != N {
+        return None;
+    }
+    let mut out = [0f32; N];
+    for (o, x) in out.iter_mut().zip(a) {
+        *o = x.as_f64()? as f32;
+    }
+    Some(out)
+}
+
+/// The local transform of a node (its matrix, else its TRS).
+fn local_transform(node: &Value) -> Mat4 {
+    if let Some(m) = floats::<16>(node, "matrix") {
+        return Mat4::from_cols_array(&m);
+    }
+    let t = floats::<3>(node, "translation").map_or(Vec3::ZERO, Vec3::from_array);
+    let r =
+        floats::<4>(node, "rotation").map_or(Quat::IDENTITY, |q| Quat::from_array(q).normalize());
+    let s = floats::<3>(node, "scale").map_or(Vec3::ONE, Vec3::from_array);
+    Mat4::from_scale_rotation_translation(s, r, t)
+}
+
+/// Per mesh, the transform that takes its positions into the scene at
+/// rest: its first node's world transform, or for a skinned node its skin's
+/// first joint's world transform times that joint's inverse bind matrix.
+fn mesh_transforms(reader: &Reader) -> Result<Vec<Option<Mat4>>, ReadError> {
+    let doc = reader.doc;
+    let nodes = doc
+        .get("nodes")
+        .and_then(Value::as_array)
+        .map_or(&[][..], |v| v.as_slice());
+    let mut parent = vec![None; nodes.len()];
+    for (i, n) in nodes.iter().enumerate() {
+        for c in n
+            .get("children")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            if let Some(c) = c.as_u64().filter(|&c| (c as usize) < nodes.len()) {
+                parent[c as usize] = Some(i);
+            }
+        }
+    }
+    // Up the parents, at most one step per node (a cycle ends there).
+    let world = |mut i: usize| {
+        let mut m = Mat4::IDENTITY;
+        for _ in 0..=nodes.len() {
+            m = local_transform(&nodes[i]) * m;
+            match parent[i] {
+                Some(p) => i = p,
+                None => break,
+            }
+        }
+        m
+    };
+    let meshes = doc
+        .get("meshes")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    let mut out = vec![None; meshes];
+    for (i, n) in nodes.iter().enumerate() {
+        let Some(m) = n.get("mesh").and_then(Value::as_u64).map(|m| m as usize) else {
+            continue;
+        };
+        if m >= meshes || out[m].is_some() {
+            continue;
+        }
+        out[m] = Some(match n.get("skin").and_then(Value::as_u64) {
+            None => world(i),
+            Some(s) => {
+                let at = format!("skin {s}");
+                let skin = doc
+                    .get("skins")
+                    .and_then(|v| v.get(s as usize))
+                    .ok_or_else(|| err(&at, "does not exist"))?;
+                let joint = skin
+                    .get("joints")
+                    .and_then(|j| j.get(0))
+                    .and_then(Value::as_u64)
+                    .filter(|&j| (j as usize) < nodes.len())
+                    .ok_or_else(|| err(&at, "no first joint among the nodes"))?;
+                let ibm = match skin.get("inverseBindMatrices").and_then(Value::as_u64) {
+                    Some(a) => reader.first_matrix(a as usize)?,
+                    None => Mat4::IDENTITY,
+                };
+                world(joint as usize) * ibm
+            }
+        });
+    }
+    Ok(out)
+}
+
+/// The bytes of every buffer view compressed by `EXT_meshopt_compression`
+/// (by view index), decoded from the BIN chunk.
+fn decode_meshopt_views(doc: &Value, bin: &[u8]) -> Result<Vec<Option<Vec<u8>>>, ReadError> {
+    let views = doc
+        .get("bufferViews")
+        .and_then(Value::as_array)
+        .map_or(&[][..], |v| v.as_slice());
+    let mut left = (bin.len() as u64).saturating_mul(DECODE_FACTOR);
+    let mut out = Vec::with_capacity(views.len());
+    for (i, v) in views.iter().enumerate() {
+        let Some(ext) = v
+            .get("extensions")
+            .and_then(|e| e.get("EXT_meshopt_compression"))
+        else {
+            out.push(None);
+            continue;
+        };
+        let at = format!("bufferView {i} (EXT_meshopt_compression)");
+        let u = |k: &str| ext.get(k).and_then(Value::as_u64);
+        if u("buffer") != Some(0) {
+            return Err(err(
+                &at,
+                "only data in buffer 0 (the BIN chunk) can be decoded",
+            ));
+        }
+        let (count, stride) = match (u("count"), u("byteStride")) {
+            (Some(c), Some(s)) => (c, s),
+            _ => return Err(err(&at, "no count or byteStride")),
+        };
+        if let Some(f) = ext
+            .get("filter")
+            .and_then(Value::as_str)
+            .filter(|f| *f != "NONE")
+        {
+            return Err(err(&at, format!("filter {f} cannot be decoded")));
+        }
+        let offset = u("byteOffset").unwrap_or(0) as usize;
+        let len = u("byteLength").unwrap_or(0) as usize;
+        let data = bin
+            .get(offset..offset.saturating_add(len))
+            .ok_or_else(|| err(&at, "runs past the BIN chunk"))?;
+        let bytes = count.saturating_mul(stride);
+        if bytes > left {
+            return Err(err(
+                &at,
+                format!(
+                    "{bytes} bytes decoded would pass {DECODE_FACTOR} times the BIN chunk's {}",
+                    bin.len()
+                ),
+            ));
+        }
+        left -= bytes;
+        let failed = |e: meshopt::Error| err(&at, format!("cannot decode: {e}"));
+        let count = count as usize;
+        let decoded: Vec<u8> = match (ext.get("mode").and_then(Value::as_str), stride) {
+            (Some("ATTRIBUTES"), s) if s % 4 == 0 && (4..=32).contains(&s) => {
+                decode_vertices(data, count, s as usize / 4).map_err(failed)?
+            }
+            (Some(mode @ ("TRIANGLES" | "INDICES")), 2) => {
+                let v: Vec<u16> = if mode == "TRIANGLES" {
+                    meshopt::decode_index_buffer(data, count)
+                } else {
+                    meshopt::decode_index_sequence(data, count)
+                }
+                .map_err(failed)?;
+                bytemuck::cast_slice(&v).to_vec()
+            }
+            (Some(mode @ ("TRIANGLES" | "INDICES")), 4) => {
+                let v: Vec<u32> = if mode == "TRIANGLES" {
+                    meshopt::decode_index_buffer(data, count)
+                } else {
+                    meshopt::decode_index_sequence(data, count)
+                }
+                .map_err(failed)?;
+                bytemuck::cast_slice(&v).to_vec()
+            }
+            (mode, s) => {
+                return Err(err(
+                    &at,
+                    format!(
+                        "mode {} with byteStride {s} cannot be decoded",
+                        mode.unwrap_or("(none)")
+                    ),
+                ))
+            }
+        };
+        out.push(Some(decoded));
+    }
+    Ok(out)
+}
+
+/// `count` vertices of `words` 32-bit words each, decoded by meshoptimizer.
+fn decode_vertices(data: &[u8], count: usize, words: usize) -> Result<Vec<u8>, meshopt::Error> {
+    /// One vertex of `K` words (the decoder wants a `Default` element).
+    #[derive(Clone, Copy)]
+    struct Words<const K: usize>([u32; K]);
+    impl<const K: usize> Default for Words<K> {
+        fn default() -> Self {
+            Words([0; K])
+        }
+    }
+    fn of<const K: usize>(data: &[u8], count: usize) -> Result<Vec<u8>, meshopt::Error> {
+        let v: Vec<Words<K>> = meshopt::decode_vertex_buffer(data, count)?;
+        Ok(v.iter()
+            .flat_map(|w| w.0)
+            .flat_map(u32::to_ne_bytes)
+            .collect())
+    }
+    match words {
+        1 => of::<1>(data, count),
+        2 => of::<2>(data, count),
+        3 => of::<3>(data, count),
+        4 => of::<4>(data, count),
+        5 => of::<5>(data, count),
+        6 => of::<6>(data, count),
+        7 => of::<7>(data, count),
+        _ => of::<8>(data, count),
+    }
+}
+
 /// Accessors may together read at most this many times the BIN chunk's bytes
 /// (accessors shared by many primitives, or overlapping strides, would
 /// otherwise multiply a small file into an unbounded allocation).
 const READ_FACTOR: u64 = 4;
 
+/// Reads component `k` of an element's bytes as a float.
+type ReadComponent = Box<dyn Fn(&[u8], usize) -> f32>;
+
 struct Reader<'a> {
     doc: &'a Value,
     bin: &'a [u8],
+    /// Decoded meshopt views, by view index.
+    decoded: Vec<Option<Vec<u8>>>,
     /// Bytes of elements the accessors may still read.
     budget: std::cell::Cell<u64>,
 }
@@ -361,19 +656,25 @@ impl Reader<'_> {
             .get("bufferViews")
             .and_then(|v| v.get(view_i as usize))
             .ok_or_else(|| err(&at, format!("bufferView {view_i} does not exist")))?;
-        if view.get("buffer").and_then(Value::as_u64) != Some(0) {
-            return Err(err(&at, "only buffer 0 (the GLB's BIN chunk) is supported"));
-        }
         let u = |v: &Value, k: &str| v.get(k).and_then(Value::as_u64).unwrap_or(0) as usize;
-        let (voff, vlen) = (u(view, "byteOffset"), u(view, "byteLength"));
         let stride = match u(view, "byteStride") {
             0 => elem,
             s => s,
         };
-        let view_bytes = self
-            .bin
-            .get(voff..voff.saturating_add(vlen))
-            .ok_or_else(|| err(&at, format!("bufferView {view_i} runs past the BIN chunk")))?;
+        let view_bytes = match self.decoded.get(view_i as usize).and_then(Option::as_deref) {
+            Some(d) => d,
+            None => {
+                if view.get("buffer").and_then(Value::as_u64) != Some(0) {
+                    return Err(err(&at, "only buffer 0 (the GLB's BIN chunk) is supported"));
+                }
+                let (voff, vlen) = (u(view, "byteOffset"), u(view, "byteLength"));
+                self.bin
+                    .get(voff..voff.saturating_add(vlen))
+                    .ok_or_else(|| {
+                        err(&at, format!("bufferView {view_i} runs past the BIN chunk"))
+                    })?
+            }
+        };
         let aoff = u(acc, "byteOffset");
         if count > 0 {
             let need = (count - 1)
@@ -409,29 +710,93 @@ impl Reader<'_> {
         Ok((data, ctype, ty))
     }
 
-    fn vec3s(&self, a: usize) -> Result<Vec<Vec3>, ReadError> {
-        let (data, ctype, ty) = self.elements(a)?;
-        if ctype != 5126 || ty != "VEC3" {
-            return Err(err(format!("accessor {a}"), "expected float VEC3"));
+    /// Accessor `a`'s components as floats, `N` per element (`ty`), from
+    /// floats or (`KHR_mesh_quantization`) integers, normalized ones
+    /// mapped to [-1, 1] or [0, 1]; and whether they were integers.
+    fn components<const N: usize>(
+        &self,
+        a: usize,
+        ty: &str,
+    ) -> Result<(Vec<[f32; N]>, bool), ReadError> {
+        let (data, ctype, found) = self.elements(a)?;
+        if found != ty {
+            return Err(err(
+                format!("accessor {a}"),
+                format!("expected {ty}, found {found}"),
+            ));
         }
-        let f = |b: &[u8], k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap());
-        Ok(data
+        let normalized = self
+            .doc
+            .get("accessors")
+            .and_then(|v| v.get(a))
+            .and_then(|acc| acc.get("normalized"))
+            .and_then(Value::as_bool)
+            .unwrap_or(false);
+        let scale = |max: f32| if normalized { 1.0 / max } else { 1.0 };
+        let read: ReadComponent = match ctype {
+            5126 => Box::new(|b, k| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap())),
+            5120 => {
+                let s = scale(127.0);
+                Box::new(move |b, k| {
+                    (b[k] as i8 as f32 * s).max(if normalized { -1.0 } else { f32::MIN })
+                })
+            }
+            5121 => {
+                let s = scale(255.0);
+                Box::new(move |b, k| b[k] as f32 * s)
+            }
+            5122 => {
+                let s = scale(32767.0);
+                Box::new(move |b, k| {
+                    (i16::from_le_bytes([b[2 * k], b[2 * k + 1]]) as f32 * s).max(if normalized {
+                        -1.0
+                    } else {
+                        f32::MIN
+                    })
+                })
+            }
+            5123 => {
+                let s = scale(65535.0);
+                Box::new(move |b, k| u16::from_le_bytes([b[2 * k], b[2 * k + 1]]) as f32 * s)
+            }
+            _ => {
+                return Err(err(
+                    format!("accessor {a}"),
+                    format!("componentType {ctype} cannot hold {ty} attributes"),
+                ))
+            }
+        };
+        let out = data
             .iter()
-            .map(|b| Vec3::new(f(b, 0), f(b, 1), f(b, 2)))
-            .collect())
+            .map(|b| std::array::from_fn(|k| read(b, k)))
+            .collect();
+        Ok((out, ctype != 5126))
     }
 
-    /// Float VEC2 elements; none for other (quantized) uvs, which the checks do without.
-    fn vec2s(&self, a: usize) -> Result<Vec<glam::Vec2>, ReadError> {
+    fn vec3s(&self, a: usize) -> Result<(Vec<Vec3>, bool), ReadError> {
+        let (v, quantized) = self.components::<3>(a, "VEC3")?;
+        Ok((v.into_iter().map(Vec3::from_array).collect(), quantized))
+    }
+
+    fn vec2s(&self, a: usize) -> Result<(Vec<Vec2>, bool), ReadError> {
+        let (v, quantized) = self.components::<2>(a, "VEC2")?;
+        Ok((v.into_iter().map(Vec2::from_array).collect(), quantized))
+    }
+
+    /// The first matrix of float MAT4 accessor `a` (an inverse bind matrix).
+    fn first_matrix(&self, a: usize) -> Result<Mat4, ReadError> {
         let (data, ctype, ty) = self.elements(a)?;
-        if ctype != 5126 || ty != "VEC2" {
-            return Ok(Vec::new());
+        if ctype != 5126 || ty != "MAT4" {
+            return Err(err(format!("accessor {a}"), "expected float MAT4"));
         }
-        let f = |b: &[u8], k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap());
-        Ok(data
+        let first = data
             .iter()
-            .map(|b| glam::Vec2::new(f(b, 0), f(b, 1)))
-            .collect())
+            .next()
+            .ok_or_else(|| err(format!("accessor {a}"), "no matrix"))?;
+        let m: [f32; 16] = std::array::from_fn(|k| {
+            f32::from_le_bytes(first[4 * k..4 * k + 4].try_into().unwrap())
+        });
+        Ok(Mat4::from_cols_array(&m))
     }
 
     fn indices(&self, a: usize) -> Result<Vec<u32>, ReadError> {
