@@ -144,7 +144,9 @@ fn validates_and_plays_in_three_js_like_the_simulation() {
     let opts = AnimationOptions::new(2.0, 30.0);
     let mut sim = Sim::new(&sk, params).unwrap();
     let clip = animated::record(&mut sim, &opts).unwrap();
-    let glb = animated::glb(&sk, &m, &clip).unwrap();
+    // One joint per node (max_joints 0), so every bone is a node to check.
+    let per_node = sylva::export::GlbOptions::default().with_max_joints(0);
+    let glb = animated::glb_with(&sk, &m, &clip, None, &per_node).unwrap();
     let glb_path = scratch("tree.glb");
     std::fs::write(&glb_path, &glb).unwrap();
 

@@ -241,8 +241,15 @@ fn the_animated_glb_carries_the_same_materials() {
     let path = dir.path().join("a.glb");
     let out = sylva::pipeline::check_output(&path).unwrap();
     let mut outputs = sylva::output::Outputs::new();
-    g.write_animated_glb_to(&mut outputs, &out, &mesh, &clip, Some(&tex.pngs))
-        .unwrap();
+    g.write_animated_glb_to(
+        &mut outputs,
+        &out,
+        &mesh,
+        &clip,
+        Some(&tex.pngs),
+        &sylva::export::GlbOptions::default(),
+    )
+    .unwrap();
     outputs.commit().unwrap();
     let glb = std::fs::read(&path).unwrap();
     let animated = read_glb_materials(&glb).unwrap();

@@ -13,16 +13,27 @@
 //! every `1 / fps` seconds at the simulated time of the nearest step. The
 //! meshes `bark` and `leaves` (root nodes, as skinned meshes must be) carry
 //! `JOINTS_0`/`WEIGHTS_0` from the mesh's blend weights.
+//!
+//! With [`GlbOptions::max_joints`] below the skeleton's nodes, the joints are
+//! [`Rig`] bones instead (named after their root nodes, in the clusters'
+//! hierarchy), each animated in rotation and translation by the re-fitted
+//! clip, and every vertex follows the bones of its nodes. Quantized files
+//! ([`GlbOptions::compression`]) fold the positions' dequantization into
+//! the inverse bind matrices (glTF ignores a skinned mesh node's own
+//! transform) and store the rotations as normalized shorts.
 
-use super::glb::{Gather, Glb, ARRAY_BUFFER, FLOAT, UNSIGNED_SHORT};
+use super::glb::{position_quant, Gather, Glb, ARRAY_BUFFER, FLOAT, UNSIGNED_SHORT};
 use super::materials::{Surface, TexturePngs};
-use super::ExportError;
+use super::quantize::{snorm16, weights8, Stream, SHORT, UNSIGNED_BYTE};
+use super::rig::{rig, Rig, RigError};
+use super::{Compression, ExportError, GlbOptions};
 use crate::mesh::{Mesh, TreeMesh};
 use crate::sim::{Sim, SimError};
 use crate::skeleton::Skeleton;
 use glam::{Mat4, Quat, Vec3};
 use serde_json::json;
 use std::io::Write;
+use std::sync::Arc;
 
 /// Most joints one skin may have (`JOINTS_0` holds unsigned shorts).
 pub const MAX_JOINTS: usize = 65_536;
@@ -113,6 +124,9 @@ pub enum AnimatedError {
     /// Writing failed or the file would be too large.
     #[error(transparent)]
     Export(#[from] ExportError),
+    /// The nodes could not be merged into bones.
+    #[error(transparent)]
+    Rig(#[from] RigError),
 }
 
 /// A recorded clip: per frame its simulated time and every node's rotation
@@ -260,15 +274,29 @@ fn skin_pair(
     })
 }
 
+/// `pair`'s joints through `bone_of` (a node to its bone), a bone met
+/// twice taking both weights.
+fn merged((j, w): ([u16; 4], [f32; 4]), bone_of: &[u32]) -> ([u16; 4], [f32; 4]) {
+    let (a, b) = (bone_of[j[0] as usize] as u16, bone_of[j[1] as usize] as u16);
+    if w[1] == 0.0 || a == b {
+        ([a, 0, 0, 0], [1.0, 0.0, 0.0, 0.0])
+    } else {
+        ([a, b, 0, 0], w)
+    }
+}
+
 /// Adds one skinned mesh (left out when empty) and its node; returns the node.
 /// Every vertex's joints and weights are checked here; they are written
-/// while the file is written, through a bounded buffer.
+/// while the file is written, through a bounded buffer. Its vertices follow
+/// the bones `bone_of` gives their nodes when given.
 fn skinned_mesh<'a>(
     g: &mut Glb<'a>,
     surface: Surface,
     mesh: &'a Mesh,
     pngs: Option<&'a TexturePngs>,
     joints: usize,
+    bone_of: Option<Arc<[u32]>>,
+    pq: Option<super::quantize::PositionQuant>,
 ) -> Result<Option<usize>, AnimatedError> {
     let name = surface.name();
     let n = mesh.vertex_count();
@@ -291,35 +319,98 @@ fn skinned_mesh<'a>(
     for v in 0..n {
         skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)?;
     }
-    let pair = move |v: usize| {
-        skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)
-            .map_err(|e| std::io::Error::other(e.to_string()))
+    let bones = bone_of
+        .as_ref()
+        .map_or(joints, |b| b.iter().max().map_or(1, |&m| m as usize + 1));
+    let pair_of = move || {
+        let bone_of = bone_of.clone();
+        move |v: usize| {
+            skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)
+                .map(|p| bone_of.as_deref().map_or(p, |b| merged(p, b)))
+                .map_err(|e| std::io::Error::other(e.to_string()))
+        }
     };
     let material = g.surface_material(surface, pngs);
-    let mut attributes = g.mesh_attributes(mesh, surface.attributes(pngs));
+    let (mut attributes, indices) = g.surface_geometry(surface, mesh, pngs, material, pq)?;
+    if pq.is_some() {
+        // Checked above: every vertex has its pair.
+        let pair_of = move || {
+            let pair = pair_of();
+            move |v: usize| pair(v).unwrap_or(([0; 4], [1.0, 0.0, 0.0, 0.0]))
+        };
+        let (component_type, stride) = if bones <= 256 {
+            (UNSIGNED_BYTE, 4)
+        } else {
+            (UNSIGNED_SHORT, 8)
+        };
+        let joints_0 = g.stream(Stream {
+            count: n,
+            stride,
+            component_type,
+            ty: "VEC4",
+            normalized: false,
+            bounds: None,
+            indices: false,
+            fill: Box::new({
+                let pair = pair_of();
+                move |v, e| {
+                    let (j, _) = pair(v);
+                    if stride == 4 {
+                        e.copy_from_slice(&j.map(|x| x as u8));
+                    } else {
+                        e.copy_from_slice(bytemuck::cast_slice(&j.map(u16::to_le)));
+                    }
+                }
+            }),
+        })?;
+        attributes.insert("JOINTS_0".into(), json!(joints_0));
+        let weights_0 = g.stream(Stream {
+            count: n,
+            stride: 4,
+            component_type: UNSIGNED_BYTE,
+            ty: "VEC4",
+            normalized: true,
+            bounds: None,
+            indices: false,
+            fill: Box::new({
+                let pair = pair_of();
+                move |v, e| {
+                    let (_, w) = pair(v);
+                    let [a, b] = weights8([w[0], w[1]]);
+                    e.copy_from_slice(&[a, b, 0, 0]);
+                }
+            }),
+        })?;
+        attributes.insert("WEIGHTS_0".into(), json!(weights_0));
+        let m = g.mesh(name, attributes, indices, material);
+        return Ok(Some(g.node(json!({ "name": name, "mesh": m, "skin": 0 }))));
+    }
     let joints_0 = g.produced(
         UNSIGNED_SHORT,
         n,
         "VEC4",
         8 * n,
         Some(ARRAY_BUFFER),
-        Box::new(move |w| {
-            let mut out = Gather::new(w, 8 * n);
-            for v in 0..n {
-                let (j, _) = pair(v)?;
-                let mut b = [0u8; 8];
-                for (k, x) in j.iter().enumerate() {
-                    b[2 * k..2 * k + 2].copy_from_slice(&x.to_le_bytes());
+        Box::new({
+            let pair = pair_of();
+            move |w| {
+                let mut out = Gather::new(w, 8 * n);
+                for v in 0..n {
+                    let (j, _) = pair(v)?;
+                    let mut b = [0u8; 8];
+                    for (k, x) in j.iter().enumerate() {
+                        b[2 * k..2 * k + 2].copy_from_slice(&x.to_le_bytes());
+                    }
+                    out.put(&b)?;
                 }
-                out.put(&b)?;
+                out.finish()
             }
-            out.finish()
         }),
     );
     attributes.insert("JOINTS_0".into(), json!(joints_0));
+    let pair = pair_of();
     let weights_0 = g.produced_floats(n, "VEC4", move |v| Ok(pair(v)?.1));
     attributes.insert("WEIGHTS_0".into(), json!(weights_0));
-    let indices = g.indices(&mesh.indices);
     let m = g.mesh(name, attributes, indices, material);
     // Skinned meshes are scene roots without a transform of their own.
     let node = g.node(json!({ "name": name, "mesh": m, "skin": 0 }));
@@ -329,19 +420,46 @@ fn skinned_mesh<'a>(
 /// An animated GLB with every check made, ready to be written: it borrows
 /// the meshes and the clip, and produces the skin data and the rotation
 /// tracks as it is written.
-pub struct AnimatedGlb<'a>(Glb<'a>);
+pub struct AnimatedGlb<'a> {
+    glb: Glb<'a>,
+    rig: Option<Rig>,
+    joints: usize,
+}
 
 impl AnimatedGlb<'_> {
     /// Writes the file to `w`, streaming (nothing of the meshes' size is allocated).
     pub fn write_to(self, w: &mut dyn Write) -> Result<(), ExportError> {
-        self.0.write_to(w)
+        self.glb.write_to(w)
+    }
+
+    /// The joints of its skin.
+    pub fn joints(&self) -> usize {
+        self.joints
+    }
+
+    /// The bones nodes were merged into, when they were.
+    pub fn rig(&self) -> Option<&Rig> {
+        self.rig.as_ref()
     }
 }
 
 /// The animated binary glTF of `skeleton` dressed in `tree`, moving as
-/// `clip`, in flat colours.
+/// `clip`, in flat colours, one joint per node.
 pub fn glb(skeleton: &Skeleton, tree: &TreeMesh, clip: &Clip) -> Result<Vec<u8>, AnimatedError> {
-    Ok(encode(skeleton, tree, clip, None)?.0.finish()?)
+    Ok(encode(skeleton, tree, clip, None)?.glb.finish()?)
+}
+
+/// [`glb`] textured by `pngs` when given, stored and rigged as `opts` say.
+pub fn glb_with(
+    skeleton: &Skeleton,
+    tree: &TreeMesh,
+    clip: &Clip,
+    pngs: Option<&TexturePngs>,
+    opts: &GlbOptions,
+) -> Result<Vec<u8>, AnimatedError> {
+    Ok(encode_with(skeleton, tree, clip, pngs, opts)?
+        .glb
+        .finish()?)
 }
 
 /// Writes the animated binary glTF of [`glb`] to `w`, streaming.
@@ -356,12 +474,83 @@ pub fn write_glb(
 
 /// Checks and lays out the animated binary glTF of `skeleton` dressed in
 /// `tree`, moving as `clip`, for [`AnimatedGlb::write_to`]; its materials
-/// textured by `pngs` when given (the same materials as the static export).
+/// textured by `pngs` when given (the same materials as the static export);
+/// one joint per node, floats.
 pub fn encode<'a>(
     skeleton: &'a Skeleton,
     tree: &'a TreeMesh,
     clip: &'a Clip,
     pngs: Option<&'a TexturePngs>,
+) -> Result<AnimatedGlb<'a>, AnimatedError> {
+    encode_with(
+        skeleton,
+        tree,
+        clip,
+        pngs,
+        &GlbOptions::default().with_max_joints(0),
+    )
+}
+
+/// The skin's joints: per joint its name, rest translation relative to its
+/// parent joint and child joints, and its rest world position.
+struct Joints {
+    names: Vec<String>,
+    rest: Vec<Vec3>,
+    children: Vec<Vec<usize>>,
+    at: Vec<Vec3>,
+    roots: Vec<usize>,
+}
+
+impl Joints {
+    /// One joint per node, in the skeleton's hierarchy.
+    fn per_node(skeleton: &Skeleton) -> Joints {
+        let nodes = &skeleton.nodes;
+        Joints {
+            names: (0..nodes.len()).map(|i| format!("node_{i}")).collect(),
+            rest: nodes
+                .iter()
+                .map(|n| n.p0 - n.parent.map_or(Vec3::ZERO, |p| skeleton.node(p).p0))
+                .collect(),
+            children: nodes
+                .iter()
+                .map(|n| n.children.iter().map(|c| c.index()).collect())
+                .collect(),
+            at: nodes.iter().map(|n| n.p0).collect(),
+            roots: skeleton.roots().map(|r| r.index()).collect(),
+        }
+    }
+
+    /// One joint per bone of `rig`, named after its root node.
+    fn of_rig(skeleton: &Skeleton, rig: &Rig) -> Joints {
+        let at: Vec<Vec3> = rig.roots.iter().map(|&r| skeleton.nodes[r].p0).collect();
+        let mut children = vec![Vec::new(); rig.len()];
+        let mut roots = Vec::new();
+        for (b, p) in rig.parents.iter().enumerate() {
+            match p {
+                Some(p) => children[*p].push(b),
+                None => roots.push(b),
+            }
+        }
+        Joints {
+            names: rig.roots.iter().map(|r| format!("node_{r}")).collect(),
+            rest: (0..rig.len())
+                .map(|b| at[b] - rig.parents[b].map_or(Vec3::ZERO, |p| at[p]))
+                .collect(),
+            children,
+            at,
+            roots,
+        }
+    }
+}
+
+/// [`encode`] with the vertex data stored as `opts.compression` says and
+/// the nodes merged into at most `opts.max_joints` bones (0: one per node).
+pub fn encode_with<'a>(
+    skeleton: &'a Skeleton,
+    tree: &'a TreeMesh,
+    clip: &'a Clip,
+    pngs: Option<&'a TexturePngs>,
+    opts: &GlbOptions,
 ) -> Result<AnimatedGlb<'a>, AnimatedError> {
     let n = skeleton.len();
     if n == 0 || tree.bark.vertex_count() == 0 {
@@ -378,40 +567,50 @@ pub fn encode<'a>(
             expected: format!("at least one frame, each with {n} rotations"),
         });
     }
-    let mut g = Glb::new();
+    let rig = match opts.max_joints {
+        m if m > 0 && n > m => Some(rig(skeleton, tree, clip, m)?),
+        _ => None,
+    };
+    let joints = match &rig {
+        Some(r) => Joints::of_rig(skeleton, r),
+        None => Joints::per_node(skeleton),
+    };
+    let count = joints.names.len();
+    let mut g = Glb::compressed(opts.compression);
+    let pq = position_quant(&g, tree);
     // Node 0 is the tree; joint i is node 1 + i.
     let joint = |i: usize| i + 1;
-    let roots: Vec<usize> = skeleton.roots().map(|r| joint(r.index())).collect();
+    let roots: Vec<usize> = joints.roots.iter().map(|&r| joint(r)).collect();
     let tree_node = g.node(json!({ "name": "tree", "children": roots }));
     g.root(tree_node);
-    for (i, node) in skeleton.nodes.iter().enumerate() {
-        let rest_parent = node.parent.map_or(Vec3::ZERO, |p| skeleton.node(p).p0);
-        let mut j = json!({ "name": format!("node_{i}") });
-        let t = node.p0 - rest_parent;
-        if t != Vec3::ZERO {
-            j["translation"] = json!(t.to_array());
+    for i in 0..count {
+        let mut j = json!({ "name": joints.names[i] });
+        if joints.rest[i] != Vec3::ZERO {
+            j["translation"] = json!(joints.rest[i].to_array());
         }
-        if !node.children.is_empty() {
-            j["children"] = json!(node
-                .children
+        if !joints.children[i].is_empty() {
+            j["children"] = json!(joints.children[i]
                 .iter()
-                .map(|c| joint(c.index()))
+                .map(|&c| joint(c))
                 .collect::<Vec<_>>());
         }
         let id = g.node(j);
         debug_assert_eq!(id, joint(i));
     }
+    let bone_of: Option<Arc<[u32]>> = rig.as_ref().map(|r| r.bone_of.clone().into());
     for surface in Surface::ALL {
         let mesh = surface.mesh(tree);
-        if let Some(node) = skinned_mesh(&mut g, surface, mesh, pngs, n)? {
+        if let Some(node) = skinned_mesh(&mut g, surface, mesh, pngs, n, bone_of.clone(), pq)? {
             g.root(node);
         }
     }
-    // Skin: inverse bind matrices translate(-p0(rest)).
-    let ibm: Vec<Mat4> = skeleton
-        .nodes
+    // Skin: inverse bind matrices translate(-rest position), after the
+    // positions' dequantization when they are quantized.
+    let dequantize = pq.map_or(Mat4::IDENTITY, |q| q.matrix());
+    let ibm: Vec<Mat4> = joints
+        .at
         .iter()
-        .map(|node| Mat4::from_translation(-node.p0))
+        .map(|&p| Mat4::from_translation(-p) * dequantize)
         .collect();
     let ibm = g.mat4s(&ibm);
     g.set(
@@ -419,19 +618,97 @@ pub fn encode<'a>(
         json!([{
             "name": "skeleton",
             "inverseBindMatrices": ibm,
-            "joints": (0..n).map(joint).collect::<Vec<_>>(),
+            "joints": (0..count).map(joint).collect::<Vec<_>>(),
             "skeleton": tree_node,
         }]),
     );
     // Animation: shared times, one rotation track per joint (sign-continuous,
-    // so interpolation takes the short way), each written as the file is.
+    // so interpolation takes the short way), each written as the file is;
+    // bones also move by a translation track.
     let times: Vec<[f32; 1]> = clip.times.iter().map(|&t| [t]).collect();
     let input = g.owned_floats(&times, "SCALAR", true);
     let frames = clip.times.len();
-    let mut samplers = Vec::with_capacity(n);
-    let mut channels = Vec::with_capacity(n);
-    for j in 0..n {
-        let output = g.produced(
+    let short = opts.compression != Compression::None;
+    let mut samplers = Vec::with_capacity(count);
+    let mut channels = Vec::with_capacity(count);
+    for j in 0..count {
+        let quat = |k: usize| match &rig {
+            Some(r) => r.rotations[k][j],
+            None => clip.rotations[k][j],
+        };
+        let output = rotation_track(
+            &mut g,
+            frames,
+            short,
+            (0..frames).map(quat).collect(),
+            match &rig {
+                None => Some((clip, j)),
+                Some(_) => None,
+            },
+        );
+        samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
+        channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": joint(j), "path": "rotation" } }));
+        if let Some(r) = &rig {
+            let t: Vec<[f32; 3]> = (0..frames)
+                .map(|k| r.translations[k][j].to_array())
+                .collect();
+            let output = g.owned_floats(&t, "VEC3", false);
+            samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
+            channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": joint(j), "path": "translation" } }));
+        }
+    }
+    g.set(
+        "animations",
+        json!([{ "name": "wind", "samplers": samplers, "channels": channels }]),
+    );
+    Ok(AnimatedGlb {
+        glb: g,
+        rig,
+        joints: count,
+    })
+}
+
+/// One rotation track of `frames` quaternions, sign-continuous: produced
+/// from `clip`'s node `j` as the file is written when given (one joint per
+/// node), else from `owned`; floats, or normalized shorts when `short`.
+fn rotation_track<'a>(
+    g: &mut Glb<'a>,
+    frames: usize,
+    short: bool,
+    owned: Vec<Quat>,
+    clip: Option<(&'a Clip, usize)>,
+) -> usize {
+    let continuous = |qs: &mut dyn Iterator<Item = Quat>| -> Vec<Quat> {
+        let mut prev = Quat::IDENTITY;
+        qs.map(|q| {
+            let mut q = q.normalize();
+            if q.dot(prev) < 0.0 {
+                q = -q;
+            }
+            prev = q;
+            q
+        })
+        .collect()
+    };
+    if short {
+        let qs = continuous(&mut owned.into_iter());
+        let words: Vec<u32> = qs
+            .iter()
+            .flat_map(|q| {
+                let c = q.to_array().map(snorm16);
+                [
+                    (c[0] as u16 as u32) | ((c[1] as u16 as u32) << 16),
+                    (c[2] as u16 as u32) | ((c[3] as u16 as u32) << 16),
+                ]
+            })
+            .collect();
+        let view = g.view(super::glb::Part::OwnedWords(words), None);
+        let a = g.accessor(view, SHORT, frames, "VEC4", None);
+        g.accessors[a]["normalized"] = json!(true);
+        return a;
+    }
+    match clip {
+        Some((clip, j)) => g.produced(
             FLOAT,
             frames,
             "VEC4",
@@ -450,15 +727,15 @@ pub fn encode<'a>(
                 }
                 out.finish()
             }),
-        );
-        samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
-        channels.push(json!({ "sampler": j, "target": { "node": joint(j), "path": "rotation" } }));
+        ),
+        None => {
+            let qs: Vec<[f32; 4]> = continuous(&mut owned.into_iter())
+                .iter()
+                .map(|q| q.to_array())
+                .collect();
+            g.owned_floats(&qs, "VEC4", false)
+        }
     }
-    g.set(
-        "animations",
-        json!([{ "name": "wind", "samplers": samplers, "channels": channels }]),
-    );
-    Ok(AnimatedGlb(g))
 }
 
 /// Records `opts.seconds` of `sim` and writes the animated GLB to `w`.

@@ -11,7 +11,8 @@
 //! [`GlbOptions`] say how its vertex data is stored ([`Compression`]:
 //! floats, `KHR_mesh_quantization` integers in [`quantize`], or those
 //! integers through meshoptimizer's codecs, `EXT_meshopt_compression`) and
-//! how many bones an animated file's skin may have.
+//! how many bones an animated file's skin may have ([`rig`]: nodes merged
+//! into bones, the clip re-fitted).
 
 pub mod animated;
 pub mod glb;
@@ -19,6 +20,7 @@ mod glb_read;
 pub mod materials;
 pub mod obj;
 pub mod quantize;
+pub mod rig;
 pub mod stl;
 
 pub use glb::{

@@ -28,7 +28,7 @@ pub use texturing::{BarkSource, LeafSource, TextureChoice, Texturing};
 
 use crate::budget::{self, Budget, Bytes, Count, Need};
 use crate::export::animated::{self, AnimationOptions, Clip};
-use crate::export::{MtlImages, TexturePngs};
+use crate::export::{GlbOptions, MtlImages, TexturePngs};
 use crate::lsystem::{self, Grammar, Mode, RewriteOptions};
 use crate::mesh::{Counts, MeshOptions, TreeMesh};
 use crate::output::{Output, OutputError, Outputs};
@@ -766,13 +766,14 @@ impl Grown {
     ) -> Result<(), Error> {
         let out = check_output(path.as_ref())?;
         let mut outputs = Outputs::new();
-        self.write_animated_glb_to(&mut outputs, &out, mesh, clip, None)?;
+        self.write_animated_glb_to(&mut outputs, &out, mesh, clip, None, &GlbOptions::default())?;
         commit(outputs, &out)
     }
 
     /// [`Grown::write_animated_glb`] as one of several outputs (moved into
     /// place by [`Outputs::commit`]), streaming from the meshes and the clip,
-    /// its materials textured by `pngs` when given (as the static `.glb`).
+    /// its materials textured by `pngs` when given (as the static `.glb`),
+    /// stored and rigged as `opts` say; returns the skin's joints.
     pub fn write_animated_glb_to(
         &self,
         outputs: &mut Outputs,
@@ -780,16 +781,20 @@ impl Grown {
         mesh: &TreeMesh,
         clip: &Clip,
         pngs: Option<&TexturePngs>,
-    ) -> Result<(), Error> {
-        let glb = animated::encode(self.skeleton(), mesh, clip, pngs).map_err(|source| {
-            Error::Animation {
-                grammar: self.grammar.name.clone(),
-                source,
-            }
-        })?;
+        opts: &GlbOptions,
+    ) -> Result<usize, Error> {
+        let glb =
+            animated::encode_with(self.skeleton(), mesh, clip, pngs, opts).map_err(|source| {
+                Error::Animation {
+                    grammar: self.grammar.name.clone(),
+                    source,
+                }
+            })?;
+        let joints = glb.joints();
         outputs
             .write(out, |w| Ok(glb.write_to(w)?))
-            .map_err(write_error(out.path()))
+            .map_err(write_error(out.path()))?;
+        Ok(joints)
     }
 }
 
@@ -824,20 +829,24 @@ impl TreeMesh {
     ) -> Result<(), Error> {
         let out = check_output(path.as_ref())?;
         let mut outputs = Outputs::new();
-        self.write_glb_to(&mut outputs, &out, pngs)?;
+        self.write_glb_to(&mut outputs, &out, pngs, &GlbOptions::default())?;
         commit(outputs, &out)
     }
 
     /// [`TreeMesh::write_glb_with`] as one of several outputs (moved into
-    /// place by [`Outputs::commit`]), streaming from the meshes' buffers.
+    /// place by [`Outputs::commit`]), streaming from the meshes' buffers,
+    /// the vertex data stored as `opts` say.
     pub fn write_glb_to(
         &self,
         outputs: &mut Outputs,
         out: &Output,
         pngs: Option<&TexturePngs>,
+        opts: &GlbOptions,
     ) -> Result<(), Error> {
         outputs
-            .write(out, |w| Ok(crate::export::write_glb_with(self, pngs, w)?))
+            .write(out, |w| {
+                Ok(crate::export::write_glb_options(self, pngs, opts, w)?)
+            })
             .map_err(write_error(out.path()))
     }
 

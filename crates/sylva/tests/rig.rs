@@ -1,0 +1,115 @@
+//! Skins an engine accepts: nodes merged into at most N bones
+//! (`sylva::export::rig`), the clip re-fitted, and the visual error of the
+//! merged skin against the per-node one measured over the whole clip.
+
+use sylva::export::animated::{self, AnimationOptions};
+use sylva::export::rig::{rig, rig_error, RigError};
+use sylva::export::{Compression, GlbOptions};
+use sylva::mesh::MeshOptions;
+use sylva::sim::SimParams;
+use sylva::Tree;
+
+/// SmallTree grown stochastically (the D2 scene's tree: 895 nodes at 6
+/// iterations) with leaves, and a clip of its wind.
+fn d2(seconds: f64) -> (sylva::Grown, sylva::TreeMesh, animated::Clip) {
+    let grown = Tree::from_preset("small-tree")
+        .unwrap()
+        .iterations(6)
+        .stochastic(true)
+        .seed(1)
+        .grow()
+        .unwrap();
+    let mesh = grown
+        .mesh(&MeshOptions::new().with_leaves_density(4))
+        .unwrap();
+    let (_, clip) = grown
+        .record(&SimParams::tp3(), &AnimationOptions::new(seconds, 30.0))
+        .unwrap();
+    (grown, mesh, clip)
+}
+
+#[test]
+fn merged_bones_stay_within_two_percent_of_the_height() {
+    let (grown, mesh, clip) = d2(4.0);
+    let sk = grown.skeleton();
+    assert!(sk.len() > 128, "{} nodes", sk.len());
+    for max in [128, 64] {
+        let r = rig(sk, &mesh, &clip, max).unwrap();
+        assert!(
+            r.len() <= max && r.len() > max / 2,
+            "{} bones for {max}",
+            r.len()
+        );
+        // Every bone's nodes are connected: a node's bone is its own or its parent's.
+        for (i, node) in sk.nodes.iter().enumerate() {
+            let b = r.bone_of[i] as usize;
+            match node.parent {
+                Some(p) if r.roots[b] != i => assert_eq!(r.bone_of[p.index()] as usize, b),
+                _ => assert_eq!(r.roots[b], i),
+            }
+        }
+        assert_eq!(r.rotations.len(), clip.times.len());
+        let (distance, relative) = rig_error(sk, &mesh, &clip, &r);
+        eprintln!(
+            "{} nodes -> {} bones: largest vertex error {distance:.5} ({:.3} % of the height)",
+            sk.len(),
+            r.len(),
+            relative * 100.0
+        );
+        if max == 128 {
+            assert!(relative <= 0.02, "{relative}");
+        }
+        assert!(
+            relative > 0.0,
+            "merged bones cannot follow every node exactly"
+        );
+    }
+    // One bone per node reproduces the per-node skin.
+    let r = rig(sk, &mesh, &clip, sk.len()).unwrap();
+    assert_eq!(r.len(), sk.len());
+    assert!(rig_error(sk, &mesh, &clip, &r).0 < 1e-4);
+}
+
+#[test]
+fn too_few_bones_for_the_roots_is_an_error() {
+    let (grown, _, clip) = d2(0.2);
+    let e = rig(grown.skeleton(), &sylva::TreeMesh::default(), &clip, 0).unwrap_err();
+    assert!(
+        matches!(e, RigError::TooFewJoints { max: 0, roots: 1 }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("--max-joints 0"), "{e}");
+}
+
+#[test]
+fn the_file_has_the_bones_and_their_tracks() {
+    let (grown, mesh, clip) = d2(1.0);
+    let sk = grown.skeleton();
+    for compression in [Compression::None, Compression::Quantize] {
+        let opts = GlbOptions::default()
+            .with_compression(compression)
+            .with_max_joints(100);
+        let glb = animated::glb_with(sk, &mesh, &clip, None, &opts).unwrap();
+        let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+        let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + len]).unwrap();
+        let joints = doc["skins"][0]["joints"].as_array().unwrap().len();
+        assert!(joints <= 100 && joints > 50, "{joints}");
+        let channels = doc["animations"][0]["channels"].as_array().unwrap();
+        assert_eq!(
+            channels.len(),
+            2 * joints,
+            "a rotation and a translation per bone"
+        );
+        // One joint per node when asked (0) or when the skeleton fits.
+        for max in [0, sk.len()] {
+            let glb =
+                animated::glb_with(sk, &mesh, &clip, None, &opts.with_max_joints(max)).unwrap();
+            let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+            let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + len]).unwrap();
+            assert_eq!(
+                doc["skins"][0]["joints"].as_array().unwrap().len(),
+                sk.len()
+            );
+        }
+    }
+}
