@@ -1,11 +1,13 @@
 // Checks an animated Sylva .glb: the Khronos glTF-Validator reports no error
-// and no warning, and three.js's AnimationMixer, at the sampled frames given
-// in EXPECTED.json, puts every bone (joint = skeleton node, at its branch's
-// p0) and the listed skinned vertices where the simulation put them.
+// and no warning, and three.js's AnimationMixer (with its meshopt decoder),
+// at the sampled frames given in EXPECTED.json, puts every bone (joint =
+// skeleton node, at its branch's p0; or a bone of merged nodes, named after
+// its root node) and the listed skinned vertices where the simulation (or
+// the rig) put them.
 //
 // Usage: node animated.mjs FILE.glb EXPECTED.json
 // EXPECTED.json: { "tolerance": 1e-4, "frames": [ { "time": t,
-//   "joints": [[x, y, z], ...],              // by node id
+//   "joints": [[x, y, z], ...] by node id, or { "node_N": [x, y, z], ... },
 //   "vertices": { "bark": [[index, x, y, z], ...], "leaves": [...] } } ] }
 // Prints one JSON line with the figures; exits 1 on any failure.
 
@@ -13,6 +15,7 @@ import { readFileSync } from "node:fs";
 import validator from "gltf-validator";
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
+import { MeshoptDecoder } from "three/examples/jsm/libs/meshopt_decoder.module.js";
 
 const [file, expectedFile] = process.argv.slice(2);
 if (!file || !expectedFile) {
@@ -33,15 +36,19 @@ if (numErrors > 0 || numWarnings > 0) {
 
 // 2. three.js.
 const ab = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
-const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(ab, "", resolve, reject));
+await MeshoptDecoder.ready;
+const loader = new GLTFLoader().setMeshoptDecoder(MeshoptDecoder);
+const gltf = await new Promise((resolve, reject) => loader.parse(ab, "", resolve, reject));
 const clip = gltf.animations[0];
 if (!clip) failures.push("no animation clip");
-const joints = expected.frames[0].joints.length;
+// [name, position] of each expected joint in a frame.
+const named = (joints) =>
+  Array.isArray(joints) ? joints.map((p, i) => [`node_${i}`, p]) : Object.entries(joints);
 const bones = [];
-for (let i = 0; i < joints; i++) {
-  const b = gltf.scene.getObjectByName(`node_${i}`);
+for (const [name] of named(expected.frames[0].joints)) {
+  const b = gltf.scene.getObjectByName(name);
   if (!b || !b.isBone) {
-    failures.push(`node_${i} is not a bone`);
+    failures.push(`${name} is not a bone`);
     break;
   }
   bones.push(b);
@@ -68,12 +75,12 @@ for (const frame of expected.frames) {
   if (failures.length) break;
   mixer.setTime(frame.time);
   gltf.scene.updateMatrixWorld(true);
-  frame.joints.forEach((want, i) => {
+  named(frame.joints).forEach(([name, want], i) => {
     bones[i].getWorldPosition(v);
     const d = Math.hypot(v.x - want[0], v.y - want[1], v.z - want[2]);
     worstJoint = Math.max(worstJoint, d);
     if (!(d <= tol) && failures.length < 10) {
-      failures.push(`t=${frame.time} node_${i}: three.js ${v.toArray()} vs simulation ${want}`);
+      failures.push(`t=${frame.time} ${name}: three.js ${v.toArray()} vs expected ${want}`);
     }
   });
   for (const [name, list] of Object.entries(frame.vertices ?? {})) {
