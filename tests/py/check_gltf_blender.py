@@ -4,8 +4,13 @@ assert on:
 
   {"file", "materials": {NAME: {"images": [[w, h], ...], "base_color_image",
    "normal_map", "alpha_from_image", "blend_method"}},
-   "uv_meshes": [...], "meshes": [...], "armatures": N,
-   "actions": [{"name", "frames": [start, end]}], "fps": F}
+   "uv_meshes": [...], "meshes": [...], "armatures": N, "bones": N,
+   "actions": [{"name", "frames": [start, end]}], "fps": F,
+   "vertices": {MESH: N}, "bounds": {MESH: [[x, y, z], [x, y, z]]}}
+
+`bones`: the bones of every armature together; `bounds`: each mesh's
+vertices in the scene's frame at rest (its object's transform applied, so
+quantized positions come back in model units).
 
 `alpha_from_image`: the Principled BSDF's Alpha input is reached, walking
 the node links upstream (through the math nodes Blender 5 builds for glTF's
@@ -72,17 +77,33 @@ def material_report(mat):
     return report
 
 
+def world_bounds(obj):
+    """The smallest and largest corner of `obj`'s vertices in world space."""
+    m = obj.matrix_world
+    points = [m @ v.co for v in obj.data.vertices]
+    if not points:
+        return None
+    return [
+        [min(p[k] for p in points) for k in range(3)],
+        [max(p[k] for p in points) for k in range(3)],
+    ]
+
+
 def check(path):
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.import_scene.gltf(filepath=path)
     scene = bpy.context.scene
     meshes = [o for o in bpy.data.objects if o.type == "MESH"]
+    armatures = [o for o in bpy.data.objects if o.type == "ARMATURE"]
     return {
         "file": path,
         "materials": {m.name: material_report(m) for m in bpy.data.materials},
         "meshes": sorted(o.name for o in meshes),
         "uv_meshes": sorted(o.name for o in meshes if len(o.data.uv_layers) > 0),
-        "armatures": sum(1 for o in bpy.data.objects if o.type == "ARMATURE"),
+        "armatures": len(armatures),
+        "bones": sum(len(a.data.bones) for a in armatures),
+        "vertices": {o.name: len(o.data.vertices) for o in meshes},
+        "bounds": {o.name: world_bounds(o) for o in meshes},
         "actions": [
             {"name": a.name, "frames": list(a.frame_range)} for a in bpy.data.actions
         ],

@@ -116,3 +116,104 @@ fn textured_exports_import_into_blender_with_their_textures_uvs_and_animation() 
         );
     }
 }
+
+/// Runs tests/py/check_gltf_blender.py on `files`; its exit status and
+/// one report per file.
+fn blender_reports(py: &str, files: &[&std::path::Path]) -> (bool, Vec<Value>) {
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/py/check_gltf_blender.py"
+    );
+    let o = Command::new(py).arg(script).args(files).output().unwrap();
+    let (out, _) = text(&o);
+    let reports = out
+        .lines()
+        .filter(|l| l.starts_with('{'))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    (o.status.success(), reports)
+}
+
+#[test]
+fn quantized_and_rigged_exports_import_into_blender_and_meshopt_is_refused() {
+    let Some(py) = blender_python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let tree = ["small-tree", "-n", "6", "--stochastic", "--seed", "1"];
+    let path = |name: &str| dir.path().join(name);
+    let (plain, quantized, meshopt, animated) = (
+        path("plain.glb"),
+        path("quantized.glb"),
+        path("meshopt.glb"),
+        path("animated.glb"),
+    );
+    let (seconds, fps) = (2.0, 12.0);
+    for (extra, out) in [
+        (vec![], &plain),
+        (vec!["--compress", "quantize"], &quantized),
+        (vec!["--compress", "meshopt"], &meshopt),
+        (
+            vec![
+                "--compress",
+                "quantize",
+                "--animate",
+                "2",
+                "--fps",
+                "12",
+                "--max-joints",
+                "128",
+            ],
+            &animated,
+        ),
+    ] {
+        let mut a = vec!["generate"];
+        a.extend(tree);
+        a.extend(extra);
+        a.extend(["-o", out.to_str().unwrap()]);
+        let o = sylva(&a);
+        assert!(o.status.success(), "{a:?}: {}", text(&o).1);
+    }
+    let (ok, reports) = blender_reports(&py, &[&plain, &quantized, &animated]);
+    assert!(ok, "{reports:?}");
+    let [plain_r, quant_r, anim_r] = &reports[..] else {
+        panic!("{reports:?}")
+    };
+    // The quantized meshes come back with the plain ones' vertices, in place.
+    let height = {
+        let b = &plain_r["bounds"]["bark"];
+        b[1][1].as_f64().unwrap() - b[0][1].as_f64().unwrap()
+    };
+    for name in ["bark", "leaves"] {
+        assert_eq!(
+            plain_r["vertices"][name], quant_r["vertices"][name],
+            "{quant_r}"
+        );
+        for corner in 0..2 {
+            for k in 0..3 {
+                let a = plain_r["bounds"][name][corner][k].as_f64().unwrap();
+                let b = quant_r["bounds"][name][corner][k].as_f64().unwrap();
+                assert!((a - b).abs() <= 1e-4 * height, "{name}: {a} vs {b}");
+            }
+        }
+    }
+    // At most --max-joints bones, an action as long as the clip.
+    assert_eq!(anim_r["armatures"], 1, "{anim_r}");
+    let bones = anim_r["bones"].as_u64().unwrap();
+    assert!(bones <= 128 && bones > 64, "{bones} bones: {anim_r}");
+    let scene_fps = anim_r["fps"].as_f64().unwrap();
+    let actions = anim_r["actions"].as_array().unwrap();
+    assert!(!actions.is_empty(), "{anim_r}");
+    for a in actions {
+        let f = a["frames"].as_array().unwrap();
+        let frames = f[1].as_f64().unwrap() - f[0].as_f64().unwrap();
+        assert!(
+            (frames - seconds * scene_fps).abs() <= 1.0,
+            "{a}: {frames} frames at {scene_fps} fps for {seconds} s (clip at {fps})"
+        );
+    }
+    // Blender 5's importer does not know EXT_meshopt_compression, which
+    // the meshopt file requires: it refuses the file (the README says so).
+    let (ok, reports) = blender_reports(&py, &[&meshopt]);
+    assert!(!ok, "{reports:?}");
+    let error = reports[0]["error"].as_str().unwrap_or_default();
+    assert!(error.contains("EXT_meshopt_compression"), "{error}");
+}

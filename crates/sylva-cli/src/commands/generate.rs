@@ -43,6 +43,37 @@ pub struct Args {
     /// Size of the preview, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_name = "WxH", value_parser = parse_size)]
     pub png_size: Size,
+    /// .glb only: how vertex data is stored (quantize: KHR_mesh_quantization;
+    /// meshopt: those integers compressed, EXT_meshopt_compression, which
+    /// some importers refuse).
+    #[arg(long, value_enum, default_value_t = CompressArg::None)]
+    pub compress: CompressArg,
+    /// Sync each written file to the disk (fsync) before moving it into
+    /// place; without it a file is complete under its name at once but may
+    /// be lost if the machine fails before the system writes it out.
+    #[arg(long)]
+    pub sync: bool,
+}
+
+/// `--compress`: how a .glb stores its vertex data.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CompressArg {
+    /// 32-bit floats, as the meshes hold them.
+    None,
+    /// KHR_mesh_quantization: 16-bit positions, 8-bit normals, tangents and weights.
+    Quantize,
+    /// The quantized data compressed by meshoptimizer (EXT_meshopt_compression).
+    Meshopt,
+}
+
+impl From<CompressArg> for sylva::export::Compression {
+    fn from(c: CompressArg) -> Self {
+        match c {
+            CompressArg::None => sylva::export::Compression::None,
+            CompressArg::Quantize => sylva::export::Compression::Quantize,
+            CompressArg::Meshopt => sylva::export::Compression::Meshopt,
+        }
+    }
 }
 
 /// The output formats, chosen by extension.
@@ -197,6 +228,10 @@ pub fn run(a: Args) -> Result<()> {
             .chain(&texture_files),
     )?;
     a.animate.options(format == Format::Glb)?;
+    if format != Format::Glb && a.compress != CompressArg::None {
+        bail!("--compress: only for .glb output");
+    }
+    let compression = sylva::export::Compression::from(a.compress);
     let mut opts = a.mesh.options(a.model.into(), a.tree.grow.seed);
     opts.validate().map_err(|e| mesh_flag_error(&e))?;
     let print = print_size(&a, format)?;
@@ -273,12 +308,16 @@ pub fn run(a: Args) -> Result<()> {
 
     // All outputs or none: each is moved into place at the commit.
     let t = Instant::now();
-    let mut outputs = Outputs::new();
+    let mut outputs = Outputs::new().with_sync(a.sync);
     let mut written = vec![a.output.clone()];
     let mut animated = None;
     match (format, &mtl) {
         (Format::Glb, _) if a.animate.animate.is_some() => {
-            animated = Some(a.animate.write(&mut outputs, &out, &grown, &tree, pngs)?)
+            animated =
+                Some(
+                    a.animate
+                        .write(&mut outputs, &out, &grown, &tree, pngs, compression)?,
+                )
         }
         (Format::Obj, Some(mtl)) => {
             tree.write_obj_to(&mut outputs, &out, mtl, pngs)?;
@@ -286,7 +325,10 @@ pub fn run(a: Args) -> Result<()> {
             written.extend(texture_files.iter().map(|f| f.path().to_path_buf()));
         }
         (Format::Stl, _) => tree.write_stl_to(&mut outputs, &out, scale)?,
-        _ => tree.write_glb_to(&mut outputs, &out, pngs)?,
+        _ => {
+            let opts = sylva::export::GlbOptions::default().with_compression(compression);
+            tree.write_glb_to(&mut outputs, &out, pngs, &opts)?
+        }
     }
     let write_time = t.elapsed();
     let mut preview_time = None;

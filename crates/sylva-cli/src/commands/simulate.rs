@@ -113,6 +113,11 @@ pub struct AnimateArgs {
         allow_negative_numbers = true
     )]
     pub fps: f64,
+    /// Most bones in the skin: nodes are merged into bones beyond it (whole
+    /// chains and small subtrees follow one bone, the clip re-fitted); 0
+    /// keeps one joint per node.
+    #[arg(long, value_name = "N", default_value_t = sylva::export::DEFAULT_MAX_JOINTS, requires = "animate")]
+    pub max_joints: usize,
     #[command(flatten)]
     pub wind: WindArgs,
 }
@@ -156,8 +161,9 @@ impl AnimateArgs {
     }
 
     /// Simulates and writes the animated .glb of `grown` dressed in `mesh`
-    /// (its materials textured by `pngs` when given) to `out`, one of
-    /// `outputs`; returns a line describing the clip.
+    /// (its materials textured by `pngs` when given, its vertex data
+    /// stored as `compression` says) to `out`, one of `outputs`; returns a
+    /// line describing the clip.
     pub fn write(
         &self,
         outputs: &mut Outputs,
@@ -165,6 +171,7 @@ impl AnimateArgs {
         grown: &Grown,
         mesh: &TreeMesh,
         pngs: Option<&sylva::export::TexturePngs>,
+        compression: sylva::export::Compression,
     ) -> Result<String> {
         let (params, opts) = self.options(true)?.context("not animating")?;
         let t = Instant::now();
@@ -172,10 +179,22 @@ impl AnimateArgs {
             .record(&params, &opts)
             .map_err(crate::source::flag_error)?;
         let sim_time = t.elapsed();
-        grown.write_animated_glb_to(outputs, out, mesh, &clip, pngs)?;
+        let opts = sylva::export::GlbOptions::default()
+            .with_compression(compression)
+            .with_max_joints(self.max_joints);
+        let joints = grown.write_animated_glb_to(outputs, out, mesh, &clip, pngs, &opts)?;
+        let nodes = grown.skeleton().len();
+        let joints = if joints == nodes {
+            format!("{joints} joints")
+        } else {
+            format!(
+                "{joints} joints ({nodes} nodes merged, --max-joints {})",
+                self.max_joints
+            )
+        };
         Ok(format!(
-            "{} joints, {} frames over {:.3} s of wind ({} steps, {:.1} ms simulated)",
-            grown.skeleton().len(),
+            "{}, {} frames over {:.3} s of wind ({} steps, {:.1} ms simulated)",
+            joints,
             clip.times.len(),
             clip.times.last().copied().unwrap_or(0.0),
             sim.step_count(),
@@ -485,6 +504,7 @@ mod tests {
                 &grown,
                 &tree,
                 None,
+                sylva::export::Compression::None,
             )
             .unwrap();
         outputs.commit().unwrap();
