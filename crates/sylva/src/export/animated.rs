@@ -24,7 +24,7 @@
 
 use super::glb::{position_quant, Gather, Glb, ARRAY_BUFFER, FLOAT, UNSIGNED_SHORT};
 use super::materials::{Surface, TexturePngs};
-use super::quantize::{snorm16, weights8, Stream, SHORT, UNSIGNED_BYTE};
+use super::quantize::{per_element, snorm16, weights8, Stream, SHORT, UNSIGNED_BYTE};
 use super::rig::{rig, Rig, RigError};
 use super::{Compression, ExportError, GlbOptions};
 use crate::mesh::{Mesh, TreeMesh};
@@ -351,17 +351,16 @@ fn skinned_mesh<'a>(
             normalized: false,
             bounds: None,
             indices: false,
-            fill: Box::new({
+            fill: {
                 let pair = pair_of();
-                move |v, e| {
-                    let (j, _) = pair(v);
-                    if stride == 4 {
-                        e.copy_from_slice(&j.map(|x| x as u8));
-                    } else {
-                        e.copy_from_slice(bytemuck::cast_slice(&j.map(u16::to_le)));
-                    }
+                if stride == 4 {
+                    per_element(move |v, e: &mut [u8; 4]| *e = pair(v).0.map(|x| x as u8))
+                } else {
+                    per_element(move |v, e: &mut [u8; 8]| {
+                        *e = bytemuck::cast(pair(v).0.map(u16::to_le));
+                    })
                 }
-            }),
+            },
         })?;
         attributes.insert("JOINTS_0".into(), json!(joints_0));
         let weights_0 = g.stream(Stream {
@@ -372,14 +371,14 @@ fn skinned_mesh<'a>(
             normalized: true,
             bounds: None,
             indices: false,
-            fill: Box::new({
+            fill: {
                 let pair = pair_of();
-                move |v, e| {
+                per_element(move |v, e: &mut [u8; 4]| {
                     let (_, w) = pair(v);
                     let [a, b] = weights8([w[0], w[1]]);
-                    e.copy_from_slice(&[a, b, 0, 0]);
-                }
-            }),
+                    *e = [a, b, 0, 0];
+                })
+            },
         })?;
         attributes.insert("WEIGHTS_0".into(), json!(weights_0));
         let m = g.mesh(name, attributes, indices, material);

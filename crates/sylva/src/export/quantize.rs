@@ -139,8 +139,39 @@ impl UvQuant {
     }
 }
 
-/// Writes element `i` of a stream into its bytes.
+/// Most bytes one vertex takes quantized (position 8, normal, uv, tangent
+/// and weights 4 each, joints 8).
+pub const QUANTIZED_VERTEX_BYTES: u64 = 32;
+
+/// Bytes that laying out `tree` under [`Compression::Meshopt`] holds at
+/// most beyond the meshes: every stream's encoding (each within its
+/// uncompressed size and meshoptimizer's margin, counted as twice that)
+/// and the one stream being encoded.
+pub fn meshopt_bytes(tree: &crate::mesh::TreeMesh) -> u64 {
+    let raw: u64 = [&tree.bark, &tree.leaves]
+        .iter()
+        .map(|m| m.vertex_count() as u64 * QUANTIZED_VERTEX_BYTES + 4 * m.indices.len() as u64)
+        .sum();
+    raw.saturating_mul(3).saturating_add(1 << 20)
+}
+
+/// Writes the elements of a stream from index `start` on into the bytes
+/// it is given (a whole number of elements).
 pub(crate) type Fill<'a> = Box<dyn Fn(usize, &mut [u8]) + Send + Sync + 'a>;
+
+/// A [`Fill`] of elements of `S` bytes, each written by `element(i, bytes)`
+/// (one dynamic call per chunk, the loop over its elements inlined).
+pub(crate) fn per_element<'a, const S: usize>(
+    element: impl Fn(usize, &mut [u8; S]) + Send + Sync + 'a,
+) -> Fill<'a> {
+    Box::new(move |start, bytes| {
+        let (elements, rest) = bytes.as_chunks_mut::<S>();
+        debug_assert!(rest.is_empty());
+        for (k, e) in elements.iter_mut().enumerate() {
+            element(start + k, e);
+        }
+    })
+}
 
 /// One vertex attribute or index list of a quantized mesh.
 pub(crate) struct Stream<'a> {
@@ -165,9 +196,7 @@ pub(crate) struct Stream<'a> {
 /// Bytes of `count` elements of `stride` bytes made by `fill`.
 fn filled(count: usize, stride: usize, fill: &Fill) -> Vec<u8> {
     let mut bytes = vec![0u8; count * stride];
-    for (i, e) in bytes.chunks_exact_mut(stride).enumerate() {
-        fill(i, e);
-    }
+    fill(0, &mut bytes);
     bytes
 }
 
@@ -231,9 +260,7 @@ impl<'a> Glb<'a> {
                     let mut i = 0;
                     while i < count {
                         let n = per.min(count - i);
-                        for (k, e) in buf[..n * stride].chunks_exact_mut(stride).enumerate() {
-                            fill(i + k, e);
-                        }
+                        fill(i, &mut buf[..n * stride]);
                         w.write_all(&buf[..n * stride])?;
                         i += n;
                     }
@@ -332,7 +359,7 @@ impl<'a> Glb<'a> {
             normalized: false,
             bounds: Some((json!(lo), json!(hi))),
             indices: false,
-            fill: Box::new(move |i, e| {
+            fill: per_element(move |i, e: &mut [u8; 8]| {
                 e[..6].copy_from_slice(bytemuck::cast_slice(&pq.encode(m.positions[i])));
             }),
         })?;
@@ -346,7 +373,7 @@ impl<'a> Glb<'a> {
                 normalized: true,
                 bounds: None,
                 indices: false,
-                fill: Box::new(move |i, e| {
+                fill: per_element(move |i, e: &mut [u8; 4]| {
                     let v = m.normals[i];
                     e[..3]
                         .copy_from_slice(&[snorm8(v.x), snorm8(v.y), snorm8(v.z)].map(|c| c as u8));
@@ -363,7 +390,7 @@ impl<'a> Glb<'a> {
                 normalized: true,
                 bounds: None,
                 indices: false,
-                fill: Box::new(move |i, e| {
+                fill: per_element(move |i, e: &mut [u8; 4]| {
                     e.copy_from_slice(bytemuck::cast_slice(&uq.encode(m.uvs[i])));
                 }),
             })?;
@@ -382,7 +409,7 @@ impl<'a> Glb<'a> {
                 bounds: None,
                 indices: false,
                 // glTF's handedness: w negated (see `Glb::vec4s`).
-                fill: Box::new(move |i, e| {
+                fill: per_element(move |i, e: &mut [u8; 4]| {
                     let t = m.tangents[i];
                     e.copy_from_slice(
                         &[snorm8(t.x), snorm8(t.y), snorm8(t.z), snorm8(-t.w)].map(|c| c as u8),
@@ -411,14 +438,11 @@ impl<'a> Glb<'a> {
             normalized: false,
             bounds: None,
             indices: true,
-            fill: Box::new(move |i, e| {
-                let v = m.indices[i];
-                if short {
-                    e.copy_from_slice(&(v as u16).to_le_bytes());
-                } else {
-                    e.copy_from_slice(&v.to_le_bytes());
-                }
-            }),
+            fill: if short {
+                per_element(move |i, e: &mut [u8; 2]| *e = (m.indices[i] as u16).to_le_bytes())
+            } else {
+                per_element(move |i, e: &mut [u8; 4]| *e = m.indices[i].to_le_bytes())
+            },
         })
     }
 
