@@ -2,7 +2,8 @@
 //! mesh checks of each mesh in it, and for the bark its Euler characteristic,
 //! components, self-intersecting face pairs and whether it is a closed
 //! 2-manifold; for a .glb also its materials (textures' images, alpha mode,
-//! sides). Finds defects ([`Defects`], exit 1) when a mesh has bad
+//! sides) and the extensions it requires (quantized and meshopt-compressed
+//! files are decoded). Finds defects ([`Defects`], exit 1) when a mesh has bad
 //! indices, non-finite values, degenerate or duplicate faces or inconsistent
 //! winding, or when a mesh named `bark` is not closed (has boundary edges);
 //! any other error (a file it cannot read or parse) exits 2.
@@ -216,10 +217,14 @@ pub fn run(a: Args) -> Result<()> {
     if meshes.is_empty() {
         bail!("{}: no triangle mesh in the file", path.display());
     }
-    let materials = match kind {
-        Kind::Glb => sylva::export::read_glb_materials(&bytes)
-            .with_context(|| format!("reading {}", path.display()))?,
-        Kind::Obj | Kind::Stl => Vec::new(),
+    let (materials, extensions) = match kind {
+        Kind::Glb => (
+            sylva::export::read_glb_materials(&bytes)
+                .with_context(|| format!("reading {}", path.display()))?,
+            sylva::export::read_glb_extensions(&bytes)
+                .with_context(|| format!("reading {}", path.display()))?,
+        ),
+        Kind::Obj | Kind::Stl => (Vec::new(), Vec::new()),
     };
     let reports: Vec<_> = meshes.iter().map(|m| (m, check(&m.mesh))).collect();
     // The bark's topology and self-intersections.
@@ -325,6 +330,10 @@ pub fn run(a: Args) -> Result<()> {
         for m in &materials {
             println!("  {}", material_line(m));
         }
+    }
+    if !a.json && !extensions.is_empty() {
+        // read_glb decoded what these extensions encode, or refused the file.
+        println!("requires: {} (decoded)", extensions.join(", "));
     }
     if failed > 0 {
         return Err(Defects {

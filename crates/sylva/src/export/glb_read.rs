@@ -207,6 +207,18 @@ pub fn read_glb(bytes: &[u8]) -> Result<Vec<NamedMesh>, ReadError> {
     Ok(out)
 }
 
+/// The extensions a GLB file requires (`extensionsRequired`), in its order.
+pub fn read_glb_extensions(bytes: &[u8]) -> Result<Vec<String>, ReadError> {
+    let (doc, _) = chunks(bytes)?;
+    Ok(doc
+        .get("extensionsRequired")
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.as_str().map(str::to_string))
+        .collect())
+}
+
 /// An image a material's texture shows, as the file embeds it.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct ImageInfo {

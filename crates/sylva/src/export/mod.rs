@@ -26,7 +26,9 @@ pub mod stl;
 pub use glb::{
     glb_bytes, glb_bytes_options, glb_bytes_with, write_glb, write_glb_options, write_glb_with,
 };
-pub use glb_read::{read_glb, read_glb_materials, ImageInfo, MaterialInfo};
+pub use glb_read::{
+    read_glb, read_glb_extensions, read_glb_materials, ImageInfo, MaterialInfo, DECODE_FACTOR,
+};
 pub use materials::{BarkPngs, TexturePngs};
 pub use obj::{read_obj, write_mtl, write_mtl_with, write_obj, MtlImages};
 pub use stl::{read_stl, write_stl};
