@@ -292,6 +292,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     let counts = grown.mesh_counts(&opts);
     let mesh_time = t.elapsed();
+    let glb_opts = sylva::export::GlbOptions::default().with_compression(compression);
+    grown
+        .check_export_budget(&tree, &glb_opts)
+        .map_err(flag_error)?;
     debug_assert_eq!(tree.bark.vertex_count() as u64, counts.bark_vertices);
 
     // The preview is rendered before any file is written, so a failure
@@ -325,10 +329,7 @@ pub fn run(a: Args) -> Result<()> {
             written.extend(texture_files.iter().map(|f| f.path().to_path_buf()));
         }
         (Format::Stl, _) => tree.write_stl_to(&mut outputs, &out, scale)?,
-        _ => {
-            let opts = sylva::export::GlbOptions::default().with_compression(compression);
-            tree.write_glb_to(&mut outputs, &out, pngs, &opts)?
-        }
+        _ => tree.write_glb_to(&mut outputs, &out, pngs, &glb_opts)?,
     }
     let write_time = t.elapsed();
     let mut preview_time = None;

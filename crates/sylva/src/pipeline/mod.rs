@@ -641,6 +641,27 @@ impl Grown {
         self.check_beside_skeletons("meshing", what, counts.bytes())
     }
 
+    /// Refuses an export of `tree` stored as `opts` say whose working
+    /// memory (meshopt's encodings, [`crate::export::quantize::meshopt_bytes`])
+    /// would not fit the budget beside the meshes and the skeletons.
+    pub fn check_export_budget(&self, tree: &TreeMesh, opts: &GlbOptions) -> Result<(), Error> {
+        if opts.compression != crate::export::Compression::Meshopt {
+            return Ok(());
+        }
+        let vertices = (tree.bark.vertex_count() + tree.leaves.vertex_count()) as u64;
+        let triangles = (tree.bark.triangle_count() + tree.leaves.triangle_count()) as u64;
+        let meshes = vertices * crate::mesh::options::VERTEX_BYTES
+            + triangles * crate::mesh::options::TRIANGLE_BYTES;
+        let work = crate::export::quantize::meshopt_bytes(tree);
+        let what = format!(
+            "meshopt's encodings of {} vertices ({}) beside the meshes' {}",
+            Count(vertices),
+            Bytes(work),
+            Bytes(meshes)
+        );
+        self.check_beside_skeletons("compressing", what, work.saturating_add(meshes))
+    }
+
     /// Refuses `stage`'s `bytes` (for `what`) when they would not fit the
     /// budget beside the skeletons it holds already.
     fn check_beside_skeletons(
