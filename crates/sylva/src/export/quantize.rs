@@ -13,6 +13,7 @@ use super::glb::{Glb, Part, ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, STREAM_BUFFER};
 use super::{Compression, ExportError};
 use crate::mesh::Mesh;
 use glam::{Mat4, Vec2, Vec3};
+use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 
 /// glTF component type `BYTE`.
@@ -159,17 +160,26 @@ pub fn meshopt_bytes(tree: &crate::mesh::TreeMesh) -> u64 {
 /// it is given (a whole number of elements).
 pub(crate) type Fill<'a> = Box<dyn Fn(usize, &mut [u8]) + Send + Sync + 'a>;
 
+/// Elements one task of a parallel fill makes.
+const FILL_TASK: usize = 4096;
+
 /// A [`Fill`] of elements of `S` bytes, each written by `element(i, bytes)`
-/// (one dynamic call per chunk, the loop over its elements inlined).
+/// (one dynamic call per chunk, the loop over its elements inlined, runs of
+/// [`FILL_TASK`] elements on all cores).
 pub(crate) fn per_element<'a, const S: usize>(
     element: impl Fn(usize, &mut [u8; S]) + Send + Sync + 'a,
 ) -> Fill<'a> {
     Box::new(move |start, bytes| {
         let (elements, rest) = bytes.as_chunks_mut::<S>();
         debug_assert!(rest.is_empty());
-        for (k, e) in elements.iter_mut().enumerate() {
-            element(start + k, e);
-        }
+        elements
+            .par_chunks_mut(FILL_TASK)
+            .enumerate()
+            .for_each(|(t, run)| {
+                for (k, e) in run.iter_mut().enumerate() {
+                    element(start + t * FILL_TASK + k, e);
+                }
+            });
     })
 }
 
@@ -341,15 +351,10 @@ impl<'a> Glb<'a> {
     ) -> Result<Map<String, Value>, ExportError> {
         self.require("KHR_mesh_quantization");
         let n = m.vertex_count();
-        let mut lo = [i16::MAX; 3];
-        let mut hi = [i16::MIN; 3];
-        for p in &m.positions {
-            let q = pq.encode(*p);
-            for k in 0..3 {
-                lo[k] = lo[k].min(q[k]);
-                hi[k] = hi[k].max(q[k]);
-            }
-        }
+        // Encoding is monotonic in each component: the bounds' integers
+        // bound the integers.
+        let (min, max) = m.bounds();
+        let (lo, hi) = (pq.encode(min), pq.encode(max));
         let mut attrs = Map::new();
         let position = self.stream(Stream {
             count: n,
