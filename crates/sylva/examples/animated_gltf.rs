@@ -1,6 +1,7 @@
 //! Grow a tree, let the wind move it, and write the motion as an animated,
-//! skinned glTF (one joint per branch, a `wind` clip) that three.js,
-//! Blender or any glTF viewer plays.
+//! skinned glTF (at most 128 bones, each following a connected run of
+//! branches, and a `wind` clip) that three.js, Blender or any glTF viewer
+//! plays.
 //!
 //! `cargo run -p sylva-trees --example animated_gltf -- OUT.glb`
 
@@ -12,7 +13,9 @@ use sylva::{MeshOptions, SimParams, Tree};
 /// What was recorded.
 #[derive(Debug)]
 pub struct Recorded {
-    /// Joints of the skin: one per skeleton node.
+    /// Nodes of the skeleton.
+    pub nodes: usize,
+    /// Joints of the skin: the bones the nodes were merged into.
     pub joints: usize,
     /// Frames of the clip.
     pub frames: usize,
@@ -32,9 +35,10 @@ pub fn animated_gltf(path: &Path) -> Result<Recorded, sylva::Error> {
     let mesh = tree.mesh(&MeshOptions::new().with_leaves_density(4))?;
     let wind = SimParams::tp3();
     let (sim, clip) = tree.record(&wind, &AnimationOptions::new(2.0, 24.0))?;
-    tree.write_animated_glb(path, &mesh, &clip)?;
+    let joints = tree.write_animated_glb(path, &mesh, &clip)?;
     Ok(Recorded {
-        joints: tree.skeleton().len(),
+        nodes: tree.skeleton().len(),
+        joints,
         frames: clip.times.len(),
         steps: sim.step_count(),
     })
@@ -46,9 +50,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map_or(PathBuf::from("animated.glb"), PathBuf::from);
     let r = animated_gltf(&path)?;
     println!(
-        "wrote {}: {} joints, {} frames, {} steps",
+        "wrote {}: {} joints for {} nodes, {} frames, {} steps",
         path.display(),
         r.joints,
+        r.nodes,
         r.frames,
         r.steps
     );

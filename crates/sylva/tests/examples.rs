@@ -66,13 +66,18 @@ fn animated_gltf_writes_a_skinned_clip() {
     let dir = scratch("animated");
     let path = dir.join("animated.glb");
     let r = animated_gltf::animated_gltf(&path).unwrap();
-    // D2's tree: 895 nodes; 2 s at 24 fps from frame 0; dt 0.01 s.
-    assert_eq!((r.joints, r.frames, r.steps), (895, 49, 200));
+    // D2's tree: 895 nodes merged into at most 128 bones; 2 s at 24 fps
+    // from frame 0; dt 0.01 s.
+    assert_eq!((r.nodes, r.frames, r.steps), (895, 49, 200));
+    assert!(r.joints <= 128 && r.joints > 64, "{} joints", r.joints);
     let bytes = std::fs::read(&path).unwrap();
     assert_eq!(&bytes[0..4], b"glTF");
     let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + len]).unwrap();
-    assert_eq!(json["skins"][0]["joints"].as_array().unwrap().len(), 895);
+    assert_eq!(
+        json["skins"][0]["joints"].as_array().unwrap().len(),
+        r.joints
+    );
     assert_eq!(json["animations"][0]["name"], "wind");
     std::fs::remove_dir_all(&dir).unwrap();
 }

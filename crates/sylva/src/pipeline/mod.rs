@@ -778,17 +778,27 @@ impl Grown {
     }
 
     /// Writes `mesh` (built from this tree) animated by `clip` as a skinned
-    /// `.glb` at `path`, whole or not at all.
+    /// `.glb` at `path`, whole or not at all, with at most
+    /// [`crate::export::DEFAULT_MAX_JOINTS`] bones (nodes merged beyond
+    /// them); returns the skin's joints.
     pub fn write_animated_glb(
         &self,
         path: impl AsRef<Path>,
         mesh: &TreeMesh,
         clip: &Clip,
-    ) -> Result<(), Error> {
+    ) -> Result<usize, Error> {
         let out = check_output(path.as_ref())?;
         let mut outputs = Outputs::new();
-        self.write_animated_glb_to(&mut outputs, &out, mesh, clip, None, &GlbOptions::default())?;
-        commit(outputs, &out)
+        let joints = self.write_animated_glb_to(
+            &mut outputs,
+            &out,
+            mesh,
+            clip,
+            None,
+            &GlbOptions::default(),
+        )?;
+        commit(outputs, &out)?;
+        Ok(joints)
     }
 
     /// [`Grown::write_animated_glb`] as one of several outputs (moved into
