@@ -103,10 +103,15 @@ fn textured_exports_import_into_blender_with_their_textures_uvs_and_animation() 
     assert_eq!(reports[0]["armatures"], 0, "{}", reports[0]);
     let animated = &reports[1];
     assert_eq!(animated["armatures"], 1, "{animated}");
-    let actions = animated["actions"].as_array().unwrap();
-    assert!(!actions.is_empty(), "{animated}");
-    // The clip's length in Blender's frames (its scene rate, not the clip's).
-    let scene_fps = animated["fps"].as_f64().unwrap();
+    assert_actions_last(animated, seconds, fps);
+}
+
+/// The report's actions (at least one) each last the clip's `seconds` in
+/// Blender's frames (its scene rate, not the clip's `fps`).
+fn assert_actions_last(report: &Value, seconds: f64, fps: f64) {
+    let actions = report["actions"].as_array().unwrap();
+    assert!(!actions.is_empty(), "{report}");
+    let scene_fps = report["fps"].as_f64().unwrap();
     for a in actions {
         let f = a["frames"].as_array().unwrap();
         let frames = f[1].as_f64().unwrap() - f[0].as_f64().unwrap();
@@ -199,17 +204,7 @@ fn quantized_and_rigged_exports_import_into_blender_and_meshopt_is_refused() {
     assert_eq!(anim_r["armatures"], 1, "{anim_r}");
     let bones = anim_r["bones"].as_u64().unwrap();
     assert!(bones <= 128 && bones > 64, "{bones} bones: {anim_r}");
-    let scene_fps = anim_r["fps"].as_f64().unwrap();
-    let actions = anim_r["actions"].as_array().unwrap();
-    assert!(!actions.is_empty(), "{anim_r}");
-    for a in actions {
-        let f = a["frames"].as_array().unwrap();
-        let frames = f[1].as_f64().unwrap() - f[0].as_f64().unwrap();
-        assert!(
-            (frames - seconds * scene_fps).abs() <= 1.0,
-            "{a}: {frames} frames at {scene_fps} fps for {seconds} s (clip at {fps})"
-        );
-    }
+    assert_actions_last(anim_r, seconds, fps);
     // Blender 5's importer does not know EXT_meshopt_compression, which
     // the meshopt file requires: it refuses the file (the README says so).
     let (ok, reports) = blender_reports(&py, &[&meshopt]);

@@ -517,22 +517,10 @@ fn decode_meshopt_views(doc: &Value, bin: &[u8]) -> Result<Vec<Option<Vec<u8>>>,
                 decode_vertices(data, count, s as usize / 4).map_err(failed)?
             }
             (Some(mode @ ("TRIANGLES" | "INDICES")), 2) => {
-                let v: Vec<u16> = if mode == "TRIANGLES" {
-                    meshopt::decode_index_buffer(data, count)
-                } else {
-                    meshopt::decode_index_sequence(data, count)
-                }
-                .map_err(failed)?;
-                bytemuck::cast_slice(&v).to_vec()
+                decode_indices::<u16>(mode == "TRIANGLES", data, count).map_err(failed)?
             }
             (Some(mode @ ("TRIANGLES" | "INDICES")), 4) => {
-                let v: Vec<u32> = if mode == "TRIANGLES" {
-                    meshopt::decode_index_buffer(data, count)
-                } else {
-                    meshopt::decode_index_sequence(data, count)
-                }
-                .map_err(failed)?;
-                bytemuck::cast_slice(&v).to_vec()
+                decode_indices::<u32>(mode == "TRIANGLES", data, count).map_err(failed)?
             }
             (mode, s) => {
                 return Err(err(
@@ -547,6 +535,21 @@ fn decode_meshopt_views(doc: &Value, bin: &[u8]) -> Result<Vec<Option<Vec<u8>>>,
         out.push(Some(decoded));
     }
     Ok(out)
+}
+
+/// `count` indices of type `T` decoded by meshoptimizer's index codec
+/// (`triangles`) or its sequence codec, as their bytes.
+fn decode_indices<T: meshopt::IndexType + bytemuck::Pod>(
+    triangles: bool,
+    data: &[u8],
+    count: usize,
+) -> Result<Vec<u8>, meshopt::Error> {
+    let v: Vec<T> = if triangles {
+        meshopt::decode_index_buffer(data, count)?
+    } else {
+        meshopt::decode_index_sequence(data, count)?
+    };
+    Ok(bytemuck::cast_slice(&v).to_vec())
 }
 
 /// `count` vertices of `words` 32-bit words each, decoded by meshoptimizer.
