@@ -13,7 +13,6 @@ use super::glb::{Glb, Part, ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, STREAM_BUFFER};
 use super::{Compression, ExportError};
 use crate::mesh::Mesh;
 use glam::{Mat4, Vec2, Vec3};
-use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 
 /// glTF component type `BYTE`.
@@ -22,6 +21,14 @@ pub(crate) const BYTE: u32 = 5120;
 pub(crate) const UNSIGNED_BYTE: u32 = 5121;
 /// glTF component type `SHORT`.
 pub(crate) const SHORT: u32 = 5122;
+
+/// `x` rounded half away from zero, as an integer (a float-to-integer
+/// conversion, not a libm call: x86-64's baseline has no rounding
+/// instruction); saturates at the `i32` range, NaN gives 0.
+#[inline]
+fn round_i32(x: f32) -> i32 {
+    (x + 0.5f32.copysign(x)) as i32
+}
 
 /// The largest magnitude of a quantized position component.
 pub const POSITION_RANGE: f32 = 32767.0;
@@ -63,9 +70,9 @@ impl PositionQuant {
 
     /// The integers of `p`.
     pub fn encode(&self, p: Vec3) -> [i16; 3] {
-        let q = ((p - self.offset) / self.scale).round();
+        let q = (p - self.offset) / self.scale;
         q.to_array()
-            .map(|c| c.clamp(-POSITION_RANGE, POSITION_RANGE) as i16)
+            .map(|c| round_i32(c).clamp(-(POSITION_RANGE as i32), POSITION_RANGE as i32) as i16)
     }
 
     /// The point the integers `q` stand for.
@@ -81,12 +88,12 @@ impl PositionQuant {
 
 /// A unit-range value as a normalized signed byte.
 pub fn snorm8(x: f32) -> i8 {
-    (x.clamp(-1.0, 1.0) * 127.0).round() as i8
+    round_i32(x.clamp(-1.0, 1.0) * 127.0) as i8
 }
 
 /// A unit-range quaternion component as a normalized signed short.
 pub fn snorm16(x: f32) -> i16 {
-    (x.clamp(-1.0, 1.0) * 32767.0).round() as i16
+    round_i32(x.clamp(-1.0, 1.0) * 32767.0) as i16
 }
 
 /// Two weights summing to 1 as normalized bytes summing exactly to 255.
@@ -130,8 +137,8 @@ impl UvQuant {
 
     /// The integers of `uv`.
     pub fn encode(&self, uv: Vec2) -> [u16; 2] {
-        let q = ((uv - self.offset) / self.scale * 65535.0).round();
-        q.to_array().map(|c| c.clamp(0.0, 65535.0) as u16)
+        let q = (uv - self.offset) / self.scale * 65535.0;
+        q.to_array().map(|c| round_i32(c).clamp(0, 65535) as u16)
     }
 
     /// The `KHR_texture_transform` that turns the integers back into uvs.
@@ -160,26 +167,32 @@ pub fn meshopt_bytes(tree: &crate::mesh::TreeMesh) -> u64 {
 /// it is given (a whole number of elements).
 pub(crate) type Fill<'a> = Box<dyn Fn(usize, &mut [u8]) + Send + Sync + 'a>;
 
-/// Elements one task of a parallel fill makes.
-const FILL_TASK: usize = 4096;
-
 /// A [`Fill`] of elements of `S` bytes, each written by `element(i, bytes)`
-/// (one dynamic call per chunk, the loop over its elements inlined, runs of
-/// [`FILL_TASK`] elements on all cores).
+/// (one dynamic call per chunk, the loop over its elements inlined).
 pub(crate) fn per_element<'a, const S: usize>(
     element: impl Fn(usize, &mut [u8; S]) + Send + Sync + 'a,
 ) -> Fill<'a> {
     Box::new(move |start, bytes| {
         let (elements, rest) = bytes.as_chunks_mut::<S>();
         debug_assert!(rest.is_empty());
-        elements
-            .par_chunks_mut(FILL_TASK)
-            .enumerate()
-            .for_each(|(t, run)| {
-                for (k, e) in run.iter_mut().enumerate() {
-                    element(start + t * FILL_TASK + k, e);
-                }
-            });
+        for (k, e) in elements.iter_mut().enumerate() {
+            element(start + k, e);
+        }
+    })
+}
+
+/// A [`Fill`] of one element of `S` bytes per item of `data`, written by
+/// `element(item, bytes)` (the two walked together, without indexing).
+pub(crate) fn per_item<'a, T: Sync, const S: usize>(
+    data: &'a [T],
+    element: impl Fn(&T, &mut [u8; S]) + Send + Sync + 'a,
+) -> Fill<'a> {
+    Box::new(move |start, bytes| {
+        let (elements, rest) = bytes.as_chunks_mut::<S>();
+        debug_assert!(rest.is_empty());
+        for (x, e) in data[start..].iter().zip(elements) {
+            element(x, e);
+        }
     })
 }
 
@@ -364,8 +377,8 @@ impl<'a> Glb<'a> {
             normalized: false,
             bounds: Some((json!(lo), json!(hi))),
             indices: false,
-            fill: per_element(move |i, e: &mut [u8; 8]| {
-                e[..6].copy_from_slice(bytemuck::cast_slice(&pq.encode(m.positions[i])));
+            fill: per_item(&m.positions, move |p, e: &mut [u8; 8]| {
+                e[..6].copy_from_slice(bytemuck::cast_slice(&pq.encode(*p)));
             }),
         })?;
         attrs.insert("POSITION".into(), json!(position));
@@ -378,8 +391,7 @@ impl<'a> Glb<'a> {
                 normalized: true,
                 bounds: None,
                 indices: false,
-                fill: per_element(move |i, e: &mut [u8; 4]| {
-                    let v = m.normals[i];
+                fill: per_item(&m.normals, |v, e: &mut [u8; 4]| {
                     e[..3]
                         .copy_from_slice(&[snorm8(v.x), snorm8(v.y), snorm8(v.z)].map(|c| c as u8));
                 }),
@@ -395,8 +407,8 @@ impl<'a> Glb<'a> {
                 normalized: true,
                 bounds: None,
                 indices: false,
-                fill: per_element(move |i, e: &mut [u8; 4]| {
-                    e.copy_from_slice(bytemuck::cast_slice(&uq.encode(m.uvs[i])));
+                fill: per_item(&m.uvs, move |uv, e: &mut [u8; 4]| {
+                    e.copy_from_slice(bytemuck::cast_slice(&uq.encode(*uv)));
                 }),
             })?;
             attrs.insert("TEXCOORD_0".into(), json!(uv));
@@ -414,8 +426,7 @@ impl<'a> Glb<'a> {
                 bounds: None,
                 indices: false,
                 // glTF's handedness: w negated (see `Glb::vec4s`).
-                fill: per_element(move |i, e: &mut [u8; 4]| {
-                    let t = m.tangents[i];
+                fill: per_item(&m.tangents, |t, e: &mut [u8; 4]| {
                     e.copy_from_slice(
                         &[snorm8(t.x), snorm8(t.y), snorm8(t.z), snorm8(-t.w)].map(|c| c as u8),
                     );
@@ -444,9 +455,11 @@ impl<'a> Glb<'a> {
             bounds: None,
             indices: true,
             fill: if short {
-                per_element(move |i, e: &mut [u8; 2]| *e = (m.indices[i] as u16).to_le_bytes())
+                per_item(&m.indices, |i, e: &mut [u8; 2]| {
+                    *e = (*i as u16).to_le_bytes()
+                })
             } else {
-                per_element(move |i, e: &mut [u8; 4]| *e = m.indices[i].to_le_bytes())
+                per_item(&m.indices, |i, e: &mut [u8; 4]| *e = i.to_le_bytes())
             },
         })
     }
