@@ -28,7 +28,7 @@ pub use texturing::{BarkSource, LeafSource, TextureChoice, Texturing};
 
 use crate::budget::{self, Budget, Bytes, Count, Need};
 use crate::export::animated::{self, AnimationOptions, Clip};
-use crate::export::{MtlImages, TexturePngs};
+use crate::export::{GlbOptions, MtlImages, TexturePngs};
 use crate::lsystem::{self, Grammar, Mode, RewriteOptions};
 use crate::mesh::{Counts, MeshOptions, TreeMesh};
 use crate::output::{Output, OutputError, Outputs};
@@ -641,6 +641,27 @@ impl Grown {
         self.check_beside_skeletons("meshing", what, counts.bytes())
     }
 
+    /// Refuses an export of `tree` stored as `opts` say whose working
+    /// memory (meshopt's encodings, [`crate::export::quantize::meshopt_bytes`])
+    /// would not fit the budget beside the meshes and the skeletons.
+    pub fn check_export_budget(&self, tree: &TreeMesh, opts: &GlbOptions) -> Result<(), Error> {
+        if opts.compression != crate::export::Compression::Meshopt {
+            return Ok(());
+        }
+        let vertices = (tree.bark.vertex_count() + tree.leaves.vertex_count()) as u64;
+        let triangles = (tree.bark.triangle_count() + tree.leaves.triangle_count()) as u64;
+        let meshes = vertices * crate::mesh::options::VERTEX_BYTES
+            + triangles * crate::mesh::options::TRIANGLE_BYTES;
+        let work = crate::export::quantize::meshopt_bytes(tree);
+        let what = format!(
+            "meshopt's encodings of {} vertices ({}) beside the meshes' {}",
+            Count(vertices),
+            Bytes(work),
+            Bytes(meshes)
+        );
+        self.check_beside_skeletons("compressing", what, work.saturating_add(meshes))
+    }
+
     /// Refuses `stage`'s `bytes` (for `what`) when they would not fit the
     /// budget beside the skeletons it holds already.
     fn check_beside_skeletons(
@@ -757,34 +778,46 @@ impl Grown {
     }
 
     /// Writes `mesh` (built from this tree) animated by `clip` as a skinned
-    /// `.glb` at `path`, whole or not at all.
+    /// `.glb` at `path`, whole or not at all, with at most
+    /// [`crate::export::DEFAULT_MAX_JOINTS`] bones (nodes merged beyond
+    /// them); returns the skin's joints.
     pub fn write_animated_glb(
         &self,
         path: impl AsRef<Path>,
         mesh: &TreeMesh,
         clip: &Clip,
-    ) -> Result<(), Error> {
+    ) -> Result<usize, Error> {
         self.write_animated_glb_with(path, mesh, clip, None)
     }
 
     /// [`Grown::write_animated_glb`] with the materials textured by `pngs`
-    /// when given, the images embedded (as [`TreeMesh::write_glb_with`]).
+    /// when given, the images embedded (as [`TreeMesh::write_glb_with`]);
+    /// returns the skin's joints.
     pub fn write_animated_glb_with(
         &self,
         path: impl AsRef<Path>,
         mesh: &TreeMesh,
         clip: &Clip,
         pngs: Option<&TexturePngs>,
-    ) -> Result<(), Error> {
+    ) -> Result<usize, Error> {
         let out = check_output(path.as_ref())?;
         let mut outputs = Outputs::new();
-        self.write_animated_glb_to(&mut outputs, &out, mesh, clip, pngs)?;
-        commit(outputs, &out)
+        let joints = self.write_animated_glb_to(
+            &mut outputs,
+            &out,
+            mesh,
+            clip,
+            pngs,
+            &GlbOptions::default(),
+        )?;
+        commit(outputs, &out)?;
+        Ok(joints)
     }
 
     /// [`Grown::write_animated_glb`] as one of several outputs (moved into
     /// place by [`Outputs::commit`]), streaming from the meshes and the clip,
-    /// its materials textured by `pngs` when given (as the static `.glb`).
+    /// its materials textured by `pngs` when given (as the static `.glb`),
+    /// stored and rigged as `opts` say; returns the skin's joints.
     pub fn write_animated_glb_to(
         &self,
         outputs: &mut Outputs,
@@ -792,16 +825,20 @@ impl Grown {
         mesh: &TreeMesh,
         clip: &Clip,
         pngs: Option<&TexturePngs>,
-    ) -> Result<(), Error> {
-        let glb = animated::encode(self.skeleton(), mesh, clip, pngs).map_err(|source| {
-            Error::Animation {
-                grammar: self.grammar.name.clone(),
-                source,
-            }
-        })?;
+        opts: &GlbOptions,
+    ) -> Result<usize, Error> {
+        let glb =
+            animated::encode_with(self.skeleton(), mesh, clip, pngs, opts).map_err(|source| {
+                Error::Animation {
+                    grammar: self.grammar.name.clone(),
+                    source,
+                }
+            })?;
+        let joints = glb.joints();
         outputs
             .write(out, |w| Ok(glb.write_to(w)?))
-            .map_err(write_error(out.path()))
+            .map_err(write_error(out.path()))?;
+        Ok(joints)
     }
 }
 
@@ -836,20 +873,24 @@ impl TreeMesh {
     ) -> Result<(), Error> {
         let out = check_output(path.as_ref())?;
         let mut outputs = Outputs::new();
-        self.write_glb_to(&mut outputs, &out, pngs)?;
+        self.write_glb_to(&mut outputs, &out, pngs, &GlbOptions::default())?;
         commit(outputs, &out)
     }
 
     /// [`TreeMesh::write_glb_with`] as one of several outputs (moved into
-    /// place by [`Outputs::commit`]), streaming from the meshes' buffers.
+    /// place by [`Outputs::commit`]), streaming from the meshes' buffers,
+    /// the vertex data stored as `opts` say.
     pub fn write_glb_to(
         &self,
         outputs: &mut Outputs,
         out: &Output,
         pngs: Option<&TexturePngs>,
+        opts: &GlbOptions,
     ) -> Result<(), Error> {
         outputs
-            .write(out, |w| Ok(crate::export::write_glb_with(self, pngs, w)?))
+            .write(out, |w| {
+                Ok(crate::export::write_glb_options(self, pngs, opts, w)?)
+            })
             .map_err(write_error(out.path()))
     }
 
