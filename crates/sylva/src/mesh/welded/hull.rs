@@ -239,6 +239,7 @@ pub(crate) fn hub(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::predicates::orient3d;
 
     /// `m` rings of `r` points around the directions `dirs` with angular radius `alpha`.
     fn rings(dirs: &[DVec3], r: usize, alpha: f64) -> Vec<DVec3> {
