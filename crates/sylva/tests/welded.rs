@@ -313,7 +313,8 @@ fn fork(n: usize, spread: f32, a: f32) -> Skeleton {
 /// fork is within 1.01 facets at R 8 and 16 and 1.09 at R 24; a fork whose
 /// collars fit (no separated port) within 1.27, 1.53 and 2.0 facets;
 /// collars made thinner to fit (nearly parallel thick children) reach 3.8.
-/// The hull of the bare rings, before fillets and fillers, reached 4.9.
+/// The hub before (the hull of the collar rings, no fillets) had medians
+/// 1.44, 2.88 and 4.31 facets, up to 9.1.
 #[test]
 fn collars_bend_about_as_much_as_the_tubes_facets() {
     for (r, fitting, thinned) in [(8u32, 1.3f32, 1.7f32), (16, 1.6, 2.7), (24, 2.1, 3.9)] {
