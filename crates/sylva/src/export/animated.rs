@@ -421,7 +421,7 @@ fn skinned_mesh<'a>(
 /// tracks as it is written.
 pub struct AnimatedGlb<'a> {
     glb: Glb<'a>,
-    rig: Option<Rig>,
+    rig: Option<Arc<Rig>>,
     joints: usize,
 }
 
@@ -438,7 +438,7 @@ impl AnimatedGlb<'_> {
 
     /// The bones nodes were merged into, when they were.
     pub fn rig(&self) -> Option<&Rig> {
-        self.rig.as_ref()
+        self.rig.as_deref()
     }
 }
 
@@ -567,7 +567,7 @@ pub fn encode_with<'a>(
         });
     }
     let rig = match opts.max_joints {
-        m if m > 0 && n > m => Some(rig(skeleton, tree, clip, m)?),
+        m if m > 0 && n > m => Some(Arc::new(rig(skeleton, tree, clip, m)?)),
         _ => None,
     };
     let joints = match &rig {
@@ -621,37 +621,38 @@ pub fn encode_with<'a>(
             "skeleton": tree_node,
         }]),
     );
-    // Animation: shared times, one rotation track per joint (sign-continuous,
-    // so interpolation takes the short way), each written as the file is;
-    // bones also move by a translation track.
+    // Animation: shared times, one rotation track per joint, each written
+    // as the file is; bones also move by a translation track.
     let times: Vec<[f32; 1]> = clip.times.iter().map(|&t| [t]).collect();
     let input = g.owned_floats(&times, "SCALAR", true);
     let frames = clip.times.len();
     let short = opts.compression != Compression::None;
     let mut samplers = Vec::with_capacity(count);
     let mut channels = Vec::with_capacity(count);
+    let source = match &rig {
+        Some(r) => Source::Rig(r.clone()),
+        None => Source::Clip(clip),
+    };
     for j in 0..count {
-        let quat = |k: usize| match &rig {
-            Some(r) => r.rotations[k][j],
-            None => clip.rotations[k][j],
-        };
-        let output = rotation_track(
-            &mut g,
-            frames,
-            short,
-            (0..frames).map(quat).collect(),
-            match &rig {
-                None => Some((clip, j)),
-                Some(_) => None,
-            },
-        );
+        let output = rotation_track(&mut g, frames, short, source.clone(), j);
         samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
         channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": joint(j), "path": "rotation" } }));
         if let Some(r) = &rig {
-            let t: Vec<[f32; 3]> = (0..frames)
-                .map(|k| r.translations[k][j].to_array())
-                .collect();
-            let output = g.owned_floats(&t, "VEC3", false);
+            let r = r.clone();
+            let output = g.produced(
+                FLOAT,
+                frames,
+                "VEC3",
+                12 * frames,
+                None,
+                Box::new(move |w| {
+                    let mut out = Gather::new(w, 12 * frames);
+                    for t in &r.translations {
+                        out.put(bytemuck::cast_slice(&t[j].to_array().map(f32::to_le_bytes)))?;
+                    }
+                    out.finish()
+                }),
+            );
             samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
             channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": joint(j), "path": "translation" } }));
         }
@@ -667,74 +668,65 @@ pub fn encode_with<'a>(
     })
 }
 
-/// One rotation track of `frames` quaternions, sign-continuous: produced
-/// from `clip`'s node `j` as the file is written when given (one joint per
-/// node), else from `owned`; floats, or normalized shorts when `short`.
+/// Where the joints' rotations come from: the clip (one joint per node) or
+/// a rig's re-fitted bones; shared by the tracks, which read it as the file
+/// is written.
+#[derive(Clone)]
+enum Source<'a> {
+    Clip(&'a Clip),
+    Rig(Arc<Rig>),
+}
+
+impl Source<'_> {
+    /// Joint `j`'s rotation in frame `k`.
+    fn rotation(&self, k: usize, j: usize) -> Quat {
+        match self {
+            Source::Clip(c) => c.rotations[k][j],
+            Source::Rig(r) => r.rotations[k][j],
+        }
+    }
+}
+
+/// Joint `j`'s rotation track of `frames` quaternions from `source`,
+/// sign-continuous (so interpolation takes the short way), produced as the
+/// file is written: floats, or normalized shorts when `short`.
 fn rotation_track<'a>(
     g: &mut Glb<'a>,
     frames: usize,
     short: bool,
-    owned: Vec<Quat>,
-    clip: Option<(&'a Clip, usize)>,
+    source: Source<'a>,
+    j: usize,
 ) -> usize {
-    let continuous = |qs: &mut dyn Iterator<Item = Quat>| -> Vec<Quat> {
-        let mut prev = Quat::IDENTITY;
-        qs.map(|q| {
-            let mut q = q.normalize();
-            if q.dot(prev) < 0.0 {
-                q = -q;
-            }
-            prev = q;
-            q
-        })
-        .collect()
-    };
-    if short {
-        let qs = continuous(&mut owned.into_iter());
-        let words: Vec<u32> = qs
-            .iter()
-            .flat_map(|q| {
-                let c = q.to_array().map(snorm16);
-                [
-                    (c[0] as u16 as u32) | ((c[1] as u16 as u32) << 16),
-                    (c[2] as u16 as u32) | ((c[3] as u16 as u32) << 16),
-                ]
-            })
-            .collect();
-        let view = g.view(super::glb::Part::OwnedWords(words), None);
-        let a = g.accessor(view, SHORT, frames, "VEC4", None);
-        g.accessors[a]["normalized"] = json!(true);
-        return a;
-    }
-    match clip {
-        Some((clip, j)) => g.produced(
-            FLOAT,
-            frames,
-            "VEC4",
-            16 * frames,
-            None,
-            Box::new(move |w| {
-                let mut out = Gather::new(w, 16 * frames);
-                let mut prev = Quat::IDENTITY;
-                for rot in &clip.rotations {
-                    let mut q = rot[j].normalize();
-                    if q.dot(prev) < 0.0 {
-                        q = -q;
-                    }
-                    prev = q;
-                    out.put(bytemuck::cast_slice(&q.to_array().map(f32::to_le_bytes)))?;
+    let (component_type, size) = if short { (SHORT, 8) } else { (FLOAT, 16) };
+    let a = g.produced(
+        component_type,
+        frames,
+        "VEC4",
+        size * frames,
+        None,
+        Box::new(move |w| {
+            let mut out = Gather::new(w, size * frames);
+            let mut prev = Quat::IDENTITY;
+            for k in 0..frames {
+                let mut q = source.rotation(k, j).normalize();
+                if q.dot(prev) < 0.0 {
+                    q = -q;
                 }
-                out.finish()
-            }),
-        ),
-        None => {
-            let qs: Vec<[f32; 4]> = continuous(&mut owned.into_iter())
-                .iter()
-                .map(|q| q.to_array())
-                .collect();
-            g.owned_floats(&qs, "VEC4", false)
-        }
+                prev = q;
+                let c = q.to_array();
+                if short {
+                    out.put(bytemuck::cast_slice(&c.map(|x| snorm16(x).to_le_bytes())))?;
+                } else {
+                    out.put(bytemuck::cast_slice(&c.map(f32::to_le_bytes)))?;
+                }
+            }
+            out.finish()
+        }),
+    );
+    if short {
+        g.accessors[a]["normalized"] = json!(true);
     }
+    a
 }
 
 /// Records `opts.seconds` of `sim` and writes the animated GLB to `w`.
