@@ -139,6 +139,18 @@ fn misused_flags_exit_non_zero_and_write_nothing() {
             "t.glb",
             "invalid value 'x'",
         ),
+        // meshopt's encodings and the rig's bones are counted against the
+        // budget before they are made.
+        (
+            &["--compress", "meshopt", "--max-memory", "5M"][..],
+            "t.glb",
+            "compressing small-tree: meshopt's encodings",
+        ),
+        (
+            &["--animate", "30", "--max-memory", "11M"][..],
+            "t.glb",
+            "rigging small-tree: merging 640 nodes into at most 128 bones over 901 frames",
+        ),
     ] {
         let out = dir.path().join(file);
         let mut a = vec!["generate"];

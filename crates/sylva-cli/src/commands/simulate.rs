@@ -182,7 +182,9 @@ impl AnimateArgs {
         let opts = sylva::export::GlbOptions::default()
             .with_compression(compression)
             .with_max_joints(self.max_joints);
-        let joints = grown.write_animated_glb_to(outputs, out, mesh, &clip, pngs, &opts)?;
+        let joints = grown
+            .write_animated_glb_to(outputs, out, mesh, &clip, pngs, &opts)
+            .map_err(crate::source::flag_error)?;
         let nodes = grown.skeleton().len();
         let joints = if joints == nodes {
             format!("{joints} joints")

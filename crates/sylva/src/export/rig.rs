@@ -18,6 +18,21 @@ use crate::mesh::TreeMesh;
 use crate::skeleton::Skeleton;
 use glam::{DMat3, DQuat, DVec3, Quat, Vec3};
 
+/// Bytes a [`Rig`] holds per bone and frame (a rotation and a translation).
+pub const RIG_BYTES_PER_BONE_FRAME: u64 = 28;
+/// Bytes making a [`Rig`] holds per skeleton node (its bone, its vertex
+/// moments, one frame's pose).
+pub const RIG_BYTES_PER_NODE: u64 = 4 + 104 + 28;
+
+/// Bytes that [`rig`] holds for `nodes` nodes merged into at most
+/// `max_joints` bones over `frames` frames.
+pub fn rig_bytes(nodes: usize, max_joints: usize, frames: usize) -> u64 {
+    let bones = max_joints.min(nodes) as u64;
+    (bones * frames as u64)
+        .saturating_mul(RIG_BYTES_PER_BONE_FRAME)
+        .saturating_add(nodes as u64 * RIG_BYTES_PER_NODE)
+}
+
 /// Bones merged from skeleton nodes, with their re-fitted clip.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rig {

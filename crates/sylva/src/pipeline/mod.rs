@@ -814,6 +814,22 @@ impl Grown {
         pngs: Option<&TexturePngs>,
         opts: &GlbOptions,
     ) -> Result<usize, Error> {
+        let nodes = self.skeleton().len();
+        if opts.max_joints > 0 && nodes > opts.max_joints {
+            let frames = clip.times.len();
+            let bytes = crate::export::rig::rig_bytes(nodes, opts.max_joints, frames);
+            let clip_bytes = (frames as u64).saturating_mul(
+                nodes as u64 * animated::CLIP_BYTES_PER_NODE + animated::CLIP_BYTES_PER_FRAME,
+            );
+            let what = format!(
+                "merging {} nodes into at most {} bones over {frames} frames ({}) beside the clip's {}",
+                Count(nodes as u64),
+                opts.max_joints,
+                Bytes(bytes),
+                Bytes(clip_bytes)
+            );
+            self.check_beside_skeletons("rigging", what, bytes.saturating_add(clip_bytes))?;
+        }
         let glb =
             animated::encode_with(self.skeleton(), mesh, clip, pngs, opts).map_err(|source| {
                 Error::Animation {
