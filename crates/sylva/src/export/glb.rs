@@ -10,7 +10,10 @@
 //! `Part`s that borrow the meshes' own buffers (written as they are on a
 //! little-endian machine, in one call per buffer) or produce their bytes
 //! while the file is written, through a bounded buffer. So writing a mesh
-//! holds nothing beyond the mesh but the JSON and [`STREAM_BUFFER`] bytes.
+//! holds nothing beyond the mesh but the JSON and [`STREAM_BUFFER`] bytes;
+//! quantized vertex data ([`super::quantize`]) is produced the same way,
+//! and only meshopt's encodings are held (they are made before the first
+//! byte is written).
 //!
 //! Colours are converted from sRGB to linear, as glTF requires. Empty meshes
 //! are left out (glTF forbids empty accessors).

@@ -873,6 +873,72 @@ mod tests {
         )
     }
 
+    /// A GLB whose only mesh reads positions from a meshopt view of
+    /// `count` elements over `bin` bytes of (garbage) data.
+    fn meshopt_doc(count: usize, bin: usize) -> String {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"extensionsRequired":["EXT_meshopt_compression"],
+            "buffers":[{{"byteLength":{bin}}},{{"byteLength":{len},"extensions":{{"EXT_meshopt_compression":{{"fallback":true}}}}}}],
+            "bufferViews":[{{"buffer":1,"byteLength":{len},"byteStride":12,
+              "extensions":{{"EXT_meshopt_compression":{{"buffer":0,"byteOffset":0,"byteLength":{bin},
+              "byteStride":12,"count":{count},"mode":"ATTRIBUTES"}}}}}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":{count},"type":"VEC3"}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}]}}"#,
+            len = 12 * count,
+        )
+    }
+
+    #[test]
+    fn bad_meshopt_views_are_errors_not_panics_or_huge_allocations() {
+        // Garbage bytes: the decoder says so.
+        let e = read_glb(&glb(&meshopt_doc(100, 400), 400)).unwrap_err();
+        assert!(e.to_string().contains("cannot decode"), "{e}");
+        // A count that would decode to far more than the file: refused first.
+        let e = read_glb(&glb(&meshopt_doc(1 << 30, 400), 400)).unwrap_err();
+        assert!(e.to_string().contains("16 times the BIN chunk"), "{e}");
+        // A filter, a mode or a stride it does not decode.
+        let doc = meshopt_doc(10, 400).replace(
+            r#""mode":"ATTRIBUTES""#,
+            r#""mode":"ATTRIBUTES","filter":"OCTAHEDRAL""#,
+        );
+        let e = read_glb(&glb(&doc, 400)).unwrap_err();
+        assert!(e.to_string().contains("filter OCTAHEDRAL"), "{e}");
+        let doc =
+            meshopt_doc(10, 400).replace(r#""byteStride":12,"count""#, r#""byteStride":6,"count""#);
+        let e = read_glb(&glb(&doc, 400)).unwrap_err();
+        assert!(e.to_string().contains("byteStride 6"), "{e}");
+        // Data outside the BIN chunk.
+        let e = read_glb(&glb(&meshopt_doc(10, 400), 40)).unwrap_err();
+        assert!(e.to_string().contains("past the BIN chunk"), "{e}");
+    }
+
+    #[test]
+    fn normalized_integers_decode_to_unit_range() {
+        // Three SHORT normalized VEC2 elements: -32767, 0, 32767 and 16384.
+        let json = r#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":12}],
+            "bufferViews":[{"buffer":0,"byteLength":12}],
+            "accessors":[{"bufferView":0,"componentType":5122,"normalized":true,"count":3,"type":"VEC2"}]}"#;
+        let mut bytes = glb(json, 12);
+        let bin = bytes.len() - 12;
+        for (k, v) in [-32767i16, 0, 32767, 16384, -32768, 1].iter().enumerate() {
+            bytes[bin + 2 * k..bin + 2 * k + 2].copy_from_slice(&v.to_le_bytes());
+        }
+        let (doc, bin) = chunks(&bytes).unwrap();
+        let reader = Reader {
+            doc: &doc,
+            bin,
+            decoded: Vec::new(),
+            budget: std::cell::Cell::new(1 << 16),
+        };
+        let (v, quantized) = reader.vec2s(0).unwrap();
+        assert!(quantized);
+        assert_eq!(v[0], Vec2::new(-1.0, 0.0));
+        assert_eq!(v[1].x, 1.0);
+        assert!((v[1].y - 0.5).abs() < 1e-4);
+        // -32768 clamps to -1, as glTF says.
+        assert_eq!(v[2], Vec2::new(-1.0, 1.0 / 32767.0));
+    }
+
     #[test]
     fn reads_are_bounded_by_the_bin_chunk() {
         // One accessor of 10,000 vertices read by 4 primitives: within the budget.
