@@ -82,7 +82,7 @@ pub struct GlbOptions {
     /// How the vertex data is stored.
     pub compression: Compression,
     /// Animated files: most bones in the skin (nodes are merged into bones
-    /// beyond it, [`animated::rig`]); 0 keeps one joint per skeleton node.
+    /// beyond it, [`rig`]); 0 keeps one joint per skeleton node.
     pub max_joints: usize,
 }
 
