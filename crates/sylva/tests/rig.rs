@@ -9,8 +9,8 @@ use sylva::mesh::MeshOptions;
 use sylva::sim::SimParams;
 use sylva::Tree;
 
-/// SmallTree grown stochastically (the D2 scene's tree: 895 nodes at 6
-/// iterations) with leaves, and a clip of its wind.
+/// SmallTree grown stochastically at 6 iterations, seed 1 (640 nodes),
+/// with 4 leaves per leafy branch, and a clip of its tp3 wind.
 fn d2(seconds: f64) -> (sylva::Grown, sylva::TreeMesh, animated::Clip) {
     let grown = Tree::from_preset("small-tree")
         .unwrap()
@@ -68,6 +68,40 @@ fn merged_bones_stay_within_two_percent_of_the_height() {
     let r = rig(sk, &mesh, &clip, sk.len()).unwrap();
     assert_eq!(r.len(), sk.len());
     assert!(rig_error(sk, &mesh, &clip, &r).0 < 1e-4);
+}
+
+/// The D2 scene's tree (SmallTree, 7 iterations, stochastic, simplified:
+/// 895 nodes, as the animated_gltf example grows it). The goal of
+/// 2 % is NOT met here: its worst vertex is a leaf on one of several
+/// sibling twigs that share a bone and bend apart (3.9 %). The bound pins
+/// today's figure so that a change that makes it worse fails.
+#[test]
+fn the_d2_tree_merged_into_128_bones() {
+    let grown = Tree::from_preset("small-tree")
+        .unwrap()
+        .iterations(7)
+        .stochastic(true)
+        .simplify(sylva::pipeline::DEFAULT_SIMPLIFY_THRESHOLD)
+        .grow()
+        .unwrap();
+    let mesh = grown
+        .mesh(&MeshOptions::new().with_leaves_density(4))
+        .unwrap();
+    let (_, clip) = grown
+        .record(&SimParams::tp3(), &AnimationOptions::new(4.0, 30.0))
+        .unwrap();
+    let sk = grown.skeleton();
+    assert_eq!(sk.len(), 895);
+    let r = rig(sk, &mesh, &clip, 128).unwrap();
+    let (distance, relative) = rig_error(sk, &mesh, &clip, &r);
+    eprintln!(
+        "D2: {} nodes -> {} bones: largest vertex error {distance:.5} ({:.3} % of the height)",
+        sk.len(),
+        r.len(),
+        relative * 100.0
+    );
+    assert!(r.len() <= 128);
+    assert!(relative <= 0.04, "{relative}");
 }
 
 #[test]
