@@ -18,6 +18,8 @@ command -v xclip >/dev/null || need_apt+=(xclip)
 command -v weston >/dev/null || need_apt+=(weston)
 command -v import >/dev/null || need_apt+=(imagemagick)
 command -v node >/dev/null || need_apt+=(nodejs npm)
+# A C++ compiler for the meshopt crate (meshoptimizer, built from source).
+command -v c++ >/dev/null || need_apt+=(g++)
 
 if ((${#need_apt[@]})); then
   if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
