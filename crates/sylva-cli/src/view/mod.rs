@@ -31,7 +31,7 @@ use sylva::scene::SceneId;
 /// Arguments of `sylva view`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Start on one of the assignment's scenes: a1, a2, b1, b2, c1, c2, d1, d2.
+    /// Start on a scene: the assignment's a1, a2, b1, b2, c1, c2, d1, d2, or Sylva's e1.
     #[arg(long, value_parser = parse_scene, conflicts_with = "source")]
     pub scene: Option<SceneId>,
     /// Or start on a preset name (see `sylva presets`) or a grammar file (.lsys, .json, FILE.json:NAME).
