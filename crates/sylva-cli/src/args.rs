@@ -336,17 +336,16 @@ impl MeshArgs {
     /// for a grammar whose keys say `look` (the flags win over its leaf
     /// density, cutoff and card size).
     pub fn options(&self, model: Model, seed: u64, look: &Look) -> MeshOptions {
-        let mut opts = look.dress(MeshOptions::new());
-        if let Some(c) = self.leaves_cutoff {
-            opts.leaves_cutoff = c;
-        }
-        if let Some(n) = self.leaves_density {
-            opts.leaves_density = n;
-        }
-        if let Some(size) = self.leaf_size {
-            opts.cards = opts.cards.with_size(size, opts.cards.width);
-        }
-        opts.with_model(model)
+        // The flags are a look of their own, put on over the grammar's.
+        let flags = Look {
+            leaves_density: self.leaves_density,
+            leaves_cutoff: self.leaves_cutoff,
+            leaf_size: self.leaf_size,
+            ..Look::default()
+        };
+        flags
+            .dress(look.dress(MeshOptions::new()))
+            .with_model(model)
             .with_length_divisions(self.length_divisions)
             .with_radial_divisions(self.radial_divisions)
             .with_seed(seed)
