@@ -800,18 +800,9 @@ impl Grown {
         clip: &Clip,
         pngs: Option<&TexturePngs>,
     ) -> Result<usize, Error> {
-        let out = check_output(path.as_ref())?;
-        let mut outputs = Outputs::new();
-        let joints = self.write_animated_glb_to(
-            &mut outputs,
-            &out,
-            mesh,
-            clip,
-            pngs,
-            &GlbOptions::default(),
-        )?;
-        commit(outputs, &out)?;
-        Ok(joints)
+        write_one(path.as_ref(), |outputs, out| {
+            self.write_animated_glb_to(outputs, out, mesh, clip, pngs, &GlbOptions::default())
+        })
     }
 
     /// [`Grown::write_animated_glb`] as one of several outputs (moved into
@@ -874,6 +865,19 @@ fn commit(outputs: Outputs, first: &Output) -> Result<(), Error> {
     outputs.commit().map_err(write_error(first.path()))
 }
 
+/// Writes the one output at `path` by `write`, whole or not at all: the
+/// path checked before any work, the file moved into place at the end.
+fn write_one<R>(
+    path: &Path,
+    write: impl FnOnce(&mut Outputs, &Output) -> Result<R, Error>,
+) -> Result<R, Error> {
+    let out = check_output(path)?;
+    let mut outputs = Outputs::new();
+    let r = write(&mut outputs, &out)?;
+    commit(outputs, &out)?;
+    Ok(r)
+}
+
 impl TreeMesh {
     /// Writes the meshes as glTF 2.0 binary at `path`, whole or not at all.
     pub fn write_glb(&self, path: impl AsRef<Path>) -> Result<(), Error> {
@@ -887,10 +891,9 @@ impl TreeMesh {
         path: impl AsRef<Path>,
         pngs: Option<&TexturePngs>,
     ) -> Result<(), Error> {
-        let out = check_output(path.as_ref())?;
-        let mut outputs = Outputs::new();
-        self.write_glb_to(&mut outputs, &out, pngs, &GlbOptions::default())?;
-        commit(outputs, &out)
+        write_one(path.as_ref(), |outputs, out| {
+            self.write_glb_to(outputs, out, pngs, &GlbOptions::default())
+        })
     }
 
     /// [`TreeMesh::write_glb_with`] as one of several outputs (moved into
@@ -918,10 +921,9 @@ impl TreeMesh {
     /// Writes the bark alone as binary STL at `path`, positions times `scale`
     /// (model units to millimetres), whole or not at all.
     pub fn write_stl(&self, path: impl AsRef<Path>, scale: f32) -> Result<(), Error> {
-        let out = check_output(path.as_ref())?;
-        let mut outputs = Outputs::new();
-        self.write_stl_to(&mut outputs, &out, scale)?;
-        commit(outputs, &out)
+        write_one(path.as_ref(), |outputs, out| {
+            self.write_stl_to(outputs, out, scale)
+        })
     }
 
     /// [`TreeMesh::write_stl`] as one of several outputs.
