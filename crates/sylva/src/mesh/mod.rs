@@ -31,6 +31,7 @@ pub(crate) mod fill;
 pub mod hermite;
 pub mod intersect;
 pub mod leaves;
+pub mod lod;
 pub mod options;
 pub mod predicates;
 pub mod rough;
