@@ -17,7 +17,7 @@ struct Globals {
     ambient: vec4<f32>,
     hemi_sky: vec4<f32>,     // colour * intensity
     hemi_ground: vec4<f32>,  // colour * intensity
-    params: vec4<f32>,       // x: decode to linear, y: shadow bias (depth), z: shadow texel (uv), w: unused
+    params: vec4<f32>,       // x: decode to linear, y: shadow bias (depth), z: shadow texel (uv), w: output (0 lit, 1 albedo, 2 normals)
 };
 
 @group(0) @binding(0) var<uniform> g: Globals;
@@ -286,7 +286,14 @@ fn cutout_fs(in: TexturedOut) -> @location(0) vec4<f32> {
 
 // The legacy model's light at `world` on a surface of `albedo` facing `n`;
 // `translucency` of the sun reaching the back of the surface passes through.
+// An impostor's passes take the unlit colour or the normal instead.
 fn shade(albedo: vec3<f32>, n: vec3<f32>, world: vec3<f32>, translucency: f32) -> vec4<f32> {
+    if (g.params.w > 1.5) {
+        return encode(n * 0.5 + vec3<f32>(0.5));
+    }
+    if (g.params.w > 0.5) {
+        return encode(albedo);
+    }
     // Ambient and hemisphere (three.js: mix(ground, sky, 0.5 * n.y + 0.5)).
     var irradiance = g.ambient.rgb + mix(g.hemi_ground.rgb, g.hemi_sky.rgb, 0.5 * n.y + 0.5);
     var specular = vec3<f32>(0.0);

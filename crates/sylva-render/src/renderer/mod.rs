@@ -70,6 +70,21 @@ pub struct Frame<'a> {
     pub points: &'a [&'a GpuPoints],
 }
 
+/// What the colour pass writes for each lit surface.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Output {
+    /// Its lit colour, over the sky (every picture and window).
+    #[default]
+    Shaded,
+    /// Its unlit colour (the material's or the texture's), over a
+    /// transparent background (alpha 0): an impostor's base colour.
+    Albedo,
+    /// Its unit normal in world space (normal-mapped where the bark has a
+    /// map), stored as the bytes of `n * 0.5 + 0.5` in either target format,
+    /// over a transparent background.
+    Normals,
+}
+
 /// Pipelines and per-frame uniforms; draws [`Frame`]s into views of one colour format.
 pub struct Renderer {
     format: wgpu::TextureFormat,
@@ -84,6 +99,7 @@ pub struct Renderer {
     material_binds: [wgpu::BindGroup; 3],
     pipelines: Pipelines,
     depth_prepass: bool,
+    output: Output,
     /// What the shadow map holds: the light's matrix and each tree's joints buffer and pose generation.
     shadow_key: Option<ShadowKey>,
 }
@@ -148,6 +164,7 @@ impl Renderer {
             material_binds,
             pipelines,
             depth_prepass: false,
+            output: Output::Shaded,
             shadow_key: None,
         }
     }
@@ -168,6 +185,12 @@ impl Renderer {
     /// on llvmpipe the cost is fill rate, not shading, and the extra pass does not pay).
     pub fn set_depth_prepass(&mut self, on: bool) {
         self.depth_prepass = on;
+    }
+
+    /// What the colour pass writes: lit colour (default), or an
+    /// impostor's unlit colour or normals on a transparent background.
+    pub fn set_output(&mut self, output: Output) {
+        self.output = output;
     }
 
     /// The colour format it draws into.
@@ -273,6 +296,7 @@ impl Renderer {
             (targets.width, targets.height),
             self.format.is_srgb(),
             want,
+            self.output,
         );
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
         let mats = MaterialUniform::slots(frame.materials, world);

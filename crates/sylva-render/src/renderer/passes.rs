@@ -108,7 +108,11 @@ impl Renderer {
                         r: clear[0] as f64,
                         g: clear[1] as f64,
                         b: clear[2] as f64,
-                        a: 1.0,
+                        a: if self.output == super::Output::Shaded {
+                            1.0
+                        } else {
+                            0.0
+                        },
                     }),
                     store: if resolve.is_some() {
                         wgpu::StoreOp::Discard

@@ -34,13 +34,14 @@ pub(super) struct Globals {
 impl Globals {
     /// The uniforms for `camera` and `world` on a `width` x `height` target;
     /// `decode` converts shaded colours to linear (sRGB targets), `shadow_size`
-    /// is the shadow map's side in texels.
+    /// is the shadow map's side in texels, `output` what the colour pass writes.
     pub(super) fn new(
         camera: &Camera,
         world: &World,
         (width, height): (u32, u32),
         decode: bool,
         shadow_size: u32,
+        output: super::Output,
     ) -> Globals {
         let aspect = width as f32 / height.max(1) as f32;
         let view_proj = camera.view_projection(aspect);
@@ -91,7 +92,11 @@ impl Globals {
                 if decode { 1.0 } else { 0.0 },
                 bias,
                 1.0 / shadow_size as f32,
-                0.0,
+                match output {
+                    super::Output::Shaded => 0.0,
+                    super::Output::Albedo => 1.0,
+                    super::Output::Normals => 2.0,
+                },
             ],
         }
     }

@@ -5,8 +5,9 @@
 pub use crate::color::Color;
 use glam::{Mat4, Vec3};
 
-/// A perspective camera with three.js's conventions: vertical field of view in
-/// degrees, looking from `eye` at `target` with `up`.
+/// A camera with three.js's conventions: vertical field of view in
+/// degrees, looking from `eye` at `target` with `up`; perspective unless
+/// `ortho` gives an orthographic view's half extents.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     /// Where the camera is.
@@ -21,6 +22,9 @@ pub struct Camera {
     pub near: f32,
     /// Far plane distance.
     pub far: f32,
+    /// Half width and half height of an orthographic view, world units
+    /// (`None`: perspective at `fov_y_degrees`; an impostor's views).
+    pub ortho: Option<glam::Vec2>,
 }
 
 impl Camera {
@@ -33,6 +37,7 @@ impl Camera {
             fov_y_degrees: 75.0,
             near: 0.1,
             far: 1000.0,
+            ortho: None,
         }
     }
     /// The assignment's camera looking along -Z at the box `lo..hi`, far
@@ -54,7 +59,11 @@ impl Camera {
         Mat4::look_at_rh(self.eye, self.target, self.up)
     }
     /// View to clip transform for `aspect` = width / height, depth 0..1 (wgpu, Vulkan, D3D).
+    /// An orthographic view ignores `aspect`: its extents are its own.
     pub fn projection(&self, aspect: f32) -> Mat4 {
+        if let Some(h) = self.ortho {
+            return Mat4::orthographic_rh(-h.x, h.x, -h.y, h.y, self.near, self.far);
+        }
         Mat4::perspective_rh(self.fov_y_degrees.to_radians(), aspect, self.near, self.far)
     }
     /// World to clip transform.

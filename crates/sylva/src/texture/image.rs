@@ -33,6 +33,17 @@ impl Image {
         self.pixels[y as usize * self.width as usize + x as usize]
     }
 
+    /// Copies `other` into this image with its top-left corner at (`x`, `y`),
+    /// clipped to this image.
+    pub fn paste(&mut self, other: &Image, x: u32, y: u32) {
+        let w = other.width.min(self.width.saturating_sub(x)) as usize;
+        for row in 0..other.height.min(self.height.saturating_sub(y)) {
+            let from = (row * other.width) as usize;
+            let to = ((y + row) * self.width + x) as usize;
+            self.pixels[to..to + w].copy_from_slice(&other.pixels[from..from + w]);
+        }
+    }
+
     /// The image as an 8-bit RGBA PNG.
     pub fn to_png(&self) -> Vec<u8> {
         let mut out = Vec::new();
