@@ -7,6 +7,7 @@
 
 mod args;
 mod commands;
+mod impostor;
 mod output;
 mod progress;
 mod source;

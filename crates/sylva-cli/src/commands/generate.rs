@@ -48,6 +48,16 @@ pub struct Args {
     /// some importers refuse).
     #[arg(long, value_enum, default_value_t = CompressArg::None)]
     pub compress: CompressArg,
+    /// .glb only: N levels of detail in one file (nodes NAME_LOD0 to
+    /// NAME_LOD<N-1>), each about a quarter of the previous one's
+    /// triangles, the last an impostor whose atlas Sylva's renderer draws
+    /// (without a GPU adapter: the mesh levels only).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(2..=8))]
+    pub lod: Option<u32>,
+    /// With --lod: side in pixels of each of the impostor's 8 views (a 4 x 2 atlas).
+    #[arg(long, value_name = "PX", default_value_t = sylva_render::impostor::DEFAULT_CELL,
+          value_parser = clap::value_parser!(u32).range(16..=2048))]
+    pub impostor_size: u32,
     /// Sync each written file to the disk (fsync) before moving it into
     /// place; without it a file is complete under its name at once but may
     /// be lost if the machine fails before the system writes it out.
@@ -231,6 +241,14 @@ pub fn run(a: Args) -> Result<()> {
     if format != Format::Glb && a.compress != CompressArg::None {
         bail!("--compress: only for .glb output");
     }
+    if let Some(n) = a.lod {
+        if format != Format::Glb {
+            bail!("--lod {n}: only for .glb output (levels of detail are nodes of one glTF file)");
+        }
+        if a.animate.animate.is_some() {
+            bail!("--lod {n} with --animate: not supported together (the levels are written static; animate the full tree alone)");
+        }
+    }
     let compression = sylva::export::Compression::from(a.compress);
     let mut opts = a
         .mesh
@@ -292,6 +310,14 @@ pub fn run(a: Args) -> Result<()> {
             scale = height.map_or(1.0, |h| h / tall(&tree.bark));
         }
     }
+    let lods = match a.lod {
+        Some(n) => Some(
+            grown
+                .lods(&tree, &opts, n - 2, &mut sylva::pipeline::Silent)
+                .map_err(flag_error)?,
+        ),
+        None => None,
+    };
     let counts = grown.mesh_counts(&opts);
     let mesh_time = t.elapsed();
     let glb_opts = sylva::export::GlbOptions::default().with_compression(compression);
@@ -312,6 +338,18 @@ pub fn run(a: Args) -> Result<()> {
         preview = Some((path, img, t.elapsed()));
     }
 
+    // The impostor too: drawn before anything is written.
+    let t = Instant::now();
+    let impostor = match &lods {
+        Some(_) => {
+            let imp = mesh::lod::impostor(&tree);
+            let grid = texturing.as_ref().and_then(|t| t.atlas_grid);
+            crate::impostor::bake(&tree, &imp, pngs, grid, a.impostor_size)?.map(|p| (imp, p))
+        }
+        None => None,
+    };
+    let impostor_time = t.elapsed();
+
     // All outputs or none: each is moved into place at the commit.
     let t = Instant::now();
     let mut outputs = Outputs::new().with_sync(a.sync);
@@ -331,6 +369,13 @@ pub fn run(a: Args) -> Result<()> {
             written.extend(texture_files.iter().map(|f| f.path().to_path_buf()));
         }
         (Format::Stl, _) => tree.write_stl_to(&mut outputs, &out, scale)?,
+        (Format::Glb, _) if lods.is_some() => {
+            let name = crate::impostor::node_name(grown.name());
+            let imp = impostor.as_ref().map(|(i, p)| (i, p));
+            if let Some(l) = &lods {
+                l.write_glb_to(&mut outputs, &out, &name, &tree, imp, pngs, &glb_opts)?;
+            }
+        }
         _ => tree.write_glb_to(&mut outputs, &out, pngs, &glb_opts)?,
     }
     let write_time = t.elapsed();
@@ -390,6 +435,38 @@ pub fn run(a: Args) -> Result<()> {
             t.pngs.byte_len(),
             ms(texture_time)
         );
+    }
+    if let Some(l) = &lods {
+        let name = crate::impostor::node_name(grown.name());
+        let tri0 = tree.bark.triangle_count() + tree.leaves.triangle_count();
+        println!(
+            "lod:      {} {tri0} triangles",
+            sylva::export::lod::level_name(&name, 0)
+        );
+        for (k, level) in l.levels.iter().enumerate() {
+            println!(
+                "          {} {} triangles ({:.1} % of LOD0; R {}, L {}, {} branches, thinner than {:.4} dropped, {:.1} leaves merged into one)",
+                sylva::export::lod::level_name(&name, k + 1),
+                level.triangles(),
+                100.0 * level.triangles() as f64 / tri0.max(1) as f64,
+                level.radial_divisions,
+                level.length_divisions,
+                level.branches,
+                level.cut_radius,
+                level.leaf_merge
+            );
+        }
+        match &impostor {
+            Some((imp, _)) => println!(
+                "          {} {} triangles (impostor: {} views of {px} x {px} px, drawn in {})",
+                sylva::export::lod::level_name(&name, l.levels.len() + 1),
+                imp.mesh.triangle_count(),
+                imp.views.len(),
+                ms(impostor_time),
+                px = a.impostor_size,
+            ),
+            None => println!("          no impostor (no GPU adapter)"),
+        }
     }
     let times = grown.times;
     println!(

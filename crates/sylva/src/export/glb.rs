@@ -208,6 +208,9 @@ pub(crate) struct Glb<'a> {
     nodes: Vec<Value>,
     scene_nodes: Vec<usize>,
     extra: Map<String, Value>,
+    /// Each embedded PNG (its address and length) with its wrap and texture,
+    /// so levels of detail that share an image share its texture.
+    png_textures: Vec<(usize, usize, Wrap, usize)>,
 }
 
 impl<'a> Glb<'a> {
@@ -382,7 +385,16 @@ impl<'a> Glb<'a> {
 
     /// A PNG image (borrowed into the binary chunk) as a texture sampled
     /// with `wrap`, linear filtering and mipmaps; returns the texture.
+    /// The same bytes with the same wrap are embedded once.
     pub(crate) fn png_texture(&mut self, name: &str, png: &'a [u8], wrap: Wrap) -> usize {
+        let key = (png.as_ptr() as usize, png.len(), wrap);
+        if let Some(&(.., t)) = self
+            .png_textures
+            .iter()
+            .find(|(p, n, w, _)| (*p, *n, *w) == key)
+        {
+            return t;
+        }
         let view = self.view(Part::Bytes(png), None);
         self.images
             .push(json!({ "name": name, "bufferView": view, "mimeType": "image/png" }));
@@ -405,6 +417,8 @@ impl<'a> Glb<'a> {
         };
         self.textures
             .push(json!({ "sampler": sampler, "source": self.images.len() - 1 }));
+        self.png_textures
+            .push((key.0, key.1, wrap, self.textures.len() - 1));
         self.textures.len() - 1
     }
 
@@ -461,15 +475,13 @@ impl<'a> Glb<'a> {
         indices: usize,
         material: usize,
     ) -> usize {
-        self.meshes.push(json!({
-            "name": name,
-            "primitives": [{
-                "attributes": attributes,
-                "indices": indices,
-                "material": material,
-                "mode": 4,
-            }],
-        }));
+        self.mesh_of(name, vec![primitive(attributes, indices, material)])
+    }
+
+    /// A mesh of several primitives ([`primitive`]).
+    pub(crate) fn mesh_of(&mut self, name: &str, primitives: Vec<Value>) -> usize {
+        self.meshes
+            .push(json!({ "name": name, "primitives": primitives }));
         self.meshes.len() - 1
     }
 
@@ -601,6 +613,16 @@ fn bounds_of<const N: usize>(data: &[[f32; N]]) -> (Vec<f32>, Vec<f32>) {
         }
     }
     (lo.to_vec(), hi.to_vec())
+}
+
+/// A triangle primitive of `attributes` and `indices` in `material`.
+pub(crate) fn primitive(attributes: Map<String, Value>, indices: usize, material: usize) -> Value {
+    json!({
+        "attributes": attributes,
+        "indices": indices,
+        "material": material,
+        "mode": 4,
+    })
 }
 
 /// The static tree as a GLB file: meshes `bark` and `leaves` (each left

@@ -6,6 +6,8 @@
 //! ([`read_glb`], [`read_obj`]) for `sylva check` and the tests; the bark
 //! alone as binary STL for 3D printing ([`stl`], read back by [`read_stl`]).
 //!
+//! [`lod`] writes levels of detail and an impostor into one `.glb`.
+//!
 //! `glb::Glb` (crate-private) is a small GLB builder (buffer views, accessors with bounds,
 //! meshes, materials, nodes) that other exporters in this module reuse;
 //! [`GlbOptions`] say how its vertex data is stored ([`Compression`]:
@@ -17,6 +19,7 @@
 pub mod animated;
 pub mod glb;
 mod glb_read;
+pub mod lod;
 pub mod materials;
 pub mod obj;
 pub mod quantize;
@@ -29,6 +32,7 @@ pub use glb::{
 pub use glb_read::{
     read_glb, read_glb_extensions, read_glb_materials, ImageInfo, MaterialInfo, DECODE_FACTOR,
 };
+pub use lod::{lod_glb_bytes, write_lod_glb, ImpostorLevel, ImpostorPngs};
 pub use materials::{BarkPngs, TexturePngs};
 pub use obj::{read_obj, write_mtl, write_mtl_with, write_obj, MtlImages};
 pub use stl::{read_stl, write_stl};

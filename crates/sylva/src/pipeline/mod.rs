@@ -17,11 +17,13 @@
 //! with the stage's own error as its source.
 
 mod error;
+mod lods;
 mod observer;
 mod source;
 mod texturing;
 
 pub use error::Error;
+pub use lods::Lods;
 pub use observer::{Event, Observer, Silent};
 pub use source::MAX_GRAMMAR_FILE;
 pub use texturing::{BarkSource, LeafSource, TextureChoice, Texturing};

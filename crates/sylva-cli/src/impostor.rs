@@ -1,0 +1,95 @@
+//! The impostor level of `--lod`: its atlas drawn by `sylva-render` from
+//! the full tree dressed as the export dresses it (the same textures,
+//! decoded from the PNGs the file embeds), or, without a GPU adapter, a
+//! note that the file gets its mesh levels only.
+
+use anyhow::{Context, Result};
+use sylva::export::{ImpostorPngs, TexturePngs};
+use sylva::mesh::lod::Impostor;
+use sylva::mesh::TreeMesh;
+use sylva::scene::Materials;
+use sylva::texture::{BarkMaps, Image, LeafAtlas};
+use sylva_render::impostor::{self, Dressed};
+
+/// A flat tangent-space normal (for a bark texture that has no normal map).
+const FLAT_NORMAL: [u8; 4] = [128, 128, 255, 255];
+
+/// The impostor's atlas of `full` (textured by `pngs`, leaf cells in
+/// `grid`), `cell` pixels per view; `None` when there is no GPU adapter,
+/// said on standard error.
+pub fn bake(
+    full: &TreeMesh,
+    imp: &Impostor,
+    pngs: Option<&TexturePngs>,
+    grid: Option<(u32, u32)>,
+    cell: u32,
+) -> Result<Option<ImpostorPngs>> {
+    let gpu = match sylva_render::Gpu::new() {
+        Ok(gpu) => gpu,
+        Err(e) => {
+            eprintln!(
+                "note: no GPU adapter to draw the impostor ({e}); writing the mesh levels only"
+            );
+            return Ok(None);
+        }
+    };
+    let decode =
+        |png: &[u8], what: &str| Image::from_png(png, what).context("reading back a texture");
+    let bark = match pngs.and_then(|p| p.bark.as_ref()) {
+        Some(b) => Some(BarkMaps {
+            base_color: decode(&b.base_color, "bark base colour")?,
+            normal: match &b.normal {
+                Some(n) => decode(n, "bark normal map")?,
+                None => Image::new(4, 4, FLAT_NORMAL),
+            },
+        }),
+        None => None,
+    };
+    let leaves = match pngs.and_then(|p| p.leaves.as_ref()) {
+        Some(png) => {
+            let (cols, rows) = grid.unwrap_or((1, 1));
+            Some(LeafAtlas {
+                image: decode(png, "leaf atlas")?,
+                cols,
+                rows,
+            })
+        }
+        None => None,
+    };
+    let dressed = Dressed {
+        mesh: full,
+        bark: bark.as_ref(),
+        leaves: leaves.as_ref(),
+        materials: Materials::default(),
+    };
+    let maps = impostor::bake(&gpu, &dressed, imp, cell).context("drawing the impostor")?;
+    let (color, normal) = std::thread::scope(|s| {
+        let normal = s.spawn(|| maps.normal.to_png());
+        let color = maps.color.to_png();
+        (color, normal.join().expect("PNG encoding does not panic"))
+    });
+    Ok(Some(ImpostorPngs {
+        color,
+        normal: Some(normal),
+    }))
+}
+
+/// `name` with every character but ASCII letters, digits, `-` and `_` as `_`
+/// (node names an engine's importer takes as they are).
+pub fn node_name(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() {
+        "tree".into()
+    } else {
+        s
+    }
+}

@@ -1,0 +1,92 @@
+//! Levels of detail on the pipeline: [`Grown::lods`] dresses the skeleton
+//! at decreasing cost ([`crate::mesh::lod`]), budget-checked like one mesh,
+//! and [`Lods`] writes them, with the impostor when a renderer drew its
+//! atlas, into one `.glb`.
+
+use super::{write_error, Error, Event, Grown, Observer};
+use crate::export::{self, GlbOptions, ImpostorLevel, ImpostorPngs, TexturePngs};
+use crate::mesh::lod::{self, Impostor, Level};
+use crate::mesh::{MeshOptions, TreeMesh};
+use crate::output::{Output, Outputs};
+
+/// A tree's coarser mesh levels: 1, 2, ... after the full tree (level 0,
+/// which the caller holds: [`Grown::mesh`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lods {
+    /// Levels 1, 2, ..., each about a quarter of the previous one's triangles.
+    pub levels: Vec<Level>,
+}
+
+impl Grown {
+    /// `count` coarser levels after `full`, the tree meshed with `opts`
+    /// ([`lod::coarser`]); refused beforehand when they (at most a third of
+    /// `full`) with their working copies, counted as `full` once more,
+    /// would not fit the budget beside it.
+    pub fn lods(
+        &self,
+        full: &TreeMesh,
+        opts: &MeshOptions,
+        count: u32,
+        observer: &mut dyn Observer,
+    ) -> Result<Lods, Error> {
+        let mesh_error = |source| Error::Mesh {
+            grammar: self.grammar.name.clone(),
+            source,
+        };
+        opts.validate().map_err(mesh_error)?;
+        self.require_branches()?;
+        let c = self.mesh_counts(opts);
+        let mut twice = c;
+        twice.bark_vertices = c.bark_vertices.saturating_mul(2);
+        twice.bark_triangles = c.bark_triangles.saturating_mul(2);
+        twice.leaf_vertices = c.leaf_vertices.saturating_mul(2);
+        twice.leaf_triangles = c.leaf_triangles.saturating_mul(2);
+        self.check_mesh_budget(&twice)?;
+        if !observer.event(&Event::Meshing {
+            vertices: c.vertices() / 3,
+        }) {
+            return Err(Error::Cancelled);
+        }
+        let levels =
+            lod::coarser(self.skeleton(), self.alpha(), opts, full, count).map_err(mesh_error)?;
+        Ok(Lods { levels })
+    }
+}
+
+impl Lods {
+    /// The meshes of `full` (level 0) and of these levels after it.
+    pub fn meshes<'a>(&'a self, full: &'a TreeMesh) -> Vec<&'a TreeMesh> {
+        std::iter::once(full)
+            .chain(self.levels.iter().map(|l| &l.mesh))
+            .collect()
+    }
+
+    /// Writes `full` (level 0), these levels, then the impostor (its cards
+    /// and atlas, [`lod::impostor`] of `full`) when given, as one `.glb` at
+    /// `out`, one of several outputs: nodes `<name>_LOD0`, `<name>_LOD1`,
+    /// ... under a node `name`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn write_glb_to(
+        &self,
+        outputs: &mut Outputs,
+        out: &Output,
+        name: &str,
+        full: &TreeMesh,
+        impostor: Option<(&Impostor, &ImpostorPngs)>,
+        pngs: Option<&TexturePngs>,
+        opts: &GlbOptions,
+    ) -> Result<(), Error> {
+        let meshes = self.meshes(full);
+        let impostor = impostor.map(|(i, p)| ImpostorLevel {
+            mesh: &i.mesh,
+            pngs: p,
+        });
+        outputs
+            .write(out, |w| {
+                Ok(export::write_lod_glb(
+                    name, &meshes, impostor, pngs, opts, w,
+                )?)
+            })
+            .map_err(write_error(out.path()))
+    }
+}
