@@ -7,7 +7,7 @@
 
 mod args;
 mod commands;
-mod impostor;
+mod lod;
 mod output;
 mod progress;
 mod source;

@@ -2,7 +2,8 @@
 //! into Blender 5 (the `bpy` module, headless, through
 //! tests/py/check_gltf_blender.py) with image textures on the bark and leaf
 //! materials, the leaves' alpha reaching the Principled BSDF, a UV map on
-//! every mesh, and, animated, an armature and an action as long as the clip.
+//! every mesh, and, animated, an armature and an action as long as the clip;
+//! levels of detail come in as objects named `<name>_LOD<k>`.
 //!
 //! Runs with `SYLVA_TEST_PYTHON` (scripts/test.sh sets it to its virtual
 //! environment, where it installs bpy==5.0.1). Without it, or without bpy in
@@ -211,4 +212,64 @@ fn quantized_and_rigged_exports_import_into_blender_and_meshopt_is_refused() {
     assert!(!ok, "{reports:?}");
     let error = reports[0]["error"].as_str().unwrap_or_default();
     assert!(error.contains("EXT_meshopt_compression"), "{error}");
+}
+
+#[test]
+fn levels_of_detail_import_into_blender_by_name_with_the_impostor_textured() {
+    let Some(py) = blender_python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("birch.glb");
+    let a = [
+        "generate",
+        "silver-birch",
+        "-n",
+        "6",
+        "--leaves",
+        "cards",
+        "--lod",
+        "3",
+        "--compress",
+        "quantize",
+        "--texture-size",
+        "128",
+        "--impostor-size",
+        "32",
+        "-o",
+        file.to_str().unwrap(),
+    ];
+    let o = sylva(&a);
+    assert!(o.status.success(), "{a:?}: {}", text(&o).1);
+    let (ok, reports) = blender_reports(&py, &[&file]);
+    assert!(ok, "{reports:?}");
+    let r = &reports[0];
+    assert_eq!(
+        r["meshes"],
+        serde_json::json!([
+            "silver-birch_LOD0",
+            "silver-birch_LOD1",
+            "silver-birch_LOD2"
+        ]),
+        "{r}"
+    );
+    assert_eq!(r["uv_meshes"], r["meshes"], "{r}");
+    let imp = &r["materials"]["impostor"];
+    assert_eq!(
+        imp["images"],
+        serde_json::json!([[128, 64], [128, 64]]),
+        "{r}"
+    );
+    assert_eq!(imp["base_color_image"], true, "{r}");
+    assert_eq!(imp["normal_map"], true, "{r}");
+    assert_eq!(imp["alpha_from_image"], true, "{r}");
+    // Every level stands where the full tree does (quantized, each under
+    // its own transform).
+    let top = |name: &str| r["bounds"][name][1][1].as_f64().unwrap();
+    let h = top("silver-birch_LOD0");
+    for name in ["silver-birch_LOD1", "silver-birch_LOD2"] {
+        assert!(
+            (top(name) - h).abs() < 0.1 * h,
+            "{name}: {} vs {h}",
+            top(name)
+        );
+    }
 }

@@ -342,9 +342,9 @@ pub fn run(a: Args) -> Result<()> {
     let t = Instant::now();
     let impostor = match &lods {
         Some(_) => {
-            let imp = mesh::lod::impostor(&tree);
+            let imp = grown.impostor(&tree);
             let grid = texturing.as_ref().and_then(|t| t.atlas_grid);
-            crate::impostor::bake(&tree, &imp, pngs, grid, a.impostor_size)?.map(|p| (imp, p))
+            crate::lod::bake(&tree, &imp, pngs, grid, a.impostor_size)?.map(|p| (imp, p))
         }
         None => None,
     };
@@ -370,7 +370,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         (Format::Stl, _) => tree.write_stl_to(&mut outputs, &out, scale)?,
         (Format::Glb, _) if lods.is_some() => {
-            let name = crate::impostor::node_name(grown.name());
+            let name = crate::lod::node_name(grown.name());
             let imp = impostor.as_ref().map(|(i, p)| (i, p));
             if let Some(l) = &lods {
                 l.write_glb_to(&mut outputs, &out, &name, &tree, imp, pngs, &glb_opts)?;
@@ -437,7 +437,7 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     if let Some(l) = &lods {
-        let name = crate::impostor::node_name(grown.name());
+        let name = crate::lod::node_name(grown.name());
         let tri0 = tree.bark.triangle_count() + tree.leaves.triangle_count();
         println!(
             "lod:      {} {tri0} triangles",

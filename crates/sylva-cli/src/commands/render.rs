@@ -113,6 +113,17 @@ pub struct Args {
     /// Frames per second of the animation.
     #[arg(long, default_value_t = 30)]
     pub fps: u32,
+    /// Draw level K of the tree's levels of detail (0 the full tree; as
+    /// `generate --lod N` makes them, the last, N - 1, the impostor).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(0..=7))]
+    pub lod: Option<u32>,
+    /// With --lod: how many levels there are (the last the impostor).
+    #[arg(long, value_name = "N", default_value_t = 3, value_parser = clap::value_parser!(u32).range(2..=8))]
+    pub lods: u32,
+    /// With --lod: side in pixels of each of the impostor's views.
+    #[arg(long, value_name = "PX", default_value_t = sylva_render::impostor::DEFAULT_CELL,
+          value_parser = clap::value_parser!(u32).range(16..=2048))]
+    pub impostor_size: u32,
     /// Also draw the frame this many more times and print the mean ms per frame.
     #[arg(long, value_name = "N")]
     pub measure: Option<u32>,
@@ -211,6 +222,15 @@ pub fn run(mut a: Args) -> Result<()> {
             );
         }
     }
+    if let Some(k) = a.lod {
+        if k >= a.lods {
+            bail!(
+                "--lod {k}: there are --lods {} levels, 0 to {}",
+                a.lods,
+                a.lods - 1
+            );
+        }
+    }
     if let Some(n) = a.measure {
         if !(1..=10_000).contains(&n) {
             bail!("--measure {n}: expected 1..=10000 frames");
@@ -245,11 +265,15 @@ pub fn run(mut a: Args) -> Result<()> {
     if animated && matches!(spec.view, View::Simplification | View::Segments) {
         bail!("the {} view is not animated", spec.title);
     }
-    let content = spec.content(&trees, a.grow.seed).map_err(flag_error)?;
-    let grown_time = start.elapsed();
-
+    let mut content = spec.content(&trees, a.grow.seed).map_err(flag_error)?;
     let gpu = Gpu::new()?;
     eprintln!("adapter: {}", gpu.adapter_description());
+    if let Some(k) = a.lod {
+        let level = (k, a.lods);
+        crate::lod::level_content(&gpu, &mut content, &spec, &trees, level, a.impostor_size)?;
+    }
+    let grown_time = start.elapsed();
+
     let mut off = Offscreen::new(&gpu, w, h)?;
     let joints = trees.first().map_or(1, |t| t.tree.skeleton().len().max(1));
     let mut drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, joints)?;

@@ -75,6 +75,10 @@ pub struct Args {
     /// Start with the side panel hidden (H shows it).
     #[arg(long)]
     pub no_panel: bool,
+    /// Start with levels of detail on: coarser levels, down to an
+    /// impostor, as the tree gets smaller on screen (the Tree page's switch).
+    #[arg(long)]
+    pub lod: bool,
     /// The 3D view's highest resolution as a fraction of the window's pixels, 0.25..=1.
     #[arg(long, default_value_t = 1.0)]
     pub resolution: f32,
@@ -246,6 +250,7 @@ pub fn run(a: Args) -> Result<()> {
     );
     let source = a.source.clone();
     let no_panel = a.no_panel;
+    let lod = a.lod;
     let resolution = a.resolution;
     let a_row = a.scene.is_some_and(|id| id.spec().tree_offsets.len() > 1);
     let result = eframe::run_native(
@@ -294,6 +299,9 @@ pub fn run(a: Args) -> Result<()> {
             }
             if let Some(s) = seed {
                 app.params.seed = s;
+            }
+            if lod {
+                app.params.lod = true;
             }
             if let Some(n) = iterations {
                 // The text says the tree's iterations.

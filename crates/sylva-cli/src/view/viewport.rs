@@ -25,6 +25,8 @@ pub struct View3d {
     moved: Moved,
     /// The last frame shown: scene id, size drawn, scale, vertex-bound.
     shown: Option<(u64, (u32, u32), f32, bool)>,
+    /// The level of detail of the last frame shown, when the scene has levels.
+    level: Option<usize>,
     /// The last request's inputs, to skip identical ones.
     asked: Option<Asked>,
     /// Recent 3D frame times, seconds.
@@ -50,6 +52,7 @@ impl View3d {
             scene: None,
             moved: Moved::Rest,
             shown: None,
+            level: None,
             asked: None,
             recent: VecDeque::new(),
             totals: (0, 0.0),
@@ -85,6 +88,8 @@ impl View3d {
             spec,
             content: b.content.clone(),
             joints: b.trees.first().map_or(1, |t| t.tree.skeleton().len()),
+            lods: b.lods.clone().map(Arc::new),
+            height: b.bounds.1.y - b.bounds.0.y,
         }));
         self.moved = Moved::Rest;
     }
@@ -121,6 +126,11 @@ impl View3d {
     /// Was the last frame slow even at the lowest resolution?
     pub fn vertex_bound(&self) -> bool {
         self.shown.is_some_and(|s| s.3)
+    }
+
+    /// The level of detail last drawn (0 the full mesh), when the scene has levels.
+    pub fn level(&self) -> Option<usize> {
+        self.level
     }
 
     /// Mean of the recent 3D frames, ms.
@@ -184,6 +194,7 @@ impl View3d {
         self.totals.0 += 1;
         self.totals.1 += secs;
         self.shown = Some((f.scene_id, f.size, f.scale, f.vertex_bound));
+        self.level = f.level;
         Some(f)
     }
 
@@ -347,9 +358,24 @@ impl ViewerApp {
             y += height + 6.0;
         };
         if let Some(b) = &self.builds.built {
+            let lod = match (self.view.level(), &b.lods) {
+                (Some(k), Some(l)) if k > l.levels.len() => {
+                    format!(
+                        "  LOD{k}: impostor, {} triangles",
+                        l.impostor.mesh.triangle_count()
+                    )
+                }
+                (Some(k), Some(l)) if k > 0 => {
+                    let m = &l.levels[k - 1];
+                    let t = m.bark.triangle_count() + m.leaves.triangle_count();
+                    format!("  LOD{k}: {t} triangles")
+                }
+                (Some(_), Some(_)) => "  LOD0".into(),
+                _ => String::new(),
+            };
             line(
                 format!(
-                    "{} nodes  {} vertices  {} triangles  3D {:.0} ms/frame  UI {:.0} fps",
+                    "{} nodes  {} vertices  {} triangles{lod}  3D {:.0} ms/frame  UI {:.0} fps",
                     b.nodes,
                     b.vertices,
                     b.triangles,

@@ -156,7 +156,7 @@ mod tests {
     #[test]
     fn levels_are_named_nodes_under_the_tree_and_read_back() {
         let levels = levels();
-        let imp = lod::impostor(&levels[0].mesh);
+        let imp = lod::impostor(&levels[0].mesh, glam::Vec3::ZERO);
         let png = crate::texture::Image::new(8, 4, [10, 120, 20, 255]).to_png();
         let pngs = ImpostorPngs {
             color: png.clone(),

@@ -18,7 +18,7 @@
 //!   its outline), and every vertex keeps the joint of its original node,
 //!   so the wind moves all levels alike.
 //!
-//! The impostor ([`impostor`]) is a handful of cards through the tree's
+//! The impostor ([`impostor`]) is a handful of cards through the trunk's
 //! vertical axis (three planes at 60 degrees, each with a front and a back
 //! face, and a horizontal card seen from above and below), 16 triangles,
 //! each face mapped to its own cell of a 4 x 2 atlas. The atlas itself is
@@ -275,7 +275,7 @@ fn merged_leaves(
     let mut kept_leafy = 0u64;
     for n in &mut thinned.nodes {
         if n.a0 < limit {
-            if leafy_seen % stride != 0 {
+            if !leafy_seen.is_multiple_of(stride) {
                 // Not leafy in this level.
                 n.a0 = f32::MAX;
             } else {
@@ -316,6 +316,7 @@ fn merged_leaves(
             cards.size = (cards.size * grow).min(super::options::MAX_CARD_SIZE);
             cards.validate()?;
             cards_into(&thinned, alpha, cutoff, density, &cards, seed, &mut mesh);
+            about_their_centres(&mut mesh, grow);
         }
         kind => {
             let shape = match kind {
@@ -341,6 +342,25 @@ fn merged_leaves(
     Ok((mesh, factor))
 }
 
+/// Moves each card of `mesh` (four vertices, the petiole between the first
+/// two) so that, grown `grow` times about its petiole, it is grown about
+/// its centre instead: merged leaves stay where the crown was, not a
+/// card's length beyond it.
+fn about_their_centres(mesh: &mut Mesh, grow: f32) {
+    let keep = 1.0 - 1.0 / grow.max(1.0);
+    for quad in mesh
+        .positions
+        .chunks_exact_mut(super::cards::QUAD_VERTICES as usize)
+    {
+        let petiole = (quad[0] + quad[1]) * 0.5;
+        let centre = (quad[0] + quad[1] + quad[2] + quad[3]) * 0.25;
+        let shift = (petiole - centre) * keep;
+        for p in quad {
+            *p += shift;
+        }
+    }
+}
+
 /// Total area of a mesh's triangles.
 pub fn area(mesh: &Mesh) -> f64 {
     mesh.triangles()
@@ -362,9 +382,9 @@ const MARGIN: f32 = 0.03;
 /// One face of the impostor: what a renderer draws into its atlas cell.
 ///
 /// An orthographic camera at `centre + normal * depth` looking along
-/// `-normal` with `up` up sees the rectangle `centre ± right * half.x ± up
-/// * half.y`, which is the face's quad; the cell's column and row are in
-/// `cell`. The face's texture space is (right, up, normal), so a normal
+/// `-normal` with `up` up sees the rectangle `centre ± right * half.x ±
+/// up * half.y`, which is the face's quad; the cell's column and row are
+/// in `cell`. The face's texture space is (right, up, normal), so a normal
 /// map drawn in that frame is the glTF tangent-space map of the quad.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImpostorView {
@@ -397,9 +417,11 @@ pub struct Impostor {
 }
 
 /// The impostor of `tree` (its bounds from both meshes): three vertical
-/// planes through the bounds' vertical axis at 0, 60 and 120 degrees, and a
-/// horizontal one through the bounds' centre, each with two faces.
-pub fn impostor(tree: &TreeMesh) -> Impostor {
+/// planes at 0, 60 and 120 degrees through the vertical line through
+/// `axis` (the trunk's base: every face then draws the trunk where it
+/// stands, and the faces do not show it three times), and a horizontal one
+/// at the bounds' middle height, each with two faces.
+pub fn impostor(tree: &TreeMesh, axis: Vec3) -> Impostor {
     let points = || tree.bark.positions.iter().chain(&tree.leaves.positions);
     let (lo, hi) = points().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
@@ -410,7 +432,7 @@ pub fn impostor(tree: &TreeMesh) -> Impostor {
     } else {
         (Vec3::ZERO, Vec3::ZERO)
     };
-    let c = (lo + hi) * 0.5;
+    let c = Vec3::new(axis.x, (lo.y + hi.y) * 0.5, axis.z);
     let mut faces: Vec<(Vec3, Vec3, Vec3)> = (0..6)
         .map(|k| {
             let t = (k as f32 * 60.0).to_radians();
@@ -550,7 +572,7 @@ mod tests {
     fn impostor_faces_cover_the_tree_in_their_cells() {
         let (sk, alpha) = tree("small-tree", 7);
         let t = crate::mesh::build(&sk, alpha, &MeshOptions::default()).unwrap();
-        let imp = impostor(&t);
+        let imp = impostor(&t, sk.nodes[0].p0);
         assert_eq!(imp.mesh.triangle_count() as u32, IMPOSTOR_TRIANGLES);
         assert_eq!(imp.views.len(), 8);
         let mut cells: Vec<_> = imp.views.iter().map(|v| v.cell).collect();

@@ -53,6 +53,19 @@ impl Grown {
     }
 }
 
+impl Grown {
+    /// The impostor of `full`, this tree's mesh, its planes through the
+    /// first root's base ([`lod::impostor`]).
+    pub fn impostor(&self, full: &TreeMesh) -> Impostor {
+        let axis = self
+            .skeleton()
+            .nodes
+            .first()
+            .map_or(glam::Vec3::ZERO, |n| n.p0);
+        lod::impostor(full, axis)
+    }
+}
+
 impl Lods {
     /// The meshes of `full` (level 0) and of these levels after it.
     pub fn meshes<'a>(&'a self, full: &'a TreeMesh) -> Vec<&'a TreeMesh> {
@@ -62,7 +75,7 @@ impl Lods {
     }
 
     /// Writes `full` (level 0), these levels, then the impostor (its cards
-    /// and atlas, [`lod::impostor`] of `full`) when given, as one `.glb` at
+    /// and atlas, [`Grown::impostor`] of `full`) when given, as one `.glb` at
     /// `out`, one of several outputs: nodes `<name>_LOD0`, `<name>_LOD1`,
     /// ... under a node `name`.
     #[allow(clippy::too_many_arguments)]

@@ -119,6 +119,7 @@ impl ViewerApp {
             seed: self.params.seed,
             max_vertices: b.max_vertices,
             vertex_budget: b.vertex_budget,
+            lods: self.params.lod,
         });
         b.pending = Some((id, Instant::now()));
     }

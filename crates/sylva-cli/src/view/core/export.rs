@@ -127,6 +127,7 @@ mod tests {
             seed: 3,
             max_vertices: crate::view::core::worker::VIEW_MAX_VERTICES,
             vertex_budget: u64::MAX,
+            lods: false,
         }
     }
 

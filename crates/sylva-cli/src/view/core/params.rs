@@ -243,6 +243,9 @@ pub struct Params {
     pub leaves_density: u32,
     /// Wind and time.
     pub wind: Wind,
+    /// Levels of detail: the 3D view draws a coarser level, down to the
+    /// impostor, as the tree gets smaller on screen.
+    pub lod: bool,
 }
 
 impl Default for Params {
@@ -287,6 +290,7 @@ impl Params {
                 playing: spec.animated,
                 ..Wind::of(&spec.sim)
             },
+            lod: false,
         }
     }
 

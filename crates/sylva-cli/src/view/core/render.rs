@@ -14,7 +14,10 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 use sylva::scene::{Camera, LineBatch, SceneContent, SceneSpec};
 use sylva::sim::Pose;
-use sylva_render::{Frame, Gpu, RenderError, Renderer, SceneGpu, TextureTarget, OFFSCREEN_SAMPLES};
+use sylva_render::{
+    Frame, Gpu, GpuTextures, GpuTree, RenderError, Renderer, SceneGpu, TextureTarget,
+    OFFSCREEN_SAMPLES,
+};
 
 /// The colour format of the 3D view (sRGB: the stored bytes are display colour).
 pub const VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -35,6 +38,10 @@ pub struct Scene {
     pub content: Arc<SceneContent>,
     /// Joints of the skinned mesh (its skeleton's nodes).
     pub joints: usize,
+    /// Its levels of detail, when asked for.
+    pub lods: Option<Arc<super::worker::Lods>>,
+    /// The height of what is drawn (the levels switch by its size on screen).
+    pub height: f32,
 }
 
 /// How the tree moves now.
@@ -79,6 +86,9 @@ pub struct Finished {
     pub scale: f32,
     /// Slow even at the lowest resolution: the vertices are the cost.
     pub vertex_bound: bool,
+    /// The level of detail drawn (0 the full mesh, the last the
+    /// impostor), when the scene has levels.
+    pub level: Option<usize>,
     /// What an export asked with the request gave.
     pub export: Option<Result<PathBuf, String>>,
 }
@@ -213,8 +223,29 @@ struct Drawer {
     target: Option<TextureTarget>,
     readback: Option<wgpu::Buffer>,
     scene: Option<(u64, SceneGpu)>,
+    /// The scene's coarser levels and its impostor (the last), with the
+    /// impostor's atlas, when it has levels.
+    lods: Vec<GpuTree>,
+    impostor_textures: Option<GpuTextures>,
     /// Versions of the pose or lines uploaded.
     moved: u64,
+}
+
+/// Side of each impostor view drawn for the 3D view, pixels.
+const IMPOSTOR_CELL: u32 = 128;
+/// A level is drawn while the tree is at least this many pixels tall on
+/// screen: the full mesh from 400, level 1 from 160, level 2 from 60,
+/// the impostor below.
+const LOD_HEIGHTS: [f32; 3] = [400.0, 160.0, 60.0];
+
+/// Which of `levels` levels (the last the impostor) to draw of a tree
+/// `height` tall seen through `camera` on a view `view_height` pixels tall.
+pub fn level_for(camera: &Camera, target_height: f32, view_height: u32, levels: usize) -> usize {
+    let d = (camera.eye - camera.target).length().max(1e-6);
+    let half = (camera.fov_y_degrees.to_radians() * 0.5).tan().max(1e-6);
+    let px = target_height / (2.0 * d * half) * view_height as f32;
+    let k = LOD_HEIGHTS.iter().take_while(|&&h| px < h).count();
+    k.min(levels.saturating_sub(1))
 }
 
 impl Drawer {
@@ -229,6 +260,11 @@ impl Drawer {
                 &s.content,
                 s.joints.max(1),
             )?;
+            self.lods.clear();
+            self.impostor_textures = None;
+            if let (Some(lods), Some(full)) = (&s.lods, &s.content.mesh) {
+                self.upload_lods(lods, full, &g, s)?;
+            }
             self.scene = Some((s.id, g));
             self.moved = 0;
         }
@@ -240,6 +276,9 @@ impl Drawer {
             Moved::Pose(p, v) if *v != self.moved => {
                 if p.len() == s.joints {
                     scene.set_pose(&self.gpu.queue, p)?;
+                    for t in &mut self.lods {
+                        t.set_pose(&self.gpu.queue, p)?;
+                    }
                 }
                 self.moved = *v;
             }
@@ -250,6 +289,58 @@ impl Drawer {
             _ => {}
         }
         Ok(())
+    }
+
+    /// Uploads the coarser levels with the scene's textures and draws the
+    /// impostor's atlas from `full` on this thread's GPU.
+    fn upload_lods(
+        &mut self,
+        lods: &super::worker::Lods,
+        full: &sylva::mesh::TreeMesh,
+        g: &SceneGpu,
+        s: &Scene,
+    ) -> Result<(), RenderError> {
+        let (device, joints) = (&self.gpu.device, s.joints.max(1));
+        for m in &lods.levels {
+            self.lods.push(match &g.textures {
+                Some(t) => self.renderer.upload_textured_tree(device, m, joints, t)?,
+                None => self.renderer.upload_tree(device, m, joints)?,
+            });
+        }
+        let textures = s.content.textures.as_ref();
+        let dressed = sylva_render::impostor::Dressed {
+            mesh: full,
+            bark: textures.map(|t| &t.bark),
+            leaves: textures.map(|t| &t.leaves),
+            materials: s.spec.materials,
+        };
+        let maps =
+            sylva_render::impostor::bake(&self.gpu, &dressed, &lods.impostor, IMPOSTOR_CELL)?;
+        let atlas = sylva::texture::LeafAtlas {
+            image: maps.color,
+            cols: 1,
+            rows: 1,
+        };
+        let t = self
+            .renderer
+            .upload_textures(device, &self.gpu.queue, None, Some(&atlas))?;
+        let mesh = sylva::mesh::TreeMesh {
+            bark: Default::default(),
+            leaves: lods.impostor.mesh.clone(),
+        };
+        self.lods.push(
+            self.renderer
+                .upload_textured_tree(device, &mesh, joints, &t)?,
+        );
+        self.impostor_textures = Some(t);
+        Ok(())
+    }
+
+    /// The level drawn for `r` (None without levels), by the tree's size
+    /// in the view's own pixels, whatever resolution it is drawn at.
+    fn level(&self, r: &Request) -> Option<usize> {
+        (!self.lods.is_empty())
+            .then(|| level_for(&r.camera, r.scene.height, r.size.1, self.lods.len() + 1))
     }
 
     /// Draws the request at `size` and reads the pixels back.
@@ -292,7 +383,10 @@ impl Drawer {
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("sylva view frame"),
         });
-        let trees: Vec<_> = scene.tree.iter().collect();
+        let trees: Vec<_> = match self.level(r) {
+            Some(k) if k > 0 => vec![&self.lods[k - 1]],
+            _ => scene.tree.iter().collect(),
+        };
         let frame = Frame {
             camera: r.camera,
             world: &r.scene.spec.world,
@@ -383,6 +477,8 @@ fn render_loop(gpu: Gpu, s: &Shared, wake: impl Fn()) {
         target: None,
         readback: None,
         scene: None,
+        lods: Vec::new(),
+        impostor_textures: None,
         moved: 0,
     };
     let mut res = Resolution { scale: 1.0 };
@@ -430,6 +526,7 @@ fn render_loop(gpu: Gpu, s: &Shared, wake: impl Fn()) {
                 .map(|()| path.clone())
         });
         let scale = res.scale;
+        let level = d.level(&r);
         let vertex_bound = res.adapt(frame_time, max_scale);
         *lock(&s.error) = None;
         *lock(&s.done) = Some(Finished {
@@ -439,6 +536,7 @@ fn render_loop(gpu: Gpu, s: &Shared, wake: impl Fn()) {
             frame_time,
             scale,
             vertex_bound,
+            level,
             export,
         });
         wake();
@@ -448,6 +546,34 @@ fn render_loop(gpu: Gpu, s: &Shared, wake: impl Fn()) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn farther_trees_take_coarser_levels_down_to_the_impostor() {
+        let at = |d: f32| {
+            let mut c =
+                Camera::looking(glam::Vec3::new(0.0, 5.0, d), glam::Vec3::new(0.0, 5.0, 0.0));
+            c.fov_y_degrees = 60.0;
+            level_for(&c, 10.0, 800, 4)
+        };
+        // 10 units tall at distance d on 800 pixels: 800 * 10 / (2 d tan 30).
+        let px = |d: f32| 8000.0 / (2.0 * d * 30f32.to_radians().tan());
+        assert!(px(10.0) >= 400.0);
+        assert_eq!(at(10.0), 0);
+        assert!(px(40.0) < 400.0 && px(40.0) >= 160.0);
+        assert_eq!(at(40.0), 1);
+        assert_eq!(at(100.0), 2);
+        assert_eq!(at(1000.0), 3);
+        let mut levels = (1..2000).map(|d| at(d as f32 * 0.5));
+        let mut last = 0;
+        assert!(levels.all(|k| {
+            let ok = k >= last;
+            last = k;
+            ok
+        }));
+        // Fewer levels: the impostor is the last one there is.
+        let c = Camera::looking(glam::Vec3::new(0.0, 0.0, 1e4), glam::Vec3::ZERO);
+        assert_eq!(level_for(&c, 10.0, 800, 2), 1);
+    }
 
     #[test]
     fn slow_frames_lower_the_resolution_and_fast_ones_raise_it() {

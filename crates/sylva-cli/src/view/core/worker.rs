@@ -38,6 +38,8 @@ pub struct Job {
     /// Most vertices the 3D view draws interactively: a bigger mesh is
     /// shown with less detail (see [`Detail`]); exports keep full detail.
     pub vertex_budget: u64,
+    /// Also make the levels of detail ([`Built::lods`]).
+    pub lods: bool,
 }
 
 /// The mesh detail: divisions and leaves.
@@ -108,6 +110,18 @@ pub struct Detail {
     pub budget: u64,
 }
 
+/// Coarser levels the 3D view switches to after the full mesh.
+pub const LOD_LEVELS: u32 = 2;
+
+/// A tree's levels of detail for the 3D view.
+#[derive(Clone, Debug)]
+pub struct Lods {
+    /// Levels 1, 2, ... (level 0 is the scene's mesh).
+    pub levels: Vec<sylva::mesh::TreeMesh>,
+    /// The last level's cards and views (its atlas is drawn on the 3D view's GPU).
+    pub impostor: sylva::mesh::lod::Impostor,
+}
+
 /// Time spent in each stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StageTimes {
@@ -134,6 +148,9 @@ pub struct Built {
     pub content: Arc<SceneContent>,
     /// Set when the mesh is shown with less detail than asked.
     pub detail: Option<Detail>,
+    /// The coarser levels of the shown mesh ([`LOD_LEVELS`] of them) and
+    /// its impostor's cards, when the job asked and the scene is one mesh.
+    pub lods: Option<Lods>,
     /// Symbols in the final string (all trees).
     pub symbols: u64,
     /// Nodes as the turtle made them (all trees).
@@ -296,6 +313,22 @@ pub fn build(
         }
     }
     let content = shown.content_with(&trees, job.seed, &mut observer)?;
+    let lods = match (&content.mesh, &trees[..]) {
+        (Some(full), [tree]) if job.lods && tree.offset == Vec3::ZERO => {
+            let levels = tree
+                .tree
+                .lods(full, &shown.mesh, LOD_LEVELS, &mut observer)?
+                .levels
+                .into_iter()
+                .map(|l| l.mesh)
+                .collect();
+            Some(Lods {
+                levels,
+                impostor: tree.tree.impostor(full),
+            })
+        }
+        _ => None,
+    };
     let mut times = StageTimes::default();
     for t in &trees {
         let s = t.tree.times;
@@ -329,6 +362,7 @@ pub fn build(
         id: job.id,
         spec,
         detail,
+        lods,
         raw_nodes: trees.iter().map(|t| t.tree.raw.len()).sum(),
         nodes: trees.iter().map(|t| t.tree.skeleton().len()).sum(),
         symbols: trees.iter().map(|t| t.tree.string.symbols).sum(),
@@ -491,6 +525,7 @@ mod tests {
             seed: p.seed,
             max_vertices: VIEW_MAX_VERTICES,
             vertex_budget: u64::MAX,
+            lods: p.lod,
         }
     }
 
@@ -521,6 +556,25 @@ mod tests {
             assert!(b.bounds.1.y > b.bounds.0.y, "{id:?}");
             assert_eq!(b.detail, None);
         }
+    }
+
+    #[test]
+    fn a_job_asking_for_levels_gets_coarser_ones_and_an_impostor() {
+        let mut p = Params::of_scene(SceneId::C2);
+        p.lod = true;
+        let job = job(&p, 1);
+        let b = build(&job, &|| true, &mut |_, _| {}).unwrap();
+        let l = b.lods.expect("levels");
+        assert_eq!(l.levels.len(), LOD_LEVELS as usize);
+        let mut before = b.triangles;
+        for m in &l.levels {
+            let t = (m.bark.triangle_count() + m.leaves.triangle_count()) as u64;
+            assert!(t * 4 <= before, "{t} after {before}");
+            before = t;
+        }
+        assert_eq!(l.impostor.mesh.triangle_count(), 16);
+        let without = build(&Job { lods: false, ..job }, &|| true, &mut |_, _| {}).unwrap();
+        assert!(without.lods.is_none());
     }
 
     #[test]

@@ -422,6 +422,12 @@ impl ViewerApp {
                     "leaves per leafy branch (hermite, rough)",
                     |ui| ui.add_enabled(leaves, slider(&mut p.leaves_density, 0..=50)),
                 );
+                row(
+                    ui,
+                    "levels of detail",
+                    "draw coarser levels, down to an impostor, as the tree gets smaller on screen (zoom out to see them switch; the overlay names the level)",
+                    |ui| ui.add_enabled(leaves, egui::Checkbox::new(&mut p.lod, "")),
+                );
             });
     }
 

@@ -1,14 +1,16 @@
-//! The impostor level of `--lod`: its atlas drawn by `sylva-render` from
-//! the full tree dressed as the export dresses it (the same textures,
-//! decoded from the PNGs the file embeds), or, without a GPU adapter, a
-//! note that the file gets its mesh levels only.
+//! Levels of detail in the commands: `generate --lod`'s impostor, its
+//! atlas drawn by `sylva-render` from the full tree dressed as the export
+//! dresses it (the same textures, decoded from the PNGs the file embeds),
+//! or, without a GPU adapter, a note that the file gets its mesh levels
+//! only; and `render --lod`'s choice of the level to draw.
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use sylva::export::{ImpostorPngs, TexturePngs};
 use sylva::mesh::lod::Impostor;
 use sylva::mesh::TreeMesh;
-use sylva::scene::Materials;
-use sylva::texture::{BarkMaps, Image, LeafAtlas};
+use sylva::pipeline::Silent;
+use sylva::scene::{GrownTree, Materials, SceneContent, SceneSpec};
+use sylva::texture::{BarkMaps, Image, LeafAtlas, Textures};
 use sylva_render::impostor::{self, Dressed};
 
 /// A flat tangent-space normal (for a bark texture that has no normal map).
@@ -92,4 +94,62 @@ pub fn node_name(name: &str) -> String {
     } else {
         s
     }
+}
+
+/// Replaces `content`'s tree by its level `k` of `count` (`count - 1` the
+/// impostor, drawn on `gpu` from the full tree at `cell` pixels per view);
+/// `spec` and `tree` are the scene's, which must hold one tree at the origin.
+pub fn level_content(
+    gpu: &sylva_render::Gpu,
+    content: &mut SceneContent,
+    spec: &SceneSpec,
+    trees: &[GrownTree],
+    (k, count): (u32, u32),
+    cell: u32,
+) -> Result<()> {
+    let (Some(full), [tree]) = (content.mesh.take(), trees) else {
+        bail!("--lod {k}: needs one tree drawn as a mesh (the hermite or rough model)");
+    };
+    if tree.offset != glam::Vec3::ZERO {
+        bail!("--lod {k}: needs a tree at the origin");
+    }
+    if k + 1 < count {
+        let mut lods = tree
+            .tree
+            .lods(&full, &spec.mesh, k, &mut Silent)
+            .context("making the levels of detail")?;
+        content.mesh = Some(match lods.levels.pop() {
+            Some(level) => level.mesh,
+            None => full,
+        });
+        return Ok(());
+    }
+    let imp = tree.tree.impostor(&full);
+    let dressed = Dressed {
+        mesh: &full,
+        bark: content.textures.as_ref().map(|t| &t.bark),
+        leaves: content.textures.as_ref().map(|t| &t.leaves),
+        materials: spec.materials,
+    };
+    let maps = impostor::bake(gpu, &dressed, &imp, cell).context("drawing the impostor")?;
+    let bark = match content.textures.take() {
+        Some(t) => t.bark,
+        None => BarkMaps {
+            base_color: Image::new(4, 4, [255; 4]),
+            normal: Image::new(4, 4, FLAT_NORMAL),
+        },
+    };
+    content.textures = Some(Textures {
+        bark,
+        leaves: LeafAtlas {
+            image: maps.color,
+            cols: 1,
+            rows: 1,
+        },
+    });
+    content.mesh = Some(TreeMesh {
+        bark: Default::default(),
+        leaves: imp.mesh,
+    });
+    Ok(())
 }
