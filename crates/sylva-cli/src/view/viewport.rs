@@ -322,8 +322,11 @@ impl ViewerApp {
         let res = (scale < self.view.resolution.min(1.0) - 1e-3)
             .then(|| format!("{:.0}% resolution", scale * 100.0));
         let detail = b.detail.map(|d| {
+            let cut = d.cut.map_or(String::new(), |c| {
+                format!(", only the {} branches thicker than {:.4}", c.branches, c.radius)
+            });
             format!(
-                "less detail ({} instead of {}: {} vertices are over the {} this adapter draws interactively)",
+                "less detail ({} instead of {}{cut}: {} vertices are over the {} this adapter draws interactively)",
                 d.shown.describe(),
                 d.asked.describe(),
                 d.asked_vertices,

@@ -25,9 +25,7 @@
 //! drawn by a renderer from each [`ImpostorView`] (orthographic, the view's
 //! axes): this crate has no GPU.
 
-use super::{
-    cards_into, leaves, LeafKind, LeafShape, Mesh, MeshError, MeshOptions, Model, TreeMesh,
-};
+use super::{cards_into, leaves, LeafKind, LeafShape, Mesh, MeshError, MeshOptions, TreeMesh};
 use crate::skeleton::{Node, NodeId, Skeleton};
 use glam::{Vec2, Vec3, Vec4};
 
@@ -112,10 +110,7 @@ pub fn coarser(
     let tri0 = (full.bark.triangle_count() + full.leaves.triangle_count()) as u64;
     let leaves0 = leaf_count(sk, alpha, opts);
     let mut out = Vec::new();
-    // The radii a cut can fall at, thinnest first.
-    let mut radii: Vec<f32> = sk.nodes.iter().map(|n| n.a0).collect();
-    radii.sort_by(f32::total_cmp);
-    radii.dedup();
+    let radii = cut_radii(sk);
     for k in 1..=count {
         let target = tri0 >> (2 * k);
         let merge = 4f64.powi(k as i32);
@@ -124,40 +119,7 @@ pub fn coarser(
         o.length_divisions = (opts.length_divisions >> k).max(1);
         let (leaf_mesh, merged) = merged_leaves(sk, alpha, &o, leaves0, merge)?;
         let budget = target.saturating_sub(leaf_mesh.triangle_count() as u64);
-        // Cut candidates, keeping most first: 0 (every branch), then just
-        // above each radius. Fewer branches never count more triangles, so
-        // the fitting candidates are a suffix: find its first by bisection.
-        let cut_at = |i: usize| {
-            if i == 0 {
-                0.0
-            } else {
-                next_above(radii[i - 1])
-            }
-        };
-        let fits = |i: usize| bark_triangles(&kept(sk, cut_at(i)), &o) <= budget;
-        let (mut lo, mut hi) = (0, radii.len());
-        while lo < hi {
-            let mid = (lo + hi) / 2;
-            if fits(mid) {
-                hi = mid;
-            } else {
-                lo = mid + 1;
-            }
-        }
-        let mut at = lo;
-        let (mut pruned, mut ids) = pruned(sk, cut_at(at));
-        let mut bark = bark_of(&pruned, alpha, &o)?;
-        // Welded bark is counted from its plan, not the formula: drop more
-        // until the built bark fits (each step a quarter of the remaining radii).
-        while bark.triangle_count() as u64 > budget && at < radii.len() {
-            at += (radii.len() - at).div_ceil(4);
-            (pruned, ids) = self::pruned(sk, cut_at(at));
-            bark = bark_of(&pruned, alpha, &o)?;
-        }
-        let cut = cut_at(at);
-        for j in &mut bark.joints {
-            *j = [ids[j[0] as usize], ids[j[1] as usize]];
-        }
+        let (bark, cut, branches) = cut_bark(sk, alpha, &o, &radii, Budget::Triangles(budget))?;
         out.push(Level {
             mesh: TreeMesh {
                 bark,
@@ -166,11 +128,103 @@ pub fn coarser(
             radial_divisions: o.radial_divisions,
             length_divisions: o.length_divisions,
             cut_radius: cut,
-            branches: pruned.len() as u64,
+            branches,
             leaf_merge: merged as f32,
         });
     }
     Ok(out)
+}
+
+/// The radii a cut can fall at, thinnest first.
+fn cut_radii(sk: &Skeleton) -> Vec<f32> {
+    let mut radii: Vec<f32> = sk.nodes.iter().map(|n| n.a0).collect();
+    radii.sort_by(f32::total_cmp);
+    radii.dedup();
+    radii
+}
+
+/// What a cut bark must fit.
+#[derive(Clone, Copy)]
+enum Budget {
+    Triangles(u64),
+    Vertices(u64),
+}
+
+impl Budget {
+    fn holds(self, (vertices, triangles): (u64, u64)) -> bool {
+        match self {
+            Budget::Triangles(t) => triangles <= t,
+            Budget::Vertices(v) => vertices <= v,
+        }
+    }
+}
+
+/// The bark of `sk` with `opts` after the smallest cut that fits `budget`
+/// (every subtree whose base is thinner than the cut radius dropped; all
+/// but the roots' branches at the most), its joints those of `sk`'s nodes;
+/// with the cut radius (0: nothing cut) and the branches kept.
+fn cut_bark(
+    sk: &Skeleton,
+    alpha: f32,
+    opts: &MeshOptions,
+    radii: &[f32],
+    budget: Budget,
+) -> Result<(Mesh, f32, u64), MeshError> {
+    // Cut candidates, keeping most first: 0 (every branch), then just
+    // above each radius. Fewer branches never count more, so the fitting
+    // candidates are a suffix: find its first by bisection.
+    let cut_at = |i: usize| {
+        if i == 0 {
+            0.0
+        } else {
+            next_above(radii[i - 1])
+        }
+    };
+    let fits = |i: usize| budget.holds(bark_counts(sk, &kept(sk, cut_at(i)), opts));
+    let (mut lo, mut hi) = (0, radii.len());
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        if fits(mid) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    let mut at = lo;
+    let (mut pruned, mut ids) = pruned(sk, cut_at(at));
+    let mut bark = bark_of(&pruned, alpha, opts)?;
+    // Welded bark is counted from its plan, not the formula: drop more
+    // until the built bark fits (each step a quarter of the remaining radii).
+    let built = |m: &Mesh| (m.vertex_count() as u64, m.triangle_count() as u64);
+    while !budget.holds(built(&bark)) && at < radii.len() {
+        at += (radii.len() - at).div_ceil(4);
+        (pruned, ids) = self::pruned(sk, cut_at(at));
+        bark = bark_of(&pruned, alpha, opts)?;
+    }
+    for j in &mut bark.joints {
+        *j = [ids[j[0] as usize], ids[j[1] as usize]];
+    }
+    Ok((bark, cut_at(at), pruned.len() as u64))
+}
+
+/// The bark of `sk` dressed as `opts` say with thin subtrees cut until it
+/// has at most `max_vertices` vertices (a view's budget), its joints those
+/// of `sk`'s nodes; with the cut radius (0: nothing cut) and the branches
+/// kept. Roots' branches are never cut, so a tree of many roots may stay over.
+pub fn fit_bark(
+    sk: &Skeleton,
+    alpha: f32,
+    opts: &MeshOptions,
+    max_vertices: u64,
+) -> Result<(Mesh, f32, u64), MeshError> {
+    opts.validate()?;
+    cut_bark(
+        sk,
+        alpha,
+        opts,
+        &cut_radii(sk),
+        Budget::Vertices(max_vertices),
+    )
 }
 
 /// The smallest float above `r` (a cut there drops branches of radius `r`).
@@ -195,16 +249,25 @@ fn kept(sk: &Skeleton, r: f32) -> Vec<bool> {
     keep
 }
 
-/// The bark triangles of the nodes `keep` marks, by the counting formula
-/// (shared rings; welded bark is close to it).
-fn bark_triangles(keep: &[bool], opts: &MeshOptions) -> u64 {
-    let (r, l) = (opts.radial_divisions as u64, opts.length_divisions as u64);
-    let n = keep.iter().filter(|&&k| k).count() as u64;
-    match opts.model {
-        Model::Rough => 4 * r * n,
-        // Caps (one fan per root and per terminal) are at most R (n + 1).
-        Model::Hermite => 2 * r * l * n + r * (n + 1),
+/// The bark vertices and triangles of the nodes of `sk` that `keep` marks,
+/// by the counting formula (shared rings; welded bark is close to it).
+fn bark_counts(sk: &Skeleton, keep: &[bool], opts: &MeshOptions) -> (u64, u64) {
+    let mut t = super::Topology::default();
+    let mut has_child = vec![false; sk.len()];
+    for (i, n) in sk.nodes.iter().enumerate() {
+        if keep[i] {
+            t.nodes += 1;
+            match n.parent {
+                None => t.roots += 1,
+                Some(p) => has_child[p.index()] = true,
+            }
+        }
     }
+    t.terminals = (0..sk.len()).filter(|&i| keep[i] && !has_child[i]).count() as u64;
+    let mut o = *opts;
+    o.leaves_density = 0;
+    let c = super::Counts::formula(t, &o, 0);
+    (c.bark_vertices, c.bark_triangles)
 }
 
 /// The skeleton of the branches a cut at `r` keeps, renumbered, with each
@@ -603,6 +666,26 @@ mod tests {
                 assert!(uv.y >= r as f32 / 2.0 && uv.y <= (r + 1) as f32 / 2.0);
             }
         }
+    }
+
+    #[test]
+    fn a_bark_fitted_to_a_vertex_budget_keeps_it_and_its_joints() {
+        let (sk, alpha) = tree("small-tree", 9);
+        let opts = MeshOptions::default();
+        let full = crate::mesh::build(&sk, alpha, &opts).unwrap().bark;
+        for budget in [full.vertex_count() as u64 / 4, 2_000, 1] {
+            let (bark, cut, branches) = fit_bark(&sk, alpha, &opts, budget).unwrap();
+            assert!(cut > 0.0 && (branches as usize) < sk.len());
+            let roots_only = branches == 1;
+            assert!(
+                bark.vertex_count() as u64 <= budget || roots_only,
+                "{budget}"
+            );
+            assert_eq!(crate::mesh::check::check(&bark).boundary_edges, 0);
+            assert!(bark.joints.iter().all(|j| (j[0] as usize) < sk.len()));
+        }
+        let (all, cut, _) = fit_bark(&sk, alpha, &opts, u64::MAX).unwrap();
+        assert_eq!((all.vertex_count(), cut), (full.vertex_count(), 0.0));
     }
 
     #[test]

@@ -78,7 +78,9 @@ impl Builds {
     pub fn lower_budget(&mut self) -> bool {
         let Some(b) = &self.built else { return false };
         // Nothing to lower: lines, or a mesh at the least detail already.
-        let lowest = b.detail.is_some_and(|d| d.shown.lower().is_none());
+        let lowest = b.detail.is_some_and(|d| {
+            d.shown.lower().is_none() && (b.trees.len() > 1 || d.cut.is_some_and(|c| c.least))
+        });
         if b.content.mesh.is_none() || lowest || self.vertex_budget <= MIN_VERTEX_BUDGET {
             return false;
         }
@@ -182,7 +184,15 @@ impl ViewerApp {
             b.fingerprint,
             (b.times.rewrite + b.times.turtle + b.times.simplify + b.times.mesh).as_secs_f64() * 1e3,
             match &b.detail {
-                Some(d) => format!(" (less detail: {} of {})", d.shown.describe(), d.asked.describe()),
+                Some(d) => format!(
+                    " (less detail: {} of {}{})",
+                    d.shown.describe(),
+                    d.asked.describe(),
+                    d.cut.map_or(String::new(), |c| format!(
+                        ", {} branches kept, thinner than {:.4} dropped",
+                        c.branches, c.radius
+                    ))
+                ),
                 None => String::new(),
             }
         ));

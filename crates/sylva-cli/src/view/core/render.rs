@@ -123,14 +123,20 @@ impl RenderThread {
         let s = shared.clone();
         let handle = std::thread::Builder::new()
             .name("sylva-view-3d".into())
-            .spawn(move || match Gpu::new() {
-                Ok(gpu) => {
-                    *lock(&s.adapter) = Some(gpu.adapter_description());
-                    render_loop(gpu, &s, wake)
-                }
-                Err(e) => {
-                    *lock(&s.error) = Some(format!("3D view: {e}"));
-                    wake();
+            .spawn(move || {
+                match {
+                    // Before the device opens: a software adapter's threads inherit it.
+                    super::stats::lower_priority();
+                    Gpu::new()
+                } {
+                    Ok(gpu) => {
+                        *lock(&s.adapter) = Some(gpu.adapter_description());
+                        render_loop(gpu, &s, wake)
+                    }
+                    Err(e) => {
+                        *lock(&s.error) = Some(format!("3D view: {e}"));
+                        wake();
+                    }
                 }
             })
             .ok();

@@ -24,6 +24,25 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     None
 }
 
+/// Lowers the calling thread's scheduling priority (nice 5 on Linux,
+/// where nice is per thread and the threads it starts inherit it: a
+/// software rasteriser's workers opened from here too). The 3D view and
+/// the worker call it, so that on a machine with few cores the UI thread
+/// and its own rasteriser run first and the panel stays responsive while a
+/// slow 3D frame is drawn. Elsewhere it does nothing.
+pub fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: gettid takes no arguments and cannot fail.
+        let tid = unsafe { libc::syscall(libc::SYS_gettid) } as libc::id_t;
+        // SAFETY: setpriority reads its three integer arguments only; a
+        // failure (not allowed, say) leaves the priority as it was.
+        unsafe {
+            libc::setpriority(libc::PRIO_PROCESS, tid, 5);
+        }
+    }
+}
+
 /// Does this platform give the UI thread's CPU figure?
 pub fn has_cpu_clock() -> bool {
     thread_cpu_seconds().is_some()

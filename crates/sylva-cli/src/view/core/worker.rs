@@ -98,7 +98,7 @@ impl Level {
 }
 
 /// A mesh shown with less detail than asked, to keep the view interactive.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Detail {
     /// What the panel asks for.
     pub asked: Level,
@@ -108,6 +108,19 @@ pub struct Detail {
     pub shown: Level,
     /// The budget it had to fit.
     pub budget: u64,
+    /// Thin branches dropped, when the least detail was still over the budget.
+    pub cut: Option<Cut>,
+}
+
+/// Branches the view dropped to fit its budget ([`sylva::mesh::lod::fit_bark`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cut {
+    /// Branches thinner than this at their base went, with their subtrees.
+    pub radius: f32,
+    /// Branches kept.
+    pub branches: u64,
+    /// Only the roots' branches are left: nothing more can go.
+    pub least: bool,
 }
 
 /// Coarser levels the 3D view switches to after the full mesh.
@@ -309,10 +322,34 @@ pub fn build(
                 asked_vertices,
                 shown: level,
                 budget: job.vertex_budget,
+                cut: None,
             });
         }
     }
-    let content = shown.content_with(&trees, job.seed, &mut observer)?;
+    let mut content = shown.content_with(&trees, job.seed, &mut observer)?;
+    // The least detail still over the budget: drop the thinnest branches
+    // (one tree at the origin; a row of trees keeps the least detail).
+    if let (Some(d), Some(mesh), [tree]) = (&mut detail, &mut content.mesh, &trees[..]) {
+        let over = (mesh.bark.vertex_count() + mesh.leaves.vertex_count()) as u64 > d.budget;
+        if over && tree.offset == Vec3::ZERO {
+            let sk = tree.tree.skeleton();
+            let room = d.budget.saturating_sub(mesh.leaves.vertex_count() as u64);
+            let (bark, radius, branches) =
+                sylva::mesh::lod::fit_bark(sk, tree.tree.alpha(), &shown.mesh, room).map_err(
+                    |source| sylva::Error::Mesh {
+                        grammar: job.grammar.name.clone(),
+                        source,
+                    },
+                )?;
+            let roots = sk.nodes.iter().filter(|n| n.parent.is_none()).count() as u64;
+            mesh.bark = bark;
+            d.cut = Some(Cut {
+                radius,
+                branches,
+                least: branches <= roots,
+            });
+        }
+    }
     let lods = match (&content.mesh, &trees[..]) {
         (Some(full), [tree]) if job.lods && tree.offset == Vec3::ZERO => {
             let levels = tree
@@ -435,7 +472,10 @@ impl Worker {
         let (l, p) = (latest.clone(), progress.clone());
         std::thread::Builder::new()
             .name("sylva-view-worker".into())
-            .spawn(move || worker_loop(job_rx, result_tx, l, p, wake))
+            .spawn(move || {
+                super::stats::lower_priority();
+                worker_loop(job_rx, result_tx, l, p, wake)
+            })
             .expect("spawning the viewer's worker thread");
         Worker {
             jobs,
@@ -601,6 +641,13 @@ mod tests {
             l = next;
         }
         assert_eq!(l.describe(), "L 1, R 3, leaves 0");
+        assert_eq!(d.cut, None, "divisions and leaves were enough");
+        // Under the least detail's count, the thinnest branches go.
+        j.vertex_budget = full.vertices / 100;
+        let cut = build(&j, &|| true, &mut |_, _| {}).unwrap();
+        let c = cut.detail.and_then(|d| d.cut).expect("branches cut");
+        assert!(cut.vertices <= j.vertex_budget, "{}", cut.vertices);
+        assert!(c.radius > 0.0 && (c.branches as usize) < cut.nodes && !c.least);
     }
 
     #[test]
