@@ -584,7 +584,7 @@ mod tests {
             MeshOptions::default(),
             MeshOptions::default().with_leaves(LeafKind::Cards),
             MeshOptions::default()
-                .with_model(Model::Rough)
+                .with_model(crate::mesh::Model::Rough)
                 .with_radial_divisions(8),
         ] {
             let levels = levels(&sk, alpha, &opts, 4).unwrap();
