@@ -124,11 +124,9 @@ impl RenderThread {
         let handle = std::thread::Builder::new()
             .name("sylva-view-3d".into())
             .spawn(move || {
-                match {
-                    // Before the device opens: a software adapter's threads inherit it.
-                    super::stats::lower_priority();
-                    Gpu::new()
-                } {
+                // Before the device opens: a software adapter's threads inherit it.
+                super::stats::lower_priority();
+                match Gpu::new() {
                     Ok(gpu) => {
                         *lock(&s.adapter) = Some(gpu.adapter_description());
                         render_loop(gpu, &s, wake)
