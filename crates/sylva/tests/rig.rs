@@ -71,10 +71,13 @@ fn merged_bones_stay_within_two_percent_of_the_height() {
 }
 
 /// The D2 scene's tree (SmallTree, 7 iterations, stochastic, simplified:
-/// 895 nodes, as the animated_gltf example grows it). The goal of
-/// 2 % is NOT met here: its worst vertex is a leaf on one of several
-/// sibling twigs that share a bone and bend apart (3.9 %). The bound pins
-/// today's figure so that a change that makes it worse fails.
+/// 895 nodes, as the animated_gltf example grows it) in the tp3 wind and
+/// in the physical one. The goal of 2 % is NOT met in tp3's: 640
+/// of its nodes are twigs that swing up to 0.3 rad from their parents,
+/// each its own way (their siblings' mean is as far), so a twig that shares
+/// a bone leaves its leaves behind; a rigid partition needs about 600 bones
+/// for 2 %. The bound pins today's figure (3.27 %, from 3.89 % with cuts
+/// by subtree length) so that a change that makes it worse fails.
 #[test]
 fn the_d2_tree_merged_into_128_bones() {
     let grown = Tree::from_preset("small-tree")
@@ -87,21 +90,58 @@ fn the_d2_tree_merged_into_128_bones() {
     let mesh = grown
         .mesh(&MeshOptions::new().with_leaves_density(4))
         .unwrap();
-    let (_, clip) = grown
-        .record(&SimParams::tp3(), &AnimationOptions::new(4.0, 30.0))
-        .unwrap();
     let sk = grown.skeleton();
     assert_eq!(sk.len(), 895);
+    for (wind, params, bound) in [
+        ("tp3", SimParams::tp3(), 0.0335),
+        ("physical", SimParams::physical(), 0.0005),
+    ] {
+        let (_, clip) = grown
+            .record(&params, &AnimationOptions::new(4.0, 30.0))
+            .unwrap();
+        let r = rig(sk, &mesh, &clip, 128).unwrap();
+        let (distance, relative) = rig_error(sk, &mesh, &clip, &r);
+        eprintln!(
+            "D2, {wind} wind: {} nodes -> {} bones: largest vertex error {distance:.5} ({:.3} % of the height)",
+            sk.len(),
+            r.len(),
+            relative * 100.0
+        );
+        assert_eq!(r.len(), 128, "{wind}");
+        assert!(relative <= bound, "{wind}: {relative}");
+        assert!(relative > 0.0, "{wind}");
+    }
+}
+
+/// A species preset of about D2's size (Norway spruce at 8 iterations,
+/// 669 nodes) in the physical wind: its 10 m tree in 10 m/s gusts bends
+/// little, and 128 bones follow it to 0.010 % of its height (0.028 % with
+/// cuts by subtree length).
+#[test]
+fn a_spruce_in_the_physical_wind_merged_into_128_bones() {
+    let grown = Tree::from_preset("norway-spruce")
+        .unwrap()
+        .iterations(8)
+        .grow()
+        .unwrap();
+    let mesh = grown
+        .mesh(&MeshOptions::new().with_leaves_density(4))
+        .unwrap();
+    let (_, clip) = grown
+        .record(&SimParams::physical(), &AnimationOptions::new(4.0, 30.0))
+        .unwrap();
+    let sk = grown.skeleton();
+    assert!(sk.len() > 600, "{} nodes", sk.len());
     let r = rig(sk, &mesh, &clip, 128).unwrap();
     let (distance, relative) = rig_error(sk, &mesh, &clip, &r);
     eprintln!(
-        "D2: {} nodes -> {} bones: largest vertex error {distance:.5} ({:.3} % of the height)",
+        "spruce, physical wind: {} nodes -> {} bones: largest vertex error {distance:.5} ({:.3} % of the height)",
         sk.len(),
         r.len(),
         relative * 100.0
     );
     assert!(r.len() <= 128);
-    assert!(relative <= 0.04, "{relative}");
+    assert!(relative <= 0.0002, "{relative}");
 }
 
 #[test]

@@ -1,17 +1,22 @@
 //! Skins an engine accepts: a skeleton's nodes merged into at most N bones
 //! and the clip re-fitted to them.
 //!
-//! The tree is cut into connected clusters by subtree length (a node whose
-//! uncut subtree's branch length reaches the cluster size starts a
-//! cluster; the smallest size that gives at most N clusters is found by
-//! bisection), so whole chains and small subtrees follow one bone. A bone sits at its cluster
-//! root's rest `p0`, is named after that node, and hangs under the bone of
-//! the root's parent. Each frame, its rigid transform is the least-squares
-//! fit to where the per-node skin puts the vertices that follow its nodes
-//! (the nodes moved by forward kinematics from the clip): computed from
-//! each node's vertex moments, so a frame costs a pass over the nodes, not
-//! the vertices. [`rig_error`] measures the result against the per-node
-//! animation.
+//! The tree is cut into connected clusters by motion: a node merged into
+//! its parent's cluster can take its uncut subtree at most its largest turn
+//! from rest over the clip times the subtree's reach away from where the
+//! cluster puts it, on top of the subtree's own such stray; a node is cut
+//! where that bound passes a tolerance, and the smallest tolerance that
+//! gives at most N clusters is found by bisection. So the stiff trunk and
+//! whole still chains follow one bone and the swinging tips get their own.
+//! A bone sits at its cluster root's rest `p0`, is named after that node,
+//! and hangs under the bone of the root's parent. Each frame, its rigid
+//! transform is the least-squares fit to where the per-node skin puts the
+//! vertices that follow its nodes (the nodes moved by forward kinematics
+//! from the clip), re-fitted twice with each node weighed by how far its
+//! box strays from the fit (the largest error is what shows): computed
+//! from each node's vertex moments, so a frame costs a few passes over the
+//! nodes, not the vertices. [`rig_error`] measures the result against the
+//! per-node animation.
 
 use super::animated::Clip;
 use crate::mesh::TreeMesh;
@@ -20,9 +25,10 @@ use glam::{DMat3, DQuat, DVec3, Quat, Vec3};
 
 /// Bytes a [`Rig`] holds per bone and frame (a rotation and a translation).
 pub const RIG_BYTES_PER_BONE_FRAME: u64 = 28;
-/// Bytes making a [`Rig`] holds per skeleton node (its bone, its vertex
-/// moments, one frame's pose).
-pub const RIG_BYTES_PER_NODE: u64 = 4 + 104 + 28;
+/// Bytes making a [`Rig`] holds per skeleton node at most (its bone, its
+/// vertex moments and box, and for one frame its pose, its motion as a
+/// matrix and a vector, its weight in the re-fit and its stray).
+pub const RIG_BYTES_PER_NODE: u64 = 4 + 128 + 28 + 96 + 8 + 8;
 
 /// Bytes that [`rig`] holds for `nodes` nodes merged into at most
 /// `max_joints` bones over `frames` frames.
@@ -94,22 +100,50 @@ pub fn world_pose(skeleton: &Skeleton, rotations: &[Quat]) -> (Vec<Quat>, Vec<Ve
     (rot, pos)
 }
 
-/// Which nodes start a cluster when a cluster closes at `size` of uncut
-/// subtree, each node weighing `weight` (roots always start one).
-fn cuts(skeleton: &Skeleton, weight: &[f32], size: f32) -> Vec<bool> {
+/// Which nodes start a cluster when no vertex may stray more than `tol`
+/// from its cluster root's motion (roots always start one). A node merged
+/// into its parent's cluster moves its whole uncut subtree by at most its
+/// `swing` (largest angle from rest over the clip) times the subtree's
+/// reach from its `p0` (the farthest corner of the subtree's box), on top
+/// of the subtree's own deviation: a node is cut where that sum passes
+/// `tol`. Also returns each node's sum (0 for the roots).
+fn cuts(
+    skeleton: &Skeleton,
+    swing: &[f32],
+    boxes: &[(Vec3, Vec3)],
+    tol: f32,
+) -> (Vec<bool>, Vec<f32>) {
     let n = skeleton.len();
-    let mut acc = weight.to_vec();
+    let mut boxes = boxes.to_vec();
+    let mut dev = vec![0f32; n];
     let mut cut = vec![false; n];
+    let mut sums = vec![0f32; n];
     // Children come after parents: a backward pass sees subtrees first.
     for i in (0..n).rev() {
         let node = &skeleton.nodes[i];
-        if acc[i] >= size || node.parent.is_none() {
+        let Some(p) = node.parent else {
             cut[i] = true;
-        } else if let Some(p) = node.parent {
-            acc[p.index()] += acc[i];
+            continue;
+        };
+        let (lo, hi) = boxes[i];
+        let reach = (lo - node.p0).abs().max((hi - node.p0).abs()).length();
+        let d = dev[i] + swing[i] * reach;
+        sums[i] = d;
+        if d > tol {
+            cut[i] = true;
+        } else {
+            let p = p.index();
+            dev[p] = dev[p].max(d);
+            boxes[p] = (boxes[p].0.min(lo), boxes[p].1.max(hi));
         }
     }
-    cut
+    (cut, sums)
+}
+
+/// The angle of rotation `q`, radians in [0, pi].
+fn turn(q: Quat) -> f32 {
+    // From the vector part: acos of w loses small angles in f32.
+    2.0 * q.xyz().length().atan2(q.w.abs())
 }
 
 /// Merges the nodes of `skeleton` into at most `max_joints` bones and fits
@@ -133,25 +167,48 @@ pub fn rig(
             roots,
         });
     }
-    // Each node weighs its length (a node of length 0 a little).
-    let weight: Vec<f32> = skeleton
-        .nodes
-        .iter()
-        .map(|nd| (nd.p1 - nd.p0).length().max(1e-6))
-        .collect();
-    let count = |size| cuts(skeleton, &weight, size).iter().filter(|&&c| c).count();
-    // The smallest cluster size with at most max_joints clusters (the
-    // whole length cuts only the roots), by bisection.
-    let (mut lo, mut hi) = (0f32, weight.iter().sum::<f32>() * 1.001);
-    for _ in 0..64 {
-        let mid = 0.5 * (lo + hi);
-        if count(mid) <= max_joints {
-            hi = mid;
-        } else {
-            lo = mid;
+    let moments = Moments::of(skeleton, tree);
+    let cut = if max_joints >= n {
+        vec![true; n]
+    } else {
+        // Each node's largest turn from rest over the clip.
+        let mut swing = vec![0f32; n];
+        for frame in &clip.rotations {
+            for (s, q) in swing.iter_mut().zip(frame) {
+                *s = s.max(turn(*q));
+            }
         }
-    }
-    let cut = cuts(skeleton, &weight, hi);
+        let count = |tol| {
+            let (cut, _) = cuts(skeleton, &swing, &moments.boxes, tol);
+            cut.iter().filter(|&&c| c).count()
+        };
+        // The smallest tolerance with at most max_joints clusters (the
+        // largest sum with nothing cut but the roots cuts only the
+        // roots), by bisection.
+        let (_, loosest) = cuts(skeleton, &swing, &moments.boxes, f32::INFINITY);
+        let (mut lo, mut hi) = (0f32, loosest.iter().copied().fold(0f32, f32::max));
+        for _ in 0..64 {
+            let mid = 0.5 * (lo + hi);
+            if count(mid) <= max_joints {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let (mut cut, _) = cuts(skeleton, &swing, &moments.boxes, hi);
+        // Nodes of equal sums (a regular tree has many) are cut together,
+        // so the count can jump past max_joints between two tolerances:
+        // the bones left are given to the nodes the tighter one cuts too,
+        // largest sums first.
+        let (tighter, sums) = cuts(skeleton, &swing, &moments.boxes, lo);
+        let mut extra: Vec<usize> = (0..n).filter(|&i| tighter[i] && !cut[i]).collect();
+        extra.sort_by(|&a, &b| sums[b].total_cmp(&sums[a]));
+        let left = max_joints - cut.iter().filter(|&&c| c).count();
+        for i in extra.into_iter().take(left) {
+            cut[i] = true;
+        }
+        cut
+    };
     let mut bone_of = vec![0u32; n];
     let mut root_nodes = Vec::new();
     let mut parents = Vec::new();
@@ -168,36 +225,45 @@ pub fn rig(
         }
     }
     let bones = root_nodes.len();
-    let moments = Moments::of(skeleton, tree);
     let mut rotations = Vec::with_capacity(clip.rotations.len());
     let mut translations = Vec::with_capacity(clip.rotations.len());
+    let mut factor = vec![1f64; n];
+    let mut motion = Vec::with_capacity(n);
     for frame in &clip.rotations {
         let (rot, pos) = world_pose(skeleton, frame);
-        // Per bone: weight, rest and moved first moments, and the cross
-        // moment sum of w x x'^T over its vertices (x' = R_k x + t_k).
-        let mut mass = vec![0f64; bones];
-        let mut first = vec![DVec3::ZERO; bones];
-        let mut moved = vec![DVec3::ZERO; bones];
-        let mut cross = vec![DMat3::ZERO; bones];
-        for (k, nd) in skeleton.nodes.iter().enumerate() {
-            let b = bone_of[k] as usize;
+        motion.clear();
+        motion.extend(skeleton.nodes.iter().enumerate().map(|(k, nd)| {
             let r = DMat3::from_quat(rot[k].as_dquat());
-            let t = pos[k].as_dvec3() - r * nd.p0.as_dvec3();
-            let (m, s, ss) = (moments.mass[k], moments.first[k], moments.second[k]);
-            mass[b] += m;
-            first[b] += s;
-            moved[b] += r * s + m * t;
-            cross[b] += ss * r.transpose() + outer(s, t);
+            (r, pos[k].as_dvec3() - r * nd.p0.as_dvec3())
+        }));
+        factor.fill(1.0);
+        let mut fit = fit_bones(&moments, &bone_of, bones, &motion, &factor);
+        // Least squares spreads the error; the largest is what shows, so
+        // the nodes that stray most are weighed up and the bones re-fitted.
+        for _ in 0..REFITS {
+            let worst: Vec<f64> = (0..n)
+                .map(|k| {
+                    let (r, t) = fit[bone_of[k] as usize];
+                    let (rk, tk) = motion[k];
+                    stray(&moments.boxes[k], r - rk, t - tk)
+                })
+                .collect();
+            let top = worst
+                .iter()
+                .copied()
+                .fold(0f64, f64::max)
+                .max(f64::MIN_POSITIVE);
+            for (f, w) in factor.iter_mut().zip(&worst) {
+                *f *= REWEIGH_FLOOR + (w / top).powi(2);
+            }
+            fit = fit_bones(&moments, &bone_of, bones, &motion, &factor);
         }
         // World rotation and the joint's world position per bone.
-        let world: Vec<(Quat, Vec3)> = (0..bones)
-            .map(|b| {
-                let m = mass[b];
-                let (c, c2) = (first[b] / m, moved[b] / m);
-                let h = cross[b] - m * outer(c, c2);
-                let r = best_rotation(&h);
-                let t = c2 - r * c;
-                let joint = r * skeleton.nodes[root_nodes[b]].p0.as_dvec3() + t;
+        let world: Vec<(Quat, Vec3)> = fit
+            .iter()
+            .zip(&root_nodes)
+            .map(|(&(r, t), &root)| {
+                let joint = r * skeleton.nodes[root].p0.as_dvec3() + t;
                 (DQuat::from_mat3(&r).as_quat().normalize(), joint.as_vec3())
             })
             .collect();
@@ -230,6 +296,68 @@ pub fn rig(
     })
 }
 
+/// Re-fits per frame, each weighing every node by its stray so far.
+const REFITS: usize = 2;
+/// The weight a node that follows its bone exactly keeps in a re-fit
+/// (relative to the node that strays most).
+const REWEIGH_FLOOR: f64 = 1e-3;
+
+/// Each bone's rigid motion `x -> R x + t` that best follows the motions
+/// `motion` of its nodes (node `k`'s vertices `x -> R_k x + t_k`, weighed
+/// by its moments times `factor[k]`), by Horn's method.
+fn fit_bones(
+    moments: &Moments,
+    bone_of: &[u32],
+    bones: usize,
+    motion: &[(DMat3, DVec3)],
+    factor: &[f64],
+) -> Vec<(DMat3, DVec3)> {
+    // Per bone: weight, rest and moved first moments, and the cross
+    // moment sum of w x x'^T over its vertices (x' = R_k x + t_k).
+    let mut mass = vec![0f64; bones];
+    let mut first = vec![DVec3::ZERO; bones];
+    let mut moved = vec![DVec3::ZERO; bones];
+    let mut cross = vec![DMat3::ZERO; bones];
+    for (k, &(r, t)) in motion.iter().enumerate() {
+        let b = bone_of[k] as usize;
+        let f = factor[k];
+        let (m, s, ss) = (
+            f * moments.mass[k],
+            f * moments.first[k],
+            f * moments.second[k],
+        );
+        mass[b] += m;
+        first[b] += s;
+        moved[b] += r * s + m * t;
+        cross[b] += ss * r.transpose() + outer(s, t);
+    }
+    (0..bones)
+        .map(|b| {
+            let m = mass[b];
+            let (c, c2) = (first[b] / m, moved[b] / m);
+            let h = cross[b] - m * outer(c, c2);
+            let r = best_rotation(&h);
+            (r, c2 - r * c)
+        })
+        .collect()
+}
+
+/// The farthest the affine map `x -> a x + d` takes a point of `bounds`
+/// from the origin (at one of its corners).
+fn stray(&(lo, hi): &(Vec3, Vec3), a: DMat3, d: DVec3) -> f64 {
+    (0..8)
+        .map(|c| {
+            let pick = |bit: usize, l: f32, h: f32| if c & bit == 0 { l } else { h } as f64;
+            let x = DVec3::new(
+                pick(1, lo.x, hi.x),
+                pick(2, lo.y, hi.y),
+                pick(4, lo.z, hi.z),
+            );
+            (a * x + d).length()
+        })
+        .fold(0.0, f64::max)
+}
+
 /// `a b^T`.
 fn outer(a: DVec3, b: DVec3) -> DMat3 {
     DMat3::from_cols(a * b.x, a * b.y, a * b.z)
@@ -238,11 +366,12 @@ fn outer(a: DVec3, b: DVec3) -> DMat3 {
 /// Per node, the moments of the vertices that follow it (each by its
 /// weight on the node) and of its two end points (by a little, so a node
 /// without vertices still counts): the weight, the sum of w x and the sum
-/// of w x x^T, at rest.
+/// of w x x^T, at rest; and the box of those points.
 struct Moments {
     mass: Vec<f64>,
     first: Vec<DVec3>,
     second: Vec<DMat3>,
+    boxes: Vec<(Vec3, Vec3)>,
 }
 
 /// Weight of each end point of a node in [`Moments`].
@@ -255,22 +384,26 @@ impl Moments {
             mass: vec![0.0; n],
             first: vec![DVec3::ZERO; n],
             second: vec![DMat3::ZERO; n],
+            boxes: skeleton.nodes.iter().map(|nd| (nd.p0, nd.p0)).collect(),
         };
-        let mut add = |k: usize, w: f64, x: DVec3| {
+        let mut add = |k: usize, w: f64, x: Vec3| {
             if k < n && w > 0.0 {
+                let (lo, hi) = m.boxes[k];
+                m.boxes[k] = (lo.min(x), hi.max(x));
+                let x = x.as_dvec3();
                 m.mass[k] += w;
                 m.first[k] += w * x;
                 m.second[k] += w * outer(x, x);
             }
         };
         for (k, nd) in skeleton.nodes.iter().enumerate() {
-            add(k, END_WEIGHT, nd.p0.as_dvec3());
-            add(k, END_WEIGHT, nd.p1.as_dvec3());
+            add(k, END_WEIGHT, nd.p0);
+            add(k, END_WEIGHT, nd.p1);
         }
         for mesh in [&tree.bark, &tree.leaves] {
             for ((x, j), w) in mesh.positions.iter().zip(&mesh.joints).zip(&mesh.weights) {
                 for (j, w) in j.iter().zip(w) {
-                    add(*j as usize, *w as f64, x.as_dvec3());
+                    add(*j as usize, *w as f64, *x);
                 }
             }
         }
