@@ -272,4 +272,29 @@ fn levels_of_detail_import_into_blender_by_name_with_the_impostor_textured() {
             top(name)
         );
     }
+    // Animated: one armature of at most 128 bones drives every mesh level.
+    let moving = dir.path().join("moving.glb");
+    let mut a = a.to_vec();
+    let last = a.len() - 1;
+    a[last] = moving.to_str().unwrap();
+    a.extend(["--animate", "2", "--fps", "12"]);
+    let o = sylva(&a);
+    assert!(o.status.success(), "{a:?}: {}", text(&o).1);
+    let (ok, reports) = blender_reports(&py, &[&moving]);
+    assert!(ok, "{reports:?}");
+    let r = &reports[0];
+    assert_eq!(r["armatures"], 1, "{r}");
+    let bones = r["bones"].as_u64().unwrap();
+    assert!(bones <= 128 && bones > 32, "{bones} bones: {r}");
+    assert_actions_last(r, 2.0, 12.0);
+    for level in [
+        "silver-birch_LOD0",
+        "silver-birch_LOD1",
+        "silver-birch_LOD2",
+    ] {
+        assert!(
+            r["meshes"].as_array().unwrap().iter().any(|m| m == level),
+            "{level}: {r}"
+        );
+    }
 }

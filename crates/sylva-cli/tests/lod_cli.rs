@@ -2,8 +2,8 @@
 //! `<name>_LOD0..` of one `.glb` that passes the Khronos glTF-Validator
 //! with no error and no warning and loads into three.js (tests/js/
 //! textured.mjs) with the impostor's colour and normal maps in its
-//! material; each mesh level has at most a quarter of the previous one's
-//! triangles and the impostor at most 64; without a GPU adapter the file
+//! material; mesh level k has at most a 4^k-th of level 0's triangles and the impostor at most 64; animated, the mesh levels share
+//! one skin and clip; without a GPU adapter the file
 //! gets the mesh levels only, said on standard error; misused flags exit
 //! non-zero and write nothing.
 
@@ -88,8 +88,12 @@ fn levels_validate_load_and_shrink_by_quarters_down_to_the_impostor() {
     for (report, levels, name) in [(&out, 3, "silver-birch"), (&out2, 4, "small-tree")] {
         let tris = level_triangles(report);
         assert_eq!(tris.len(), levels, "{report}");
+        // Level k at most a 4^k-th of level 0 (so LOD1 a quarter).
         for k in 1..levels - 1 {
-            assert!(tris[k] * 4 <= tris[k - 1], "level {k}: {tris:?}\n{report}");
+            assert!(
+                tris[k] << (2 * k) <= tris[0],
+                "level {k}: {tris:?}\n{report}"
+            );
         }
         assert!(tris[levels - 1] <= 64, "the impostor: {tris:?}");
         assert!(report.contains(&format!("{name}_LOD{} 16 triangles (impostor", levels - 1)));
@@ -130,6 +134,42 @@ fn levels_validate_load_and_shrink_by_quarters_down_to_the_impostor() {
 }
 
 #[test]
+fn animated_levels_share_one_skin_and_clip() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("anim.glb");
+    let (out, _) = generate(&[
+        "silver-birch",
+        "-n",
+        "6",
+        "--lod",
+        "3",
+        "--animate",
+        "1",
+        "--fps",
+        "10",
+        "--texture-size",
+        "64",
+        "--impostor-size",
+        "32",
+        "--compress",
+        "quantize",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
+    assert!(out.contains("animated: "), "{out}");
+    let s = seen(&file);
+    assert_eq!(s["validator"]["errors"], 0, "{s}");
+    assert_eq!(s["validator"]["warnings"], 0, "{s}");
+    assert_eq!(s["animations"][0]["duration"], 1.0, "{s}");
+    for m in s["meshes"].as_array().unwrap() {
+        let name = m["name"].as_str().unwrap();
+        // The mesh levels follow the skin; the impostor stands still.
+        let impostor = name == "silver-birch_LOD2";
+        assert_eq!(m["skinned"], !impostor, "{m}");
+    }
+}
+
+#[test]
 fn without_an_adapter_the_mesh_levels_are_written_and_the_user_told() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("t.glb");
@@ -165,11 +205,6 @@ fn misused_lod_flags_exit_non_zero_and_write_nothing() {
             &["--lod", "3"][..],
             "t.stl",
             "--lod 3: only for .glb output",
-        ),
-        (
-            &["--lod", "3", "--animate", "1"][..],
-            "t.glb",
-            "--lod 3 with --animate: not supported together",
         ),
         (&["--lod", "3", "--impostor-size", "8"][..], "t.glb", "'8'"),
     ] {

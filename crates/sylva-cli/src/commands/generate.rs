@@ -49,7 +49,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = CompressArg::None)]
     pub compress: CompressArg,
     /// .glb only: N levels of detail in one file (nodes NAME_LOD0 to
-    /// NAME_LOD<N-1>), each about a quarter of the previous one's
+    /// NAME_LOD<N-1>), level k aiming at a 4^k-th of level 0's
     /// triangles, the last an impostor whose atlas Sylva's renderer draws
     /// (without a GPU adapter: the mesh levels only).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(2..=8))]
@@ -245,9 +245,6 @@ pub fn run(a: Args) -> Result<()> {
         if format != Format::Glb {
             bail!("--lod {n}: only for .glb output (levels of detail are nodes of one glTF file)");
         }
-        if a.animate.animate.is_some() {
-            bail!("--lod {n} with --animate: not supported together (the levels are written static; animate the full tree alone)");
-        }
     }
     let compression = sylva::export::Compression::from(a.compress);
     let mut opts = a
@@ -355,13 +352,19 @@ pub fn run(a: Args) -> Result<()> {
     let mut outputs = Outputs::new().with_sync(a.sync);
     let mut written = vec![a.output.clone()];
     let mut animated = None;
+    let name = crate::lod::node_name(grown.name());
+    let imp = impostor.as_ref().map(|(i, p)| (i, p));
     match (format, &mtl) {
         (Format::Glb, _) if a.animate.animate.is_some() => {
-            animated =
-                Some(
-                    a.animate
-                        .write(&mut outputs, &out, &grown, &tree, pngs, compression)?,
-                )
+            let levels = lods.as_ref().map(|l| super::simulate::LodsOut {
+                name: &name,
+                lods: l,
+                impostor: imp,
+            });
+            let line =
+                a.animate
+                    .write(&mut outputs, &out, &grown, &tree, pngs, compression, levels)?;
+            animated = Some(line);
         }
         (Format::Obj, Some(mtl)) => {
             tree.write_obj_to(&mut outputs, &out, mtl, pngs)?;
@@ -370,8 +373,6 @@ pub fn run(a: Args) -> Result<()> {
         }
         (Format::Stl, _) => tree.write_stl_to(&mut outputs, &out, scale)?,
         (Format::Glb, _) if lods.is_some() => {
-            let name = crate::lod::node_name(grown.name());
-            let imp = impostor.as_ref().map(|(i, p)| (i, p));
             if let Some(l) = &lods {
                 l.write_glb_to(&mut outputs, &out, &name, &tree, imp, pngs, &glb_opts)?;
             }
@@ -437,7 +438,6 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     if let Some(l) = &lods {
-        let name = crate::lod::node_name(grown.name());
         let tri0 = tree.bark.triangle_count() + tree.leaves.triangle_count();
         println!(
             "lod:      {} {tri0} triangles",

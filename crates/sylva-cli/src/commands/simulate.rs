@@ -122,6 +122,19 @@ pub struct AnimateArgs {
     pub wind: WindArgs,
 }
 
+/// Levels of detail an animated file carries after the full tree.
+pub struct LodsOut<'a> {
+    /// The tree's node name.
+    pub name: &'a str,
+    /// The coarser levels.
+    pub lods: &'a sylva::pipeline::Lods,
+    /// The impostor, when drawn.
+    pub impostor: Option<(
+        &'a sylva::mesh::lod::Impostor,
+        &'a sylva::export::ImpostorPngs,
+    )>,
+}
+
 impl AnimateArgs {
     /// The checked options, `None` when not animating; `glb` says whether
     /// the output is a .glb (the only format that animates).
@@ -172,6 +185,7 @@ impl AnimateArgs {
         mesh: &TreeMesh,
         pngs: Option<&sylva::export::TexturePngs>,
         compression: sylva::export::Compression,
+        lods: Option<LodsOut<'_>>,
     ) -> Result<String> {
         let (params, opts) = self.options(true)?.context("not animating")?;
         let t = Instant::now();
@@ -182,9 +196,17 @@ impl AnimateArgs {
         let opts = sylva::export::GlbOptions::default()
             .with_compression(compression)
             .with_max_joints(self.max_joints);
-        let joints = grown
-            .write_animated_glb_to(outputs, out, mesh, &clip, pngs, &opts)
-            .map_err(crate::source::flag_error)?;
+        let joints = match lods {
+            Some(LodsOut {
+                name,
+                lods,
+                impostor,
+            }) => lods.write_animated_glb_to(
+                grown, outputs, out, name, mesh, impostor, &clip, pngs, &opts,
+            ),
+            None => grown.write_animated_glb_to(outputs, out, mesh, &clip, pngs, &opts),
+        }
+        .map_err(crate::source::flag_error)?;
         let nodes = grown.skeleton().len();
         let joints = if joints == nodes {
             format!("{joints} joints")

@@ -22,8 +22,10 @@
 //! the inverse bind matrices (glTF ignores a skinned mesh node's own
 //! transform) and store the rotations as normalized shorts.
 
-use super::glb::{position_quant, Gather, Glb, ARRAY_BUFFER, FLOAT, UNSIGNED_SHORT};
+use super::glb::{primitive, Gather, Glb, ARRAY_BUFFER, FLOAT, UNSIGNED_SHORT};
+use super::lod::{impostor_node, level_name, ImpostorLevel};
 use super::materials::{Surface, TexturePngs};
+use super::quantize::PositionQuant;
 use super::quantize::{per_element, snorm16, weights8, Stream, SHORT, UNSIGNED_BYTE};
 use super::rig::{rig, Rig, RigError};
 use super::{Compression, ExportError, GlbOptions};
@@ -289,7 +291,7 @@ fn merged((j, w): ([u16; 4], [f32; 4]), bone_of: &[u32]) -> ([u16; 4], [f32; 4])
 /// Every vertex's joints and weights are checked here; they are written
 /// while the file is written, through a bounded buffer. Its vertices follow
 /// the bones `bone_of` gives their nodes when given.
-fn skinned_mesh<'a>(
+fn skinned_primitive<'a>(
     g: &mut Glb<'a>,
     surface: Surface,
     mesh: &'a Mesh,
@@ -297,7 +299,7 @@ fn skinned_mesh<'a>(
     joints: usize,
     bone_of: Option<Arc<[u32]>>,
     pq: Option<super::quantize::PositionQuant>,
-) -> Result<Option<usize>, AnimatedError> {
+) -> Result<Option<serde_json::Value>, AnimatedError> {
     let name = surface.name();
     let n = mesh.vertex_count();
     if n == 0 || mesh.indices.is_empty() {
@@ -381,8 +383,7 @@ fn skinned_mesh<'a>(
             },
         })?;
         attributes.insert("WEIGHTS_0".into(), json!(weights_0));
-        let m = g.mesh(name, attributes, indices, material);
-        return Ok(Some(g.node(json!({ "name": name, "mesh": m, "skin": 0 }))));
+        return Ok(Some(primitive(attributes, indices, material)));
     }
     let joints_0 = g.produced(
         UNSIGNED_SHORT,
@@ -410,10 +411,7 @@ fn skinned_mesh<'a>(
     let pair = pair_of();
     let weights_0 = g.produced_floats(n, "VEC4", move |v| Ok(pair(v)?.1));
     attributes.insert("WEIGHTS_0".into(), json!(weights_0));
-    let m = g.mesh(name, attributes, indices, material);
-    // Skinned meshes are scene roots without a transform of their own.
-    let node = g.node(json!({ "name": name, "mesh": m, "skin": 0 }));
-    Ok(Some(node))
+    Ok(Some(primitive(attributes, indices, material)))
 }
 
 /// An animated GLB with every check made, ready to be written: it borrows
@@ -551,6 +549,64 @@ pub fn encode_with<'a>(
     pngs: Option<&'a TexturePngs>,
     opts: &GlbOptions,
 ) -> Result<AnimatedGlb<'a>, AnimatedError> {
+    encode_layout(skeleton, Layout::Tree(tree), clip, pngs, opts)
+}
+
+/// [`encode_with`] of levels of detail: `levels` (level 0, the tree the rig
+/// is fitted to, first) as skinned meshes `<name>_LOD0`, ... sharing one
+/// skin and clip, each with a bark and a leaves primitive, and the
+/// impostor after them as a static mesh (it stands on the trunk's base,
+/// which the wind does not move).
+pub fn encode_lods<'a>(
+    skeleton: &'a Skeleton,
+    name: &'a str,
+    levels: &[&'a TreeMesh],
+    impostor: Option<ImpostorLevel<'a>>,
+    clip: &'a Clip,
+    pngs: Option<&'a TexturePngs>,
+    opts: &GlbOptions,
+) -> Result<AnimatedGlb<'a>, AnimatedError> {
+    let layout = Layout::Lods {
+        name,
+        levels: levels.to_vec(),
+        impostor,
+    };
+    encode_layout(skeleton, layout, clip, pngs, opts)
+}
+
+/// The meshes an animated file carries.
+enum Layout<'a> {
+    /// One tree: root nodes `bark` and `leaves`.
+    Tree(&'a TreeMesh),
+    /// Levels of detail ([`encode_lods`]).
+    Lods {
+        name: &'a str,
+        levels: Vec<&'a TreeMesh>,
+        impostor: Option<ImpostorLevel<'a>>,
+    },
+}
+
+impl<'a> Layout<'a> {
+    /// The skinned trees, the full one first.
+    fn trees(&self) -> Vec<&'a TreeMesh> {
+        match self {
+            Layout::Tree(t) => vec![*t],
+            Layout::Lods { levels, .. } => levels.clone(),
+        }
+    }
+}
+
+fn encode_layout<'a>(
+    skeleton: &'a Skeleton,
+    layout: Layout<'a>,
+    clip: &'a Clip,
+    pngs: Option<&'a TexturePngs>,
+    opts: &GlbOptions,
+) -> Result<AnimatedGlb<'a>, AnimatedError> {
+    let trees = layout.trees();
+    let Some(&tree) = trees.first() else {
+        return Err(AnimatedError::Empty);
+    };
     let n = skeleton.len();
     if n == 0 || tree.bark.vertex_count() == 0 {
         return Err(AnimatedError::Empty);
@@ -576,7 +632,12 @@ pub fn encode_with<'a>(
     };
     let count = joints.names.len();
     let mut g = Glb::compressed(opts.compression);
-    let pq = position_quant(&g, tree);
+    // One dequantization for every skinned mesh (it is in the inverse bind
+    // matrices), so over every level's bounds.
+    let pq = (opts.compression != Compression::None).then(|| {
+        let meshes: Vec<&Mesh> = trees.iter().flat_map(|t| [&t.bark, &t.leaves]).collect();
+        PositionQuant::of(&meshes)
+    });
     // Node 0 is the tree; joint i is node 1 + i.
     let joint = |i: usize| i + 1;
     let roots: Vec<usize> = joints.roots.iter().map(|&r| joint(r)).collect();
@@ -597,10 +658,47 @@ pub fn encode_with<'a>(
         debug_assert_eq!(id, joint(i));
     }
     let bone_of: Option<Arc<[u32]>> = rig.as_ref().map(|r| r.bone_of.clone().into());
-    for surface in Surface::ALL {
-        let mesh = surface.mesh(tree);
-        if let Some(node) = skinned_mesh(&mut g, surface, mesh, pngs, n, bone_of.clone(), pq)? {
-            g.root(node);
+    // Skinned meshes are scene roots without a transform of their own.
+    match &layout {
+        Layout::Tree(_) => {
+            for surface in Surface::ALL {
+                let mesh = surface.mesh(tree);
+                if let Some(p) =
+                    skinned_primitive(&mut g, surface, mesh, pngs, n, bone_of.clone(), pq)?
+                {
+                    let m = g.mesh_of(surface.name(), vec![p]);
+                    let node = g.node(json!({ "name": surface.name(), "mesh": m, "skin": 0 }));
+                    g.root(node);
+                }
+            }
+        }
+        Layout::Lods {
+            name,
+            levels,
+            impostor,
+        } => {
+            for (k, level) in levels.iter().enumerate() {
+                let mut primitives = Vec::new();
+                for surface in Surface::ALL {
+                    let mesh = surface.mesh(level);
+                    if let Some(p) =
+                        skinned_primitive(&mut g, surface, mesh, pngs, n, bone_of.clone(), pq)?
+                    {
+                        primitives.push(p);
+                    }
+                }
+                if primitives.is_empty() {
+                    continue;
+                }
+                let level = level_name(name, k);
+                let m = g.mesh_of(&level, primitives);
+                let node = g.node(json!({ "name": level, "mesh": m, "skin": 0 }));
+                g.root(node);
+            }
+            if let Some(imp) = impostor {
+                let node = impostor_node(&mut g, &level_name(name, levels.len()), imp);
+                g.root(node);
+            }
         }
     }
     // Skin: inverse bind matrices translate(-rest position), after the

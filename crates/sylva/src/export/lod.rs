@@ -40,6 +40,31 @@ pub fn level_name(name: &str, k: usize) -> String {
     format!("{name}_LOD{k}")
 }
 
+/// The impostor's node `level`: its cards (plain floats whatever the
+/// compression: a few dozen vertices) in a material of their own.
+pub(crate) fn impostor_node<'a>(g: &mut Glb<'a>, level: &str, imp: &ImpostorLevel<'a>) -> usize {
+    let base = g.png_texture("impostor_color", &imp.pngs.color, Wrap::Clamp);
+    let mut material = json!({
+        "name": "impostor",
+        "pbrMetallicRoughness": {
+            "baseColorTexture": { "index": base },
+            "metallicFactor": 0.0,
+            "roughnessFactor": IMPOSTOR_ROUGHNESS,
+        },
+        "alphaMode": "MASK",
+        "alphaCutoff": ALPHA_CUTOFF,
+    });
+    if let Some(normal) = &imp.pngs.normal {
+        let n = g.png_texture("impostor_normal", normal, Wrap::Clamp);
+        material["normalTexture"] = json!({ "index": n });
+    }
+    let material = g.push_material(material);
+    let attributes = g.mesh_attributes(imp.mesh, (true, imp.pngs.normal.is_some()));
+    let indices = g.indices(&imp.mesh.indices);
+    let m = g.mesh_of(level, vec![primitive(attributes, indices, material)]);
+    g.node(json!({ "name": level, "mesh": m }))
+}
+
 fn lod_glb<'a>(
     name: &str,
     levels: &[&'a TreeMesh],
@@ -83,28 +108,7 @@ fn lod_glb<'a>(
         children.push(g.node(node));
     }
     if let Some(imp) = impostor {
-        let base = g.png_texture("impostor_color", &imp.pngs.color, Wrap::Clamp);
-        let mut material = json!({
-            "name": "impostor",
-            "pbrMetallicRoughness": {
-                "baseColorTexture": { "index": base },
-                "metallicFactor": 0.0,
-                "roughnessFactor": IMPOSTOR_ROUGHNESS,
-            },
-            "alphaMode": "MASK",
-            "alphaCutoff": ALPHA_CUTOFF,
-        });
-        if let Some(normal) = &imp.pngs.normal {
-            let n = g.png_texture("impostor_normal", normal, Wrap::Clamp);
-            material["normalTexture"] = json!({ "index": n });
-        }
-        let material = g.push_material(material);
-        // A few dozen vertices: plain floats whatever the compression.
-        let attributes = g.mesh_attributes(imp.mesh, (true, imp.pngs.normal.is_some()));
-        let indices = g.indices(&imp.mesh.indices);
-        let level = level_name(name, levels.len());
-        let m = g.mesh_of(&level, vec![primitive(attributes, indices, material)]);
-        children.push(g.node(json!({ "name": level, "mesh": m })));
+        children.push(impostor_node(&mut g, &level_name(name, levels.len()), &imp));
     }
     let root = g.node(json!({ "name": name, "children": children }));
     g.root(root);

@@ -2,7 +2,7 @@
 //! impostor that ends the chain.
 //!
 //! Level 0 is the tree as [`super::build`] makes it. Level `k >= 1` aims at
-//! a quarter of the previous level's triangles (`tri_0 / 4^k`):
+//! a 4^k-th of level 0's triangles (`tri_0 / 4^k`, so LOD1 a quarter):
 //!
 //! - fewer divisions: `R >> k` points per ring (at least 3) and `L >> k`
 //!   rings per branch (at least 1);
@@ -57,8 +57,8 @@ impl Level {
     }
 }
 
-/// `count` mesh levels of `sk` (level 0 as `opts` say, each next one aiming
-/// at a quarter of the previous one's triangles); `alpha` as in
+/// `count` mesh levels of `sk` (level 0 as `opts` say, level k aiming
+/// at a 4^k-th of level 0's triangles); `alpha` as in
 /// [`super::build`]. The impostor is not among them ([`impostor`]).
 pub fn levels(
     sk: &Skeleton,

@@ -4,6 +4,7 @@
 //! atlas, into one `.glb`.
 
 use super::{write_error, Error, Event, Grown, Observer};
+use crate::export::animated::{self, Clip};
 use crate::export::{self, GlbOptions, ImpostorLevel, ImpostorPngs, TexturePngs};
 use crate::mesh::lod::{self, Impostor, Level};
 use crate::mesh::{MeshOptions, TreeMesh};
@@ -13,7 +14,7 @@ use crate::output::{Output, Outputs};
 /// which the caller holds: [`Grown::mesh`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Lods {
-    /// Levels 1, 2, ..., each about a quarter of the previous one's triangles.
+    /// Levels 1, 2, ..., level k aiming at a 4^k-th of level 0's triangles.
     pub levels: Vec<Level>,
 }
 
@@ -101,5 +102,33 @@ impl Lods {
                 )?)
             })
             .map_err(write_error(out.path()))
+    }
+
+    /// [`Lods::write_glb_to`] animated by `clip` (recorded from `grown`,
+    /// the tree these levels are of): every mesh level skinned to one skin
+    /// (rigged from `full` as `opts` say), the impostor static; returns the
+    /// skin's joints.
+    #[allow(clippy::too_many_arguments)]
+    pub fn write_animated_glb_to(
+        &self,
+        grown: &Grown,
+        outputs: &mut Outputs,
+        out: &Output,
+        name: &str,
+        full: &TreeMesh,
+        impostor: Option<(&Impostor, &ImpostorPngs)>,
+        clip: &Clip,
+        pngs: Option<&TexturePngs>,
+        opts: &GlbOptions,
+    ) -> Result<usize, Error> {
+        grown.check_rig_budget(clip, opts)?;
+        let meshes = self.meshes(full);
+        let impostor = impostor.map(|(i, p)| ImpostorLevel {
+            mesh: &i.mesh,
+            pngs: p,
+        });
+        let glb =
+            animated::encode_lods(grown.skeleton(), name, &meshes, impostor, clip, pngs, opts);
+        grown.write_encoded(outputs, out, glb)
     }
 }

@@ -820,6 +820,32 @@ impl Grown {
         pngs: Option<&TexturePngs>,
         opts: &GlbOptions,
     ) -> Result<usize, Error> {
+        self.check_rig_budget(clip, opts)?;
+        let glb = animated::encode_with(self.skeleton(), mesh, clip, pngs, opts);
+        self.write_encoded(outputs, out, glb)
+    }
+
+    /// Writes an encoded animated file at `out`; returns its skin's joints.
+    fn write_encoded(
+        &self,
+        outputs: &mut Outputs,
+        out: &Output,
+        glb: Result<animated::AnimatedGlb<'_>, animated::AnimatedError>,
+    ) -> Result<usize, Error> {
+        let glb = glb.map_err(|source| Error::Animation {
+            grammar: self.grammar.name.clone(),
+            source,
+        })?;
+        let joints = glb.joints();
+        outputs
+            .write(out, |w| Ok(glb.write_to(w)?))
+            .map_err(write_error(out.path()))?;
+        Ok(joints)
+    }
+
+    /// Refuses merging the skeleton's nodes into `opts.max_joints` bones
+    /// over `clip` when it would not fit the budget beside the clip.
+    fn check_rig_budget(&self, clip: &Clip, opts: &GlbOptions) -> Result<(), Error> {
         let nodes = self.skeleton().len();
         if opts.max_joints > 0 && nodes > opts.max_joints {
             let frames = clip.times.len();
@@ -836,18 +862,7 @@ impl Grown {
             );
             self.check_beside_skeletons("rigging", what, bytes.saturating_add(clip_bytes))?;
         }
-        let glb =
-            animated::encode_with(self.skeleton(), mesh, clip, pngs, opts).map_err(|source| {
-                Error::Animation {
-                    grammar: self.grammar.name.clone(),
-                    source,
-                }
-            })?;
-        let joints = glb.joints();
-        outputs
-            .write(out, |w| Ok(glb.write_to(w)?))
-            .map_err(write_error(out.path()))?;
-        Ok(joints)
+        Ok(())
     }
 }
 
