@@ -177,6 +177,7 @@ impl AnimateArgs {
     /// (its materials textured by `pngs` when given, its vertex data
     /// stored as `compression` says) to `out`, one of `outputs`; returns a
     /// line describing the clip.
+    #[allow(clippy::too_many_arguments)]
     pub fn write(
         &self,
         outputs: &mut Outputs,
@@ -529,6 +530,7 @@ mod tests {
                 &tree,
                 None,
                 sylva::export::Compression::None,
+                None,
             )
             .unwrap();
         outputs.commit().unwrap();
