@@ -311,7 +311,7 @@ fn bark_of(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> Result<Mesh, MeshEr
     Ok(super::build(sk, alpha, &o)?.bark)
 }
 
-/// Leaves (and polygons) of level 0 with `opts`.
+/// Leaves of level 0 with `opts` (the ABOP polygons apart).
 fn leaf_count(sk: &Skeleton, alpha: f32, opts: &MeshOptions) -> u64 {
     super::options::leafy_branches(sk, alpha, opts.leaves_cutoff) * opts.leaves_density as u64
 }
