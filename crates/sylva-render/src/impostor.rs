@@ -11,6 +11,7 @@
 //! Transparent texels take their nearest covered neighbours' colour and
 //! normal (a few dilation passes), so mip levels do not darken the outline.
 
+use crate::renderer::textures::{decode_table, encode_srgb};
 use crate::renderer::{Frame, Output};
 use crate::{Gpu, Offscreen, RenderError, OFFSCREEN_FORMAT};
 use glam::Vec3;
@@ -120,20 +121,6 @@ pub fn camera_of(view: &ImpostorView) -> Camera {
     c
 }
 
-fn to_linear(v: u8) -> f32 {
-    crate::srgb_to_linear(v as f32 / 255.0)
-}
-
-fn to_byte(linear: f32) -> u8 {
-    let c = linear.clamp(0.0, 1.0);
-    let s = if c <= 0.003_130_8 {
-        c * 12.92
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0).round() as u8
-}
-
 /// One cell of each map from the two readbacks: colour divided by the
 /// coverage, normals in the face's frame, both dilated into the
 /// transparent texels.
@@ -143,6 +130,7 @@ fn cell_maps(
     view: &ImpostorView,
 ) -> (Image, Image) {
     let (w, h) = color.dimensions();
+    let linear = decode_table();
     let mut c = Image::new(w, h, [0; 4]);
     let mut n = Image::new(w, h, [128, 128, 255, 0]);
     for (i, (cp, np)) in color.pixels().zip(normal.pixels()).enumerate() {
@@ -151,7 +139,7 @@ fn cell_maps(
             continue;
         }
         let k = 255.0 / a as f32;
-        let un = |v: u8| to_byte(to_linear(v) * k);
+        let un = |v: u8| encode_srgb(linear[v as usize] * k);
         c.pixels[i] = [un(cp[0]), un(cp[1]), un(cp[2]), a];
         let world = Vec3::new(
             un(np[0]) as f32 / 127.5 - 1.0,

@@ -13,7 +13,7 @@ mod drawables;
 mod passes;
 mod pipelines;
 mod targets;
-mod textures;
+pub(crate) mod textures;
 mod uniforms;
 
 pub use drawables::{GpuLines, GpuPoints, GpuTree};

@@ -28,12 +28,12 @@ impl MapKind {
 }
 
 /// The sRGB decoding of each byte value, as linear light.
-fn decode_table() -> [f32; 256] {
+pub(crate) fn decode_table() -> [f32; 256] {
     std::array::from_fn(|i| crate::srgb_to_linear(i as f32 / 255.0))
 }
 
 /// A linear-light value in 0..=1 encoded as an sRGB byte.
-fn encode_srgb(c: f32) -> u8 {
+pub(crate) fn encode_srgb(c: f32) -> u8 {
     let c = c.clamp(0.0, 1.0);
     let s = if c <= 0.003_130_8 {
         c * 12.92

@@ -3,7 +3,7 @@
 //! and [`Lods`] writes them, with the impostor when a renderer drew its
 //! atlas, into one `.glb`.
 
-use super::{write_error, Error, Event, Grown, Observer};
+use super::{write_error, Error, Grown, Observer};
 use crate::export::animated::{self, Clip};
 use crate::export::{self, GlbOptions, ImpostorLevel, ImpostorPngs, TexturePngs};
 use crate::mesh::lod::{self, Impostor, Level};
@@ -30,26 +30,9 @@ impl Grown {
         count: u32,
         observer: &mut dyn Observer,
     ) -> Result<Lods, Error> {
-        let mesh_error = |source| Error::Mesh {
-            grammar: self.grammar.name.clone(),
-            source,
-        };
-        opts.validate().map_err(mesh_error)?;
-        self.require_branches()?;
-        let c = self.mesh_counts(opts);
-        let mut twice = c;
-        twice.bark_vertices = c.bark_vertices.saturating_mul(2);
-        twice.bark_triangles = c.bark_triangles.saturating_mul(2);
-        twice.leaf_vertices = c.leaf_vertices.saturating_mul(2);
-        twice.leaf_triangles = c.leaf_triangles.saturating_mul(2);
-        self.check_mesh_budget(&twice)?;
-        if !observer.event(&Event::Meshing {
-            vertices: c.vertices() / 3,
-        }) {
-            return Err(Error::Cancelled);
-        }
-        let levels =
-            lod::coarser(self.skeleton(), self.alpha(), opts, full, count).map_err(mesh_error)?;
+        self.start_meshing(opts, 2, observer)?;
+        let levels = lod::coarser(self.skeleton(), self.alpha(), opts, full, count)
+            .map_err(|e| self.mesh_error(e))?;
         Ok(Lods { levels })
     }
 }

@@ -712,20 +712,44 @@ impl Grown {
         opts: &MeshOptions,
         observer: &mut dyn Observer,
     ) -> Result<TreeMesh, Error> {
-        let mesh_error = |source| Error::Mesh {
+        self.start_meshing(opts, 1, observer)?;
+        crate::mesh::build(self.skeleton(), self.alpha(), opts).map_err(|e| self.mesh_error(e))
+    }
+
+    /// A mesh error of this tree's grammar.
+    fn mesh_error(&self, source: crate::mesh::MeshError) -> Error {
+        Error::Mesh {
             grammar: self.grammar.name.clone(),
             source,
-        };
-        opts.validate().map_err(mesh_error)?;
+        }
+    }
+
+    /// Checks `opts` and the skeleton, refuses `times` the meshes of `opts`
+    /// when they would not fit the budget beside the skeletons, and tells
+    /// `observer` (which may cancel) that meshing starts.
+    fn start_meshing(
+        &self,
+        opts: &MeshOptions,
+        times: u64,
+        observer: &mut dyn Observer,
+    ) -> Result<(), Error> {
+        opts.validate().map_err(|e| self.mesh_error(e))?;
         self.require_branches()?;
         let c = self.mesh_counts(opts);
-        self.check_mesh_budget(&c)?;
+        let held = Counts {
+            bark_vertices: c.bark_vertices.saturating_mul(times),
+            bark_triangles: c.bark_triangles.saturating_mul(times),
+            leaf_vertices: c.leaf_vertices.saturating_mul(times),
+            leaf_triangles: c.leaf_triangles.saturating_mul(times),
+            ..c
+        };
+        self.check_mesh_budget(&held)?;
         if !observer.event(&Event::Meshing {
-            vertices: c.bark_vertices + c.leaf_vertices,
+            vertices: c.vertices(),
         }) {
             return Err(Error::Cancelled);
         }
-        crate::mesh::build(self.skeleton(), self.alpha(), opts).map_err(mesh_error)
+        Ok(())
     }
 
     /// The wind-and-gravity simulation of the skeleton, at rest; refused
