@@ -68,12 +68,9 @@ fn a_trunks_impostor_is_its_flat_colour_and_its_normals_in_each_cell() {
     assert!(right - left > CELL / 4, "{row:?}");
     // Unlit: the bark's own colour, whatever the light would have done.
     let c = maps.color.get((left + right) / 2, mid);
-    let want = [0x80, 0x60, 0x40];
+    let want: [i32; 3] = [0x80, 0x60, 0x40];
     for k in 0..3 {
-        assert!(
-            (c[k] as i32 - want[k] as i32).abs() <= 2,
-            "{c:?} vs {want:?}"
-        );
+        assert!((c[k] as i32 - want[k]).abs() <= 2, "{c:?} vs {want:?}");
     }
     // Normals in the face's frame: x from negative to positive across the
     // trunk, y about 0 (a vertical cylinder), z toward the viewer.
