@@ -821,13 +821,15 @@ fn a_grammar_file_dropped_on_the_window_opens() {
 /// and the scripted run ends in seconds with the tree in its screenshot.
 ///
 /// Not met yet on the 2-core development VM with llvmpipe (issue 13 stays
-/// open): the run ends in about 17 s, but the UI gets 3.6 frames per second
-/// (4.5 ms of its own CPU per frame: it waits on the software device that
-/// the 3D view's frames keep busy), the 3D view 0.6 at 25 % resolution, and
-/// the lowered detail has no leaves, so the tree covers 1.3 % of the view.
+/// open): the run ends in 8 to 14 s (was 80 s, then 17 s), the view keeps
+/// the 12,787 thickest branches within its 60,000-vertex budget, but the
+/// UI gets 3 to 6.5 frames per second (3 to 6 ms of its own CPU per frame:
+/// it waits on the software device while the 3D view's frame, 0.7 to 1.6 s
+/// at a third of the resolution, keeps both cores busy, even with the 3D
+/// view's threads at nice 5).
 /// Run it with `cargo test -p sylva-cli --test view -- --ignored`.
 #[test]
-#[ignore = "issue 13's 30 fps target is not met on a 2-core software adapter yet (3.6 fps measured)"]
+#[ignore = "issue 13's 30 fps target is not met on a 2-core software adapter yet (3 to 6.5 fps measured)"]
 fn a_big_tree_leaves_the_window_responsive() {
     let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let d = Display::get();

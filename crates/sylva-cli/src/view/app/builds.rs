@@ -12,9 +12,10 @@ use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};
 use std::time::Instant;
 
-/// The first vertex budget on a software adapter (llvmpipe draws about
-/// this many skinned, shadowed vertices in a fifth of a second here).
-pub const SOFTWARE_VERTEX_BUDGET: u64 = 400_000;
+/// The first vertex budget on a software adapter (llvmpipe on the 2-core
+/// development VM draws this many skinned, shadowed vertices in about 0.7 s
+/// at a third of a 1280 x 800 window's resolution; D2's tree has 30,000).
+pub const SOFTWARE_VERTEX_BUDGET: u64 = 60_000;
 /// The first vertex budget on a GPU.
 pub const GPU_VERTEX_BUDGET: u64 = 20_000_000;
 /// The budget is never lowered below this.
