@@ -37,14 +37,16 @@ pub const QUAD_VERTICES: u32 = 4;
 /// Triangles of one card quad.
 pub const QUAD_TRIANGLES: u32 = 2;
 
-/// The corners of a quad in (across, along) card coordinates and their uvs
-/// in cell coordinates: bottom left, bottom right (the petiole between
-/// them), top right, top left.
-const CORNERS: [(f32, f32, Vec2); 4] = [
-    (-0.5, 0.0, Vec2::new(0.0, 1.0)),
-    (0.5, 0.0, Vec2::new(1.0, 1.0)),
-    (0.5, 1.0, Vec2::new(1.0, 0.0)),
-    (-0.5, 1.0, Vec2::new(0.0, 0.0)),
+/// The corners of a quad: bottom left, bottom right (the petiole between
+/// them), top right, top left; their place across the card (a fraction of
+/// its width), along it (of its length), and their uvs in cell coordinates.
+const ACROSS: [f32; 4] = [-0.5, 0.5, 0.5, -0.5];
+const ALONG: [f32; 4] = [0.0, 0.0, 1.0, 1.0];
+const CELL_UVS: [Vec2; 4] = [
+    Vec2::new(0.0, 1.0),
+    Vec2::new(1.0, 1.0),
+    Vec2::new(1.0, 0.0),
+    Vec2::new(0.0, 0.0),
 ];
 /// The quad's two triangles.
 const FAN: [u32; 6] = [0, 1, 2, 0, 2, 3];
@@ -85,15 +87,21 @@ pub fn cards_into(
     if density == 0 {
         return;
     }
-    let light = opts.light.normalize_or(Vec3::Y);
+    let shape = Shape {
+        light: opts.light.normalize_or(Vec3::Y),
+        tilt: opts.tilt,
+        sin_cos_angle: opts.angle_deg.to_radians().sin_cos(),
+    };
     let (div, jit) = (
         opts.divergence_deg.to_radians(),
         opts.turn_jitter_deg.to_radians(),
     );
-    let (sin_a, cos_a) = opts.angle_deg.to_radians().sin_cos();
     let cells = opts.cols * opts.rows;
     let cell = Vec2::new(1.0 / opts.cols as f32, 1.0 / opts.rows as f32);
+    let uvs = CELL_UVS.map(|uv| uv * cell);
+    let crossed = quads == 2;
     fill(mesh, &voff, &toff, |items, mut out, vblock, tblock| {
+        let mut b = Batch::default();
         for k in items {
             let id = leafy[k];
             let node = &sk.nodes[id as usize];
@@ -106,48 +114,191 @@ pub fn cards_into(
             let phase = rng.next_f32() * std::f32::consts::TAU;
             let mut v = (voff[k] - vblock) as usize;
             let mut ti = 3 * (toff[k] - tblock) as usize;
-            for c in 0..density {
-                let f = (c as f32 + 0.5) / density as f32;
-                let az = phase + c as f32 * div + jit * (2.0 * rng.next_f32() - 1.0);
-                let (s, co) = az.sin_cos();
-                let radial = e1 * co + e2 * s;
-                let at = node.p0 + axis * f + radial * (node.a0 + (node.a1 - node.a0) * f);
-                let d0 = radial * sin_a + dir * cos_a;
-                let d = (d0 * (1.0 - opts.tilt) + light * opts.tilt)
-                    .try_normalize()
-                    .unwrap_or(d0);
-                let side = d
-                    .cross(light)
-                    .try_normalize()
-                    .or_else(|| d.cross(radial).try_normalize())
-                    .unwrap_or_else(|| any_perpendicular(d));
-                let normal = side.cross(d);
-                let length =
-                    alpha * opts.size * (1.0 + opts.size_jitter * (2.0 * rng.next_f32() - 1.0));
-                let width = length * opts.width;
-                let pick = ((rng.next_f32() * cells as f32) as u32).min(cells - 1);
-                let origin = Vec2::new((pick % opts.cols) as f32, (pick / opts.cols) as f32) * cell;
-                // The second quad of a crossed card: turned 90 degrees about `d`.
-                for (across, n) in [(side, normal), (normal, -side)]
-                    .into_iter()
-                    .take(quads as usize)
-                {
-                    let first = vblock + v as u32;
-                    let g = across.extend(-1.0);
-                    for &(x, y, uv) in &CORNERS {
-                        let p = at + across * (x * width) + d * (y * length);
-                        out.vertex(v, p, n, origin + uv * cell, g, [id, id], [1.0, 0.0]);
-                        v += 1;
+            for c0 in (0..density).step_by(LANES) {
+                let n = (density - c0).min(LANES as u32) as usize;
+                // Each card's draws in the generator's order: turn, length, cell.
+                for l in 0..n {
+                    let c = (c0 as usize + l) as f32;
+                    b.f[l] = (c + 0.5) / density as f32;
+                    b.az[l] = phase + c * div + jit * (2.0 * rng.next_f32() - 1.0);
+                    b.length[l] =
+                        alpha * opts.size * (1.0 + opts.size_jitter * (2.0 * rng.next_f32() - 1.0));
+                    b.pick[l] = ((rng.next_f32() * cells as f32) as u32).min(cells - 1);
+                }
+                b.frames(node, dir, [e1, e2], &shape);
+                for l in 0..n {
+                    let (at, d, side, normal) =
+                        (b.at.get(l), b.d.get(l), b.side.get(l), b.normal.get(l));
+                    let (length, pick) = (b.length[l], b.pick[l]);
+                    let width = length * opts.width;
+                    let origin =
+                        Vec2::new((pick % opts.cols) as f32, (pick / opts.cols) as f32) * cell;
+                    let w = ACROSS.map(|x| x * width);
+                    let h = ALONG.map(|y| y * length);
+                    let uv = [origin + uvs[0], origin + uvs[1], origin + uvs[2], origin + uvs[3]];
+                    let mut quad = |across: Vec3, n: Vec3| {
+                        let p = [
+                            at + across * w[0] + d * h[0],
+                            at + across * w[1] + d * h[1],
+                            at + across * w[2] + d * h[2],
+                            at + across * w[3] + d * h[3],
+                        ];
+                        out.quad(v, p, n, uv, across.extend(-1.0), id);
+                        let i = vblock + v as u32;
+                        let f = FAN;
+                        let t = [i + f[0], i + f[1], i + f[2], i + f[3], i + f[4], i + f[5]];
+                        out.indices[ti..ti + FAN.len()].copy_from_slice(&t);
+                        v += QUAD_VERTICES as usize;
+                        ti += FAN.len();
+                    };
+                    quad(side, normal);
+                    if crossed {
+                        // The second quad of a crossed card: turned 90 degrees about `d`.
+                        quad(normal, -side);
                     }
-                    for (slot, &t) in out.indices[ti..ti + FAN.len()].iter_mut().zip(&FAN) {
-                        *slot = first + t;
-                    }
-                    ti += FAN.len();
                 }
             }
             debug_assert_eq!(v, (voff[k + 1] - vblock) as usize);
         }
     });
+}
+
+/// How many cards of a branch are placed together: one array per quantity,
+/// so the same instructions serve `LANES` cards side by side (packed
+/// arithmetic), where one card at a time waited on each square root,
+/// division and polynomial in turn.
+const LANES: usize = 8;
+
+/// The options every card's frame follows.
+struct Shape {
+    /// Unit direction the cards tilt toward and face.
+    light: Vec3,
+    /// How far a card's length turns toward `light`.
+    tilt: f32,
+    /// Sine and cosine of the angle between the branch axis and a card.
+    sin_cos_angle: (f32, f32),
+}
+
+/// `LANES` vectors, one array per component.
+#[derive(Default)]
+struct Lanes3 {
+    x: [f32; LANES],
+    y: [f32; LANES],
+    z: [f32; LANES],
+}
+
+impl Lanes3 {
+    #[inline(always)]
+    fn get(&self, l: usize) -> Vec3 {
+        Vec3::new(self.x[l], self.y[l], self.z[l])
+    }
+    #[inline(always)]
+    fn set(&mut self, l: usize, v: Vec3) {
+        (self.x[l], self.y[l], self.z[l]) = (v.x, v.y, v.z);
+    }
+}
+
+/// Up to `LANES` cards of one branch: their draws in, their frames out.
+#[derive(Default)]
+struct Batch {
+    /// Where along the branch (a fraction of it).
+    f: [f32; LANES],
+    /// Azimuth about the branch's axis, radians.
+    az: [f32; LANES],
+    /// Length.
+    length: [f32; LANES],
+    /// Atlas cell.
+    pick: [u32; LANES],
+    /// Sine and cosine of `az`.
+    sin: [f32; LANES],
+    cos: [f32; LANES],
+    /// Out from the axis at the azimuth.
+    radial: Lanes3,
+    /// The petiole on the twig's surface.
+    at: Lanes3,
+    /// Unit direction of the card's length.
+    d: Lanes3,
+    /// Unit direction of its width.
+    side: Lanes3,
+    /// Its unit normal.
+    normal: Lanes3,
+    /// Cards whose length lies along the light: `side` comes from `radial`.
+    along_light: [bool; LANES],
+}
+
+impl Batch {
+    /// Every lane's frame on `node` (axis `dir`, `e` perpendicular to it and
+    /// to each other) from its `f` and `az`; lanes past the branch's cards
+    /// compute values nobody reads.
+    #[inline(always)]
+    fn frames(&mut self, node: &crate::skeleton::Node, dir: Vec3, e: [Vec3; 2], k: &Shape) {
+        for l in 0..LANES {
+            (self.sin[l], self.cos[l]) = sin_cos(self.az[l]);
+        }
+        for l in 0..LANES {
+            if self.az[l].abs() > LARGE {
+                (self.sin[l], self.cos[l]) = self.az[l].sin_cos();
+            }
+        }
+        let (light, tilt, (sin_a, cos_a)) = (k.light, k.tilt, k.sin_cos_angle);
+        let (axis, a0, a1) = (node.axis(), node.a0, node.a1);
+        for l in 0..LANES {
+            let f = self.f[l];
+            let radial = e[0] * self.cos[l] + e[1] * self.sin[l];
+            let at = node.p0 + axis * f + radial * (a0 + (a1 - a0) * f);
+            let d0 = radial * sin_a + dir * cos_a;
+            // `try_normalize` without its branch: a select that packs.
+            let m = d0 * (1.0 - tilt) + light * tilt;
+            let rcp = 1.0 / m.length();
+            let d = if rcp.is_finite() & (rcp > 0.0) { m * rcp } else { d0 };
+            let across = d.cross(light);
+            let rcp = 1.0 / across.length();
+            self.along_light[l] = !(rcp.is_finite() & (rcp > 0.0));
+            self.radial.set(l, radial);
+            self.at.set(l, at);
+            self.d.set(l, d);
+            self.side.set(l, across * rcp);
+        }
+        for l in 0..LANES {
+            if self.along_light[l] {
+                let (d, radial) = (self.d.get(l), self.radial.get(l));
+                let side = d
+                    .cross(radial)
+                    .try_normalize()
+                    .unwrap_or_else(|| any_perpendicular(d));
+                self.side.set(l, side);
+            }
+        }
+        for l in 0..LANES {
+            self.normal.set(l, self.side.get(l).cross(self.d.get(l)));
+        }
+    }
+}
+
+/// Beyond this many radians [`sin_cos`]'s reduction loses bits: the
+/// library's `sin_cos` serves instead (only options outside
+/// [`CardOptions::validate`]'s ranges get there).
+const LARGE: f32 = 8192.0;
+
+/// `(x.sin(), x.cos())` to within a few ulp for `|x| <=` [`LARGE`], without
+/// a call or a branch, so that lanes of it pack: range reduction by quarter
+/// turns (pi / 2 in three parts, exact products for these quotients) and
+/// Cephes' single-precision polynomials on [-pi/4, pi/4].
+#[inline(always)]
+fn sin_cos(x: f32) -> (f32, f32) {
+    // Round to nearest by the float adder (1.5 * 2^23: no fraction bits left).
+    const ROUND: f32 = 12_582_912.0;
+    let q = (x * std::f32::consts::FRAC_2_PI + ROUND) - ROUND;
+    let r = ((x - q * 1.570_312_5) - q * 4.837_513e-4) - q * 7.549_79e-8;
+    let z = r * r;
+    let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * r + r;
+    let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
+    // Quarter turn q: odd ones swap sine and cosine, then signs by q mod 4.
+    let q = q as i32;
+    let (s, c) = if q & 1 != 0 { (c, s) } else { (s, c) };
+    let s = if q & 2 != 0 { -s } else { s };
+    let c = if (q + 1) & 2 != 0 { -c } else { c };
+    (s, c)
 }
 
 #[cfg(test)]

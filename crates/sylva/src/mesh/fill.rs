@@ -82,6 +82,19 @@ impl<'a> Slices<'a> {
         self.joints[k] = j;
         self.weights[k] = w;
     }
+
+    /// Writes vertices `k..k + 4` of the slice, which share their normal `n`,
+    /// tangent `g` and node (weight 1): one bounds check and one block store
+    /// per array.
+    #[inline(always)]
+    pub fn quad(&mut self, k: usize, p: [Vec3; 4], n: Vec3, uv: [Vec2; 4], g: Vec4, node: u32) {
+        self.positions[k..k + 4].copy_from_slice(&p);
+        self.normals[k..k + 4].fill(n);
+        self.uvs[k..k + 4].copy_from_slice(&uv);
+        self.tangents[k..k + 4].fill(g);
+        self.joints[k..k + 4].fill([node, node]);
+        self.weights[k..k + 4].fill([1.0, 0.0]);
+    }
 }
 
 impl Mesh {
