@@ -19,8 +19,10 @@
 //! leaving it `angle_deg` from the axis, then tilted toward `light` by
 //! `tilt`; its length is jittered, its atlas cell drawn, both from the
 //! branch's own generator (seeded from seed and node id), so cards do not
-//! depend on the number of threads. Normals face the light's side, tangents
-//! run along the card's width (+u) with w = -1 (v grows from tip to petiole).
+//! depend on the number of threads. Normals face the light's side. Cards
+//! carry no tangents (no leaf material has a normal map); derived from the
+//! uvs ([`super::tangents::from_uvs`]) they run along the card's width (+u)
+//! with w = -1 (v grows from tip to petiole).
 //! Every vertex follows its branch's node with weight 1.
 //!
 //! [`LeafKind::Cards`]: super::LeafKind::Cards
@@ -83,7 +85,12 @@ pub fn cards_into(
         QUAD_TRIANGLES * quads * density,
     );
     let (voff, toff) = prefix(leafy.len(), |_| (pv, pt));
-    mesh.reset(voff[leafy.len()] as usize, toff[leafy.len()] as usize);
+    // No tangents: no leaf material has a normal map.
+    mesh.reset_with(
+        voff[leafy.len()] as usize,
+        toff[leafy.len()] as usize,
+        false,
+    );
     if density == 0 {
         return;
     }
@@ -135,7 +142,12 @@ pub fn cards_into(
                         Vec2::new((pick % opts.cols) as f32, (pick / opts.cols) as f32) * cell;
                     let w = ACROSS.map(|x| x * width);
                     let h = ALONG.map(|y| y * length);
-                    let uv = [origin + uvs[0], origin + uvs[1], origin + uvs[2], origin + uvs[3]];
+                    let uv = [
+                        origin + uvs[0],
+                        origin + uvs[1],
+                        origin + uvs[2],
+                        origin + uvs[3],
+                    ];
                     let mut quad = |across: Vec3, n: Vec3| {
                         let p = [
                             at + across * w[0] + d * h[0],
@@ -143,7 +155,7 @@ pub fn cards_into(
                             at + across * w[2] + d * h[2],
                             at + across * w[3] + d * h[3],
                         ];
-                        out.quad(v, p, n, uv, across.extend(-1.0), id);
+                        out.quad(v, p, n, uv, id);
                         let i = vblock + v as u32;
                         let f = FAN;
                         let t = [i + f[0], i + f[1], i + f[2], i + f[3], i + f[4], i + f[5]];
@@ -250,7 +262,11 @@ impl Batch {
             // `try_normalize` without its branch: a select that packs.
             let m = d0 * (1.0 - tilt) + light * tilt;
             let rcp = 1.0 / m.length();
-            let d = if rcp.is_finite() & (rcp > 0.0) { m * rcp } else { d0 };
+            let d = if rcp.is_finite() & (rcp > 0.0) {
+                m * rcp
+            } else {
+                d0
+            };
             let across = d.cross(light);
             let rcp = 1.0 / across.length();
             self.along_light[l] = !(rcp.is_finite() & (rcp > 0.0));
@@ -275,15 +291,17 @@ impl Batch {
     }
 }
 
-/// Beyond this many radians [`sin_cos`]'s reduction loses bits: the
-/// library's `sin_cos` serves instead (only options outside
-/// [`CardOptions::validate`]'s ranges get there).
-const LARGE: f32 = 8192.0;
+/// Beyond this many radians [`sin_cos`]'s reduction would lose bits, and
+/// the library's `sin_cos` serves instead; validated options stay below it
+/// (a phase under a turn, at most 999 divergences of at most a turn, and
+/// half a turn of jitter: 6286).
+const LARGE: f32 = 6400.0;
 
-/// `(x.sin(), x.cos())` to within a few ulp for `|x| <=` [`LARGE`], without
-/// a call or a branch, so that lanes of it pack: range reduction by quarter
-/// turns (pi / 2 in three parts, exact products for these quotients) and
-/// Cephes' single-precision polynomials on [-pi/4, pi/4].
+/// `(x.sin(), x.cos())` to within about an ulp for `|x| <=` [`LARGE`],
+/// without a call or a branch, so that lanes of it pack: range reduction by
+/// quarter turns q (pi / 2 in three parts, the first two of 8 and 12 bits,
+/// so their products with `|q| < 4096` are exact) and Cephes'
+/// single-precision polynomials on [-pi/4, pi/4].
 #[inline(always)]
 fn sin_cos(x: f32) -> (f32, f32) {
     // Round to nearest by the float adder (1.5 * 2^23: no fraction bits left).
@@ -353,6 +371,10 @@ mod tests {
         let (sk, alpha) = small_tree(5);
         let opts = CardOptions::default().with_atlas(3, 2).with_crossed(true);
         let m = cards(&sk, alpha, 0.1, 7, &opts, 4);
+        // No tangents of their own; the uvs' frame (as a normal map would
+        // see it) runs along the card.
+        assert!(m.tangents.is_empty());
+        let tangents = crate::mesh::tangents::from_uvs(&m);
         for (q, quad) in m.positions.chunks_exact(4).enumerate() {
             let v0 = q * 4;
             let id = m.joints[v0][0];
@@ -375,21 +397,78 @@ mod tests {
             // Seen from its normal, the quad winds counter-clockwise.
             let face = (quad[1] - quad[0]).cross(quad[2] - quad[0]);
             assert!(face.dot(m.normals[v0]) > 0.0);
-            for k in v0..v0 + 4 {
-                let (nrm, g) = (m.normals[k], m.tangents[k]);
+            for (&nrm, &g) in m.normals[v0..v0 + 4].iter().zip(&tangents[v0..v0 + 4]) {
                 assert!(
                     (nrm.length() - 1.0).abs() < 1e-5 && (g.truncate().length() - 1.0).abs() < 1e-5
                 );
                 assert!(nrm.dot(g.truncate()).abs() < 1e-5 && g.w == -1.0);
-                // +v (tip to petiole) is w * normal x tangent.
+                // +u runs along the width, +v (tip to petiole) is w * normal x tangent.
+                assert!(g.truncate().dot(quad[1] - quad[0]) > 0.0);
                 let bitangent = nrm.cross(g.truncate()) * g.w;
                 assert!(bitangent.dot(quad[0] - quad[3]) > 0.0);
             }
         }
-        let tangents = crate::mesh::tangents::from_uvs(&m);
-        for (a, b) in tangents.iter().zip(&m.tangents) {
-            assert!((*a - *b).length() < 1e-3, "{a} vs {b}");
+    }
+
+    #[test]
+    fn cards_have_no_tangents_and_polygons_appended_to_them_neither() {
+        let (sk, alpha) = small_tree(5);
+        let opts = CardOptions::default();
+        // Into a mesh that had tangents (a viewer switching leaf kinds).
+        let mut m =
+            crate::mesh::leaves::leaves(&sk, alpha, 0.1, 5, crate::mesh::LeafShape::Square, 1);
+        assert!(m.has_tangents() && !m.tangents.is_empty());
+        cards_into(&sk, alpha, 0.1, 5, &opts, 1, &mut m);
+        assert!(m.vertex_count() > 0 && m.tangents.is_empty());
+        assert_eq!(m, cards(&sk, alpha, 0.1, 5, &opts, 1));
+        let mut with_polygon = sk.clone();
+        with_polygon.polygons.push(crate::skeleton::Polygon {
+            node: Some(crate::NodeId(0)),
+            color: 2,
+            vertices: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+        });
+        let n = m.vertex_count();
+        super::super::leaves::append_polygons(&with_polygon, &mut m);
+        assert_eq!((m.vertex_count(), m.tangents.len()), (n + 3, 0));
+        // And back: triangles into the cards' mesh have their tangents again.
+        crate::mesh::leaves::leaves_into(
+            &sk,
+            alpha,
+            0.1,
+            5,
+            crate::mesh::LeafShape::Triangle,
+            1,
+            &mut m,
+        );
+        assert!(m.vertex_count() > 0 && m.has_tangents());
+    }
+
+    #[test]
+    fn sin_cos_agrees_with_the_library() {
+        let mut worst = (0f64, 0f32);
+        let mut check = |x: f32| {
+            let (s, c) = sin_cos(x);
+            let (ws, wc) = (x as f64).sin_cos();
+            let e = (s as f64 - ws).abs().max((c as f64 - wc).abs());
+            if e > worst.0 {
+                worst = (e, x);
+            }
+        };
+        for k in -200_000..=200_000 {
+            check(k as f32 * (LARGE / 200_000.0));
+            check(k as f32 * 1e-4);
         }
+        for x in [
+            0.0,
+            -0.0,
+            f32::MIN_POSITIVE,
+            std::f32::consts::FRAC_PI_4,
+            LARGE,
+            -LARGE,
+        ] {
+            check(x);
+        }
+        assert!(worst.0 < 1.2e-7, "{worst:?}");
     }
 
     #[test]

@@ -36,7 +36,12 @@ impl<'a> Slices<'a> {
         let (p0, p1) = self.positions.split_at_mut(v);
         let (n0, n1) = self.normals.split_at_mut(v);
         let (u0, u1) = self.uvs.split_at_mut(v);
-        let (g0, g1) = self.tangents.split_at_mut(v);
+        // A mesh without tangents has none on either side.
+        let (g0, g1) = if self.tangents.is_empty() {
+            Default::default()
+        } else {
+            self.tangents.split_at_mut(v)
+        };
         let (j0, j1) = self.joints.split_at_mut(v);
         let (w0, w1) = self.weights.split_at_mut(v);
         let (i0, i1) = self.indices.split_at_mut(i);
@@ -62,7 +67,7 @@ impl<'a> Slices<'a> {
         )
     }
 
-    /// Writes vertex `k` of the slice (`g`: its tangent).
+    /// Writes vertex `k` of a slice with tangents (`g`: its tangent).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn vertex(
@@ -83,15 +88,14 @@ impl<'a> Slices<'a> {
         self.weights[k] = w;
     }
 
-    /// Writes vertices `k..k + 4` of the slice, which share their normal `n`,
-    /// tangent `g` and node (weight 1): one bounds check and one block store
-    /// per array.
+    /// Writes vertices `k..k + 4` of a slice without tangents, which share
+    /// their normal `n` and node (weight 1): one bounds check and one block
+    /// store per array.
     #[inline(always)]
-    pub fn quad(&mut self, k: usize, p: [Vec3; 4], n: Vec3, uv: [Vec2; 4], g: Vec4, node: u32) {
+    pub fn quad(&mut self, k: usize, p: [Vec3; 4], n: Vec3, uv: [Vec2; 4], node: u32) {
         self.positions[k..k + 4].copy_from_slice(&p);
         self.normals[k..k + 4].fill(n);
         self.uvs[k..k + 4].copy_from_slice(&uv);
-        self.tangents[k..k + 4].fill(g);
         self.joints[k..k + 4].fill([node, node]);
         self.weights[k..k + 4].fill([1.0, 0.0]);
     }
@@ -103,16 +107,22 @@ impl Mesh {
     /// (no new pages to fault in; kept elements keep their old values), else
     /// allocating afresh like [`Mesh::zeroed`].
     pub fn reset(&mut self, vertices: usize, triangles: usize) {
+        self.reset_with(vertices, triangles, true);
+    }
+
+    /// [`Mesh::reset`], with a tangent per vertex or (`tangents` false, for
+    /// a mesh no normal map is applied to) none.
+    pub fn reset_with(&mut self, vertices: usize, triangles: usize, tangents: bool) {
         let fits = self.positions.capacity() >= vertices
             && self.normals.capacity() >= vertices
             && self.uvs.capacity() >= vertices
-            && self.tangents.capacity() >= vertices
+            && (!tangents || self.tangents.capacity() >= vertices)
             && self.joints.capacity() >= vertices
             && self.weights.capacity() >= vertices
             && self.indices.capacity() >= 3 * triangles;
         if !fits {
             *self = Mesh::default();
-            *self = Mesh::zeroed(vertices, triangles);
+            *self = Mesh::zeroed_with(vertices, triangles, tangents);
             return;
         }
         // Every element is overwritten by the models, so kept elements need
@@ -124,7 +134,11 @@ impl Mesh {
         again(&mut self.positions, vertices, Vec3::ZERO);
         again(&mut self.normals, vertices, Vec3::ZERO);
         again(&mut self.uvs, vertices, Vec2::ZERO);
-        again(&mut self.tangents, vertices, Vec4::ZERO);
+        if tangents {
+            again(&mut self.tangents, vertices, Vec4::ZERO);
+        } else {
+            self.tangents = Vec::new();
+        }
         again(&mut self.joints, vertices, [0; 2]);
         again(&mut self.weights, vertices, [0.0; 2]);
         again(&mut self.indices, 3 * triangles, 0);
@@ -135,12 +149,17 @@ impl Mesh {
     /// Allocated zeroed (`calloc`): large arrays come as fresh zero pages, so
     /// the filling pass is the first to touch them (no separate zeroing pass).
     pub fn zeroed(vertices: usize, triangles: usize) -> Mesh {
+        Mesh::zeroed_with(vertices, triangles, true)
+    }
+
+    /// [`Mesh::zeroed`], with or (`tangents` false) without tangents.
+    pub fn zeroed_with(vertices: usize, triangles: usize, tangents: bool) -> Mesh {
         let v3 = || -> Vec<Vec3> { bytemuck::allocation::cast_vec(vec![[0f32; 3]; vertices]) };
         let m = Mesh {
             positions: v3(),
             normals: v3(),
             uvs: bytemuck::allocation::cast_vec(vec![[0f32; 2]; vertices]),
-            tangents: bytemuck::allocation::zeroed_vec(vertices),
+            tangents: bytemuck::allocation::zeroed_vec(if tangents { vertices } else { 0 }),
             joints: vec![[0; 2]; vertices],
             weights: vec![[0.0; 2]; vertices],
             indices: vec![0; 3 * triangles],

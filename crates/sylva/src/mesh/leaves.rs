@@ -210,12 +210,16 @@ pub fn polygon_counts(sk: &Skeleton) -> (u64, u64) {
 /// vertex (exact for convex polygons and those star-shaped from it), one
 /// normal (Newell's) for all its vertices, uvs from its plane scaled to its
 /// bounds, following its node (node 0 for a polygon made before any segment).
+/// Their tangents are written when `mesh` has them ([`Mesh::push_vertex`]:
+/// leaf cards have none).
 pub fn append_polygons(sk: &Skeleton, mesh: &mut Mesh) {
     let (nv, nt) = polygon_counts(sk);
     mesh.positions.reserve(nv as usize);
     mesh.normals.reserve(nv as usize);
     mesh.uvs.reserve(nv as usize);
-    mesh.tangents.reserve(nv as usize);
+    if mesh.has_tangents() {
+        mesh.tangents.reserve(nv as usize);
+    }
     mesh.joints.reserve(nv as usize);
     mesh.weights.reserve(nv as usize);
     mesh.indices.reserve(3 * nt as usize);

@@ -172,7 +172,8 @@ pub struct Mesh {
     /// leaves: their own square, cards: their atlas cell).
     pub uvs: Vec<Vec2>,
     /// Tangents: unit xyz along +u, w = ±1 the handedness (bitangent
-    /// `w * normal × tangent` along +v). Empty for meshes read from files without them.
+    /// `w * normal × tangent` along +v). Empty for leaf cards (no leaf
+    /// material has a normal map) and for meshes read from files without them.
     pub tangents: Vec<Vec4>,
     /// The two skeleton nodes each vertex follows.
     pub joints: Vec<[u32; 2]>,
@@ -195,7 +196,8 @@ impl Mesh {
     pub fn triangles(&self) -> impl Iterator<Item = [u32; 3]> + '_ {
         self.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]])
     }
-    /// Appends a vertex and returns its index.
+    /// Appends a vertex and returns its index; `tangent` is kept only when
+    /// the mesh has tangents (see [`Mesh::has_tangents`]).
     #[inline]
     pub fn push_vertex(
         &mut self,
@@ -206,22 +208,34 @@ impl Mesh {
         joints: [u32; 2],
         weights: [f32; 2],
     ) -> u32 {
+        if self.has_tangents() {
+            self.tangents.push(tangent);
+        }
         let i = self.positions.len() as u32;
         self.positions.push(p);
         self.normals.push(n);
         self.uvs.push(uv);
-        self.tangents.push(tangent);
         self.joints.push(joints);
         self.weights.push(weights);
         i
     }
-    /// Appends `other`, offsetting its indices.
+    /// Whether every vertex has a tangent (leaf cards and meshes read from
+    /// files without them have none; an empty mesh counts as having them).
+    pub fn has_tangents(&self) -> bool {
+        self.tangents.len() == self.positions.len()
+    }
+    /// Appends `other`, offsetting its indices; the result keeps tangents
+    /// only when both meshes have them.
     pub fn append(&mut self, other: &Mesh) {
         let base = self.positions.len() as u32;
+        if self.has_tangents() && other.has_tangents() {
+            self.tangents.extend_from_slice(&other.tangents);
+        } else {
+            self.tangents = Vec::new();
+        }
         self.positions.extend_from_slice(&other.positions);
         self.normals.extend_from_slice(&other.normals);
         self.uvs.extend_from_slice(&other.uvs);
-        self.tangents.extend_from_slice(&other.tangents);
         self.joints.extend_from_slice(&other.joints);
         self.weights.extend_from_slice(&other.weights);
         self.indices.extend(other.indices.iter().map(|i| i + base));

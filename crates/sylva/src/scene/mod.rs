@@ -66,7 +66,8 @@ mod tests {
         let trees = e1.grow(2).unwrap();
         let c = e1.content(&trees, 2).unwrap();
         let (m, t) = (c.mesh.unwrap(), c.textures.unwrap());
-        // The cards index the atlas's grid; every vertex has a uv and a tangent.
+        // The cards index the atlas's grid; every vertex has a uv, the bark's
+        // a tangent for the normal map (cards have none: no leaf normal map).
         assert_eq!(
             (e1.mesh.cards.cols, e1.mesh.cards.rows),
             (t.leaves.cols, t.leaves.rows)
@@ -74,8 +75,9 @@ mod tests {
         for part in [&m.bark, &m.leaves] {
             assert!(part.triangle_count() > 0);
             assert_eq!(part.uvs.len(), part.vertex_count());
-            assert_eq!(part.tangents.len(), part.vertex_count());
         }
+        assert_eq!(m.bark.tangents.len(), m.bark.vertex_count());
+        assert!(m.leaves.tangents.is_empty());
         // The camera sees the whole tree: every node's end inside the view.
         let vp = e1.camera.view_projection(16.0 / 9.0);
         for n in &trees[0].tree.skeleton().nodes {
