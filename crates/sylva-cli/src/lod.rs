@@ -76,9 +76,23 @@ pub fn bake(
     }))
 }
 
-/// `name` with every character but ASCII letters, digits, `-` and `_` as `_`
-/// (node names an engine's importer takes as they are).
+/// The tree's node name from its grammar's `name`: a grammar file's stem
+/// (`dir/oak.lsys` -> `oak`, `trees.json:Oak` -> `Oak`), every character
+/// but ASCII letters, digits, `-` and `_` as `_` (names an engine's
+/// importer takes as they are).
 pub fn node_name(name: &str) -> String {
+    let name = match name.rsplit_once(':') {
+        Some((file, entry)) if file.ends_with(".json") && !entry.is_empty() => entry,
+        _ => name,
+    };
+    let path = std::path::Path::new(name);
+    let is_file = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("lsys") || e.eq_ignore_ascii_case("json"));
+    let name = match path.file_stem().and_then(|s| s.to_str()) {
+        Some(stem) if is_file => stem,
+        _ => name,
+    };
     let s: String = name
         .chars()
         .map(|c| {
@@ -152,4 +166,19 @@ pub fn level_content(
         leaves: imp.mesh,
     });
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::node_name;
+
+    #[test]
+    fn node_names_are_the_grammars_plain_names() {
+        assert_eq!(node_name("silver-birch"), "silver-birch");
+        assert_eq!(node_name("plant-1.26"), "plant-1_26");
+        assert_eq!(node_name("/tmp/my trees/oak.lsys"), "oak");
+        assert_eq!(node_name("trees.json:Small Tree"), "Small_Tree");
+        assert_eq!(node_name("c:odd"), "c_odd");
+        assert_eq!(node_name(""), "tree");
+    }
 }

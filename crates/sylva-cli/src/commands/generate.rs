@@ -445,7 +445,7 @@ pub fn run(a: Args) -> Result<()> {
         );
         for (k, level) in l.levels.iter().enumerate() {
             println!(
-                "          {} {} triangles ({:.1} % of LOD0; R {}, L {}, {} branches, thinner than {:.4} dropped, {:.1} leaves merged into one)",
+                "          {} {} triangles ({:.1} % of LOD0; R {}, L {}, {} branches kept, none dropped thicker than {:.4}, {:.1} leaves merged into one)",
                 sylva::export::lod::level_name(&name, k + 1),
                 level.triangles(),
                 100.0 * level.triangles() as f64 / tri0.max(1) as f64,

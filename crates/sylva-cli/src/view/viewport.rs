@@ -323,7 +323,7 @@ impl ViewerApp {
             .then(|| format!("{:.0}% resolution", scale * 100.0));
         let detail = b.detail.map(|d| {
             let cut = d.cut.map_or(String::new(), |c| {
-                format!(", only the {} branches thicker than {:.4}", c.branches, c.radius)
+                format!(", {} branches kept, none dropped thicker than {:.4}", c.branches, c.radius)
             });
             format!(
                 "less detail ({} instead of {}{cut}: {} vertices are over the {} this adapter draws interactively)",

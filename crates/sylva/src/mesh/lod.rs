@@ -11,10 +11,11 @@
 //!   branch, then fewer leafy branches: every `s`-th in id order, which is
 //!   the turtle's walk, so the kept ones spread over the crown); the ABOP
 //!   turtle's polygons are thinned and grown the same way;
-//! - thin branches dropped: every subtree whose root branch is thinner than
-//!   a cut radius goes, the cut being the smallest radius of the skeleton
-//!   at which the bark's counted triangles fit what the leaves leave of the
-//!   level's budget. Leaves stay where the twigs were (a distant crown keeps
+//! - thin branches dropped: branches ranked by base radius (equal radii,
+//!   as an ABOP plant drawn at one width has, by the length of their
+//!   subtree), the lowest-ranked go with their subtrees, as few as make
+//!   the bark's counted triangles fit what the leaves leave of the level's
+//!   budget (a bisection over the ranks). Leaves stay where the twigs were (a distant crown keeps
 //!   its outline), and every vertex keeps the joint of its original node,
 //!   so the wind moves all levels alike.
 //!
@@ -41,8 +42,8 @@ pub struct Level {
     pub radial_divisions: u32,
     /// Rings per branch after the first.
     pub length_divisions: u32,
-    /// Branches thinner than this at their base were dropped with their
-    /// subtrees (0: none).
+    /// The base radius of the thickest branch dropped with its subtree (0:
+    /// none); of branches that thick, the smaller subtrees went first.
     pub cut_radius: f32,
     /// Branches kept.
     pub branches: u64,
@@ -110,7 +111,7 @@ pub fn coarser(
     let tri0 = (full.bark.triangle_count() + full.leaves.triangle_count()) as u64;
     let leaves0 = leaf_count(sk, alpha, opts);
     let mut out = Vec::new();
-    let radii = cut_radii(sk);
+    let ranks = Ranks::of(sk);
     for k in 1..=count {
         let target = tri0 >> (2 * k);
         let merge = 4f64.powi(k as i32);
@@ -119,7 +120,7 @@ pub fn coarser(
         o.length_divisions = (opts.length_divisions >> k).max(1);
         let (leaf_mesh, merged) = merged_leaves(sk, alpha, &o, leaves0, merge)?;
         let budget = target.saturating_sub(leaf_mesh.triangle_count() as u64);
-        let (bark, cut, branches) = cut_bark(sk, alpha, &o, &radii, Budget::Triangles(budget))?;
+        let (bark, cut, branches) = cut_bark(sk, alpha, &o, &ranks, Budget::Triangles(budget))?;
         out.push(Level {
             mesh: TreeMesh {
                 bark,
@@ -135,12 +136,59 @@ pub fn coarser(
     Ok(out)
 }
 
-/// The radii a cut can fall at, thinnest first.
-fn cut_radii(sk: &Skeleton) -> Vec<f32> {
-    let mut radii: Vec<f32> = sk.nodes.iter().map(|n| n.a0).collect();
-    radii.sort_by(f32::total_cmp);
-    radii.dedup();
-    radii
+/// The order in which cuts drop branches: by base radius, thinnest first,
+/// and among equal radii (an ABOP plant drawn at one width) by the length
+/// of their subtree, smallest first. A cut at `c` drops every branch of
+/// rank under `c` with its subtree.
+struct Ranks {
+    /// Each node's rank (equal keys share one).
+    rank: Vec<u32>,
+    /// Each rank's base radius.
+    radius: Vec<f32>,
+}
+
+impl Ranks {
+    fn of(sk: &Skeleton) -> Ranks {
+        // Subtree lengths, children before parents (ids run parents first).
+        let mut reach: Vec<f32> = sk.nodes.iter().map(Node::length).collect();
+        for i in (0..sk.len()).rev() {
+            if let Some(p) = sk.nodes[i].parent {
+                reach[p.index()] += reach[i];
+            }
+        }
+        let key = |i: usize| (sk.nodes[i].a0, reach[i]);
+        let mut order: Vec<usize> = (0..sk.len()).collect();
+        order.sort_by(|&a, &b| {
+            let (ka, kb) = (key(a), key(b));
+            ka.0.total_cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+        });
+        let mut rank = vec![0u32; sk.len()];
+        let mut radius = Vec::new();
+        let mut last = None;
+        for i in order {
+            let k = key(i);
+            if last != Some(k) {
+                radius.push(k.0);
+                last = Some(k);
+            }
+            rank[i] = radius.len() as u32 - 1;
+        }
+        Ranks { rank, radius }
+    }
+
+    /// Cuts there are: 0 (nothing dropped) to one past the last rank.
+    fn cuts(&self) -> usize {
+        self.radius.len()
+    }
+
+    /// The base radius of the thickest branch a cut at `c` drops (0: none).
+    fn radius_of(&self, c: usize) -> f32 {
+        if c == 0 {
+            0.0
+        } else {
+            self.radius[c - 1]
+        }
+    }
 }
 
 /// What a cut bark must fit.
@@ -160,28 +208,20 @@ impl Budget {
 }
 
 /// The bark of `sk` with `opts` after the smallest cut that fits `budget`
-/// (every subtree whose base is thinner than the cut radius dropped; all
-/// but the roots' branches at the most), its joints those of `sk`'s nodes;
-/// with the cut radius (0: nothing cut) and the branches kept.
+/// (the lowest-ranked subtrees dropped; all but the roots' branches at the
+/// most), its joints those of `sk`'s nodes; with the base radius of the
+/// thickest branch dropped (0: nothing cut) and the branches kept.
 fn cut_bark(
     sk: &Skeleton,
     alpha: f32,
     opts: &MeshOptions,
-    radii: &[f32],
+    ranks: &Ranks,
     budget: Budget,
 ) -> Result<(Mesh, f32, u64), MeshError> {
-    // Cut candidates, keeping most first: 0 (every branch), then just
-    // above each radius. Fewer branches never count more, so the fitting
-    // candidates are a suffix: find its first by bisection.
-    let cut_at = |i: usize| {
-        if i == 0 {
-            0.0
-        } else {
-            next_above(radii[i - 1])
-        }
-    };
-    let fits = |i: usize| budget.holds(bark_counts(sk, &kept(sk, cut_at(i)), opts));
-    let (mut lo, mut hi) = (0, radii.len());
+    // Cuts keep fewer branches as they grow, and fewer branches never
+    // count more: the fitting cuts are a suffix, found by bisection.
+    let fits = |c: usize| budget.holds(bark_counts(sk, &kept(sk, ranks, c), opts));
+    let (mut lo, mut hi) = (0, ranks.cuts());
     while lo < hi {
         let mid = (lo + hi) / 2;
         if fits(mid) {
@@ -191,20 +231,20 @@ fn cut_bark(
         }
     }
     let mut at = lo;
-    let (mut pruned, mut ids) = pruned(sk, cut_at(at));
+    let (mut pruned, mut ids) = pruned(sk, &kept(sk, ranks, at));
     let mut bark = bark_of(&pruned, alpha, opts)?;
     // Welded bark is counted from its plan, not the formula: drop more
-    // until the built bark fits (each step a quarter of the remaining radii).
+    // until the built bark fits (each step a quarter of the remaining ranks).
     let built = |m: &Mesh| (m.vertex_count() as u64, m.triangle_count() as u64);
-    while !budget.holds(built(&bark)) && at < radii.len() {
-        at += (radii.len() - at).div_ceil(4);
-        (pruned, ids) = self::pruned(sk, cut_at(at));
+    while !budget.holds(built(&bark)) && at < ranks.cuts() {
+        at += (ranks.cuts() - at).div_ceil(4);
+        (pruned, ids) = self::pruned(sk, &kept(sk, ranks, at));
         bark = bark_of(&pruned, alpha, opts)?;
     }
     for j in &mut bark.joints {
         *j = [ids[j[0] as usize], ids[j[1] as usize]];
     }
-    Ok((bark, cut_at(at), pruned.len() as u64))
+    Ok((bark, ranks.radius_of(at), pruned.len() as u64))
 }
 
 /// The bark of `sk` dressed as `opts` say with thin subtrees cut until it
@@ -218,32 +258,18 @@ pub fn fit_bark(
     max_vertices: u64,
 ) -> Result<(Mesh, f32, u64), MeshError> {
     opts.validate()?;
-    cut_bark(
-        sk,
-        alpha,
-        opts,
-        &cut_radii(sk),
-        Budget::Vertices(max_vertices),
-    )
+    let ranks = Ranks::of(sk);
+    cut_bark(sk, alpha, opts, &ranks, Budget::Vertices(max_vertices))
 }
 
-/// The smallest float above `r` (a cut there drops branches of radius `r`).
-fn next_above(r: f32) -> f32 {
-    if r < 0.0 {
-        0.0
-    } else {
-        f32::from_bits(r.to_bits() + 1)
-    }
-}
-
-/// Which nodes survive a cut at radius `r`: roots, and every branch at
-/// least `r` thick at its base whose parent survives.
-fn kept(sk: &Skeleton, r: f32) -> Vec<bool> {
+/// Which nodes survive a cut at `c`: roots, and every branch of rank `c`
+/// or more whose parent survives.
+fn kept(sk: &Skeleton, ranks: &Ranks, c: usize) -> Vec<bool> {
     let mut keep = vec![false; sk.len()];
     for (i, n) in sk.nodes.iter().enumerate() {
         keep[i] = match n.parent {
             None => true,
-            Some(p) => keep[p.index()] && n.a0 >= r,
+            Some(p) => keep[p.index()] && ranks.rank[i] as usize >= c,
         };
     }
     keep
@@ -270,10 +296,9 @@ fn bark_counts(sk: &Skeleton, keep: &[bool], opts: &MeshOptions) -> (u64, u64) {
     (c.bark_vertices, c.bark_triangles)
 }
 
-/// The skeleton of the branches a cut at `r` keeps, renumbered, with each
-/// new node's original id.
-fn pruned(sk: &Skeleton, r: f32) -> (Skeleton, Vec<u32>) {
-    let keep = kept(sk, r);
+/// The skeleton of the branches `keep` marks, renumbered, with each new
+/// node's original id.
+fn pruned(sk: &Skeleton, keep: &[bool]) -> (Skeleton, Vec<u32>) {
     let mut new_id = vec![u32::MAX; sk.len()];
     let mut ids = Vec::new();
     let mut nodes: Vec<Node> = Vec::new();
@@ -356,8 +381,8 @@ fn merged_leaves(
     let grow = factor.sqrt() as f32;
     // Polygons: every `pstride`-th, grown about its centroid.
     let pstride = merge.round().max(1.0) as usize;
-    let pgrow = (sk.polygons.len() as f64 / sk.polygons.len().div_ceil(pstride).max(1) as f64)
-        .sqrt() as f32;
+    let pmerge = sk.polygons.len() as f64 / sk.polygons.len().div_ceil(pstride).max(1) as f64;
+    let pgrow = pmerge.sqrt() as f32;
     thinned.polygons = sk
         .polygons
         .iter()
@@ -402,6 +427,12 @@ fn merged_leaves(
     if !thinned.polygons.is_empty() {
         leaves::append_polygons(&thinned, &mut mesh);
     }
+    // A tree leaved by polygons alone reports theirs.
+    let factor = if leaves0 == 0 && !sk.polygons.is_empty() {
+        pmerge
+    } else {
+        factor
+    };
     Ok((mesh, factor))
 }
 
@@ -615,20 +646,52 @@ mod tests {
     #[test]
     fn the_cut_drops_thin_branches_with_their_subtrees() {
         let (sk, _) = tree("small-tree", 7);
-        let mut radii: Vec<f32> = sk.nodes.iter().map(|n| n.a0).collect();
-        radii.sort_by(f32::total_cmp);
-        let r = radii[radii.len() / 2];
-        let (p, ids) = pruned(&sk, r);
+        let ranks = Ranks::of(&sk);
+        let c = ranks.cuts() / 2;
+        let r = ranks.radius_of(c);
+        let (p, ids) = pruned(&sk, &kept(&sk, &ranks, c));
         p.check_links().unwrap();
         for (new, &old) in ids.iter().enumerate() {
             let n = &sk.nodes[old as usize];
             assert_eq!(n.p0, p.nodes[new].p0);
             assert!(n.parent.is_none() || n.a0 >= r);
+            assert!(n.parent.is_none() || ranks.rank[old as usize] as usize >= c);
             if let Some(parent) = n.parent {
                 assert!(ids.contains(&parent.0), "{old}'s parent was dropped");
             }
         }
         assert!(p.len() < sk.len());
+    }
+
+    #[test]
+    fn branches_of_one_width_go_by_the_size_of_their_subtree() {
+        // A binary tree eight deep, every branch 0.05 thick (as an ABOP
+        // plant drawn at one width).
+        let mut sk = Skeleton::default();
+        let root = sk.push(None, Vec3::ZERO, Vec3::Y, 0.05, 0.05);
+        let mut tips = vec![(root, Vec3::Y, Vec3::Y)];
+        for depth in 1..8 {
+            let mut next = Vec::new();
+            for (id, at, dir) in tips {
+                for side in [-1.0f32, 1.0] {
+                    let d = (dir + Vec3::X * side * 0.5).normalize() * 0.8f32.powi(depth);
+                    let child = sk.push(Some(id), at, at + d, 0.05, 0.05);
+                    next.push((child, at + d, d.normalize()));
+                }
+            }
+            tips = next;
+        }
+        let opts = MeshOptions::default();
+        let levels = levels(&sk, 0.1, &opts, 2).unwrap();
+        let l1 = &levels[1];
+        assert!(l1.triangles() * 4 <= levels[0].triangles());
+        // Not cut down to the trunk: the tips went, the limbs stayed.
+        assert!(
+            l1.branches > 10 && (l1.branches as usize) < sk.len(),
+            "{}",
+            l1.branches
+        );
+        assert_eq!(l1.cut_radius, 0.05);
     }
 
     #[test]

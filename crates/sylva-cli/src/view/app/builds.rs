@@ -190,7 +190,7 @@ impl ViewerApp {
                     d.shown.describe(),
                     d.asked.describe(),
                     d.cut.map_or(String::new(), |c| format!(
-                        ", {} branches kept, thinner than {:.4} dropped",
+                        ", {} branches kept, none dropped thicker than {:.4}",
                         c.branches, c.radius
                     ))
                 ),

@@ -115,7 +115,7 @@ pub struct Detail {
 /// Branches the view dropped to fit its budget ([`sylva::mesh::lod::fit_bark`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cut {
-    /// Branches thinner than this at their base went, with their subtrees.
+    /// The base radius of the thickest branch dropped with its subtree.
     pub radius: f32,
     /// Branches kept.
     pub branches: u64,
