@@ -207,6 +207,7 @@ fn misused_lod_flags_exit_non_zero_and_write_nothing() {
             "--lod 3: only for .glb output",
         ),
         (&["--lod", "3", "--impostor-size", "8"][..], "t.glb", "'8'"),
+        (&["--impostor-size", "64"][..], "t.glb", "--lod <N>"),
     ] {
         let out = dir.path().join(file);
         let mut a = vec!["generate", "small-tree", "-n", "4"];

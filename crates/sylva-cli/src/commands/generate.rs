@@ -55,7 +55,7 @@ pub struct Args {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(2..=8))]
     pub lod: Option<u32>,
     /// With --lod: side in pixels of each of the impostor's 8 views (a 4 x 2 atlas).
-    #[arg(long, value_name = "PX", default_value_t = sylva_render::impostor::DEFAULT_CELL,
+    #[arg(long, value_name = "PX", default_value_t = sylva_render::impostor::DEFAULT_CELL, requires = "lod",
           value_parser = clap::value_parser!(u32).range(16..=2048))]
     pub impostor_size: u32,
     /// Sync each written file to the disk (fsync) before moving it into

@@ -118,10 +118,11 @@ pub struct Args {
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(0..=7))]
     pub lod: Option<u32>,
     /// With --lod: how many levels there are (the last the impostor).
-    #[arg(long, value_name = "N", default_value_t = 3, value_parser = clap::value_parser!(u32).range(2..=8))]
+    #[arg(long, value_name = "N", default_value_t = 3, requires = "lod",
+          value_parser = clap::value_parser!(u32).range(2..=8))]
     pub lods: u32,
     /// With --lod: side in pixels of each of the impostor's views.
-    #[arg(long, value_name = "PX", default_value_t = sylva_render::impostor::DEFAULT_CELL,
+    #[arg(long, value_name = "PX", default_value_t = sylva_render::impostor::DEFAULT_CELL, requires = "lod",
           value_parser = clap::value_parser!(u32).range(16..=2048))]
     pub impostor_size: u32,
     /// Also draw the frame this many more times and print the mean ms per frame.
