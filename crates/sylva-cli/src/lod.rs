@@ -161,6 +161,7 @@ pub fn level_content(
             rows: 1,
         },
     });
+    content.leaf_normals = Some(maps.normal);
     content.mesh = Some(TreeMesh {
         bark: Default::default(),
         leaves: imp.mesh,

@@ -29,9 +29,13 @@ impl SceneGpu {
         joints: usize,
     ) -> Result<SceneGpu, RenderError> {
         let textures = match &content.textures {
-            Some(t) => {
-                Some(renderer.upload_textures(device, queue, Some(&t.bark), Some(&t.leaves))?)
-            }
+            Some(t) => Some(renderer.upload_textures_with_leaf_normals(
+                device,
+                queue,
+                Some(&t.bark),
+                Some(&t.leaves),
+                content.leaf_normals.as_ref(),
+            )?),
             None => None,
         };
         let tree = match (&content.mesh, &textures) {

@@ -261,7 +261,9 @@ fn bark_tex_fs(in: TexturedOut) -> @location(0) vec4<f32> {
 // How much of the sun a thin leaf lets through to its other side.
 const LEAF_TRANSLUCENCY: f32 = 0.6;
 
-// Leaf cards: the atlas's colour, cut at alpha one half, lit on both sides.
+// Leaf cards: the atlas's colour, cut at alpha one half, lit on both sides;
+// cards with tangents (an impostor's) through the normal map beside the
+// atlas, as the bark (leaf cards have none: their normal stays).
 @fragment
 fn leaf_tex_fs(in: TexturedOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     let texel = textureSample(base_tex, surface_sampler, in.uv);
@@ -269,6 +271,13 @@ fn leaf_tex_fs(in: TexturedOut, @builtin(front_facing) front: bool) -> @location
         discard;
     }
     var n = normalize(in.normal);
+    let along = in.tangent.xyz - n * dot(n, in.tangent.xyz);
+    if (abs(in.tangent.w) > 0.5 && dot(along, along) > 1e-12) {
+        let mapped = textureSample(normal_tex, surface_sampler, in.uv).xyz * 2.0 - vec3<f32>(1.0);
+        let t = normalize(along);
+        let b = sign(in.tangent.w) * cross(n, t);
+        n = normalize(t * mapped.x - b * mapped.y + n * mapped.z);
+    }
     if (!front) {
         n = -n;
     }

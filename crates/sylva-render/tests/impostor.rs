@@ -2,7 +2,9 @@
 //! on their transparent background, each face's cell covered where the
 //! tree is and clear around it, and a straight trunk seen from the front
 //! whose normals, in the face's frame, run from left to right across it
-//! and face the viewer; the colour is the bark's own (unlit).
+//! and face the viewer; the colour is the bark's own (unlit). Drawn lit,
+//! the cards (which have tangents) read that normal map; cards without
+//! tangents (leaf cards) do not.
 
 use glam::Vec3;
 use sylva::mesh::{self, lod, MeshOptions, Model};
@@ -81,4 +83,84 @@ fn a_trunks_impostor_is_its_flat_colour_and_its_normals_in_each_cell() {
     for p in [l, m, r] {
         assert!(p[1].abs() < 0.1 && p[2] > 0.0, "{p:?}");
     }
+}
+
+/// The impostor's cards drawn lit, with their normal map or a flat one.
+fn drawn_cards(gpu: &Gpu, with_normals: bool, tangents: bool) -> image::RgbaImage {
+    use sylva::scene::{Camera, SceneContent, World};
+    use sylva::texture::{BarkMaps, Image, LeafAtlas, Textures};
+    use sylva_render::{Frame, Offscreen, SceneGpu};
+    let mut sk = Skeleton::default();
+    sk.push(None, Vec3::ZERO, Vec3::new(0.0, 4.0, 0.0), 0.5, 0.5);
+    let opts = MeshOptions::new()
+        .with_radial_divisions(16)
+        .with_leaves_density(0);
+    let tree = mesh::build(&sk, 0.1, &opts).unwrap();
+    let mut imp = lod::impostor(&tree, Vec3::ZERO);
+    let maps = bake(
+        gpu,
+        &Dressed {
+            mesh: &tree,
+            bark: None,
+            leaves: None,
+            materials: Materials::default(),
+        },
+        &imp,
+        CELL,
+    )
+    .unwrap();
+    if !tangents {
+        imp.mesh.tangents.clear();
+    }
+    let content = SceneContent {
+        mesh: Some(mesh::TreeMesh {
+            bark: Default::default(),
+            leaves: imp.mesh.clone(),
+        }),
+        textures: Some(Textures {
+            bark: BarkMaps {
+                base_color: Image::new(4, 4, [255; 4]),
+                normal: Image::new(4, 4, [128, 128, 255, 255]),
+            },
+            leaves: LeafAtlas {
+                image: maps.color,
+                cols: 1,
+                rows: 1,
+            },
+        }),
+        leaf_normals: with_normals.then_some(maps.normal),
+        ..SceneContent::default()
+    };
+    let mut off = Offscreen::new(gpu, 96, 96).unwrap();
+    let drawn = SceneGpu::new(&off.renderer, &gpu.device, &gpu.queue, &content, 1).unwrap();
+    let world = World::assignment();
+    let trees: Vec<_> = drawn.tree.iter().collect();
+    let frame = Frame {
+        camera: Camera::looking(Vec3::new(0.0, 2.0, 6.0), Vec3::new(0.0, 2.0, 0.0)),
+        world: &world,
+        materials: &Materials::default(),
+        trees: &trees,
+        lines: &[],
+        points: &[],
+    };
+    off.render(gpu, &frame).unwrap()
+}
+
+#[test]
+fn cards_with_tangents_are_lit_through_their_normal_map_and_others_are_not() {
+    let gpu = Gpu::new().expect("a wgpu adapter (install mesa-vulkan-drivers for llvmpipe)");
+    let differ = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count()
+    };
+    // The trunk's normals make its sides shade apart on the impostor.
+    let mapped = drawn_cards(&gpu, true, true);
+    let flat = drawn_cards(&gpu, false, true);
+    assert!(
+        differ(&mapped, &flat) > 50,
+        "the normal map changes the shading"
+    );
+    // Without tangents (leaf cards) the map is not read.
+    let a = drawn_cards(&gpu, true, false);
+    let b = drawn_cards(&gpu, false, false);
+    assert_eq!(differ(&a, &b), 0);
 }

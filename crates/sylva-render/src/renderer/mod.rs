@@ -223,7 +223,27 @@ impl Renderer {
         bark: Option<&BarkMaps>,
         leaves: Option<&LeafAtlas>,
     ) -> Result<GpuTextures, RenderError> {
-        GpuTextures::new(device, queue, &self.layouts.surface, bark, leaves)
+        GpuTextures::new(device, queue, &self.layouts.surface, bark, leaves, None)
+    }
+
+    /// [`Renderer::upload_textures`] with a tangent-space normal map over the
+    /// leaf atlas (an impostor's: leaves with tangents are lit through it).
+    pub fn upload_textures_with_leaf_normals(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        bark: Option<&BarkMaps>,
+        leaves: Option<&LeafAtlas>,
+        leaf_normals: Option<&sylva::texture::Image>,
+    ) -> Result<GpuTextures, RenderError> {
+        GpuTextures::new(
+            device,
+            queue,
+            &self.layouts.surface,
+            bark,
+            leaves,
+            leaf_normals,
+        )
     }
 
     /// [`Renderer::upload_tree`] drawing the bark and the leaves with the

@@ -266,6 +266,7 @@ impl GpuTextures {
         layout: &wgpu::BindGroupLayout,
         bark: Option<&BarkMaps>,
         leaves: Option<&LeafAtlas>,
+        leaf_normals: Option<&Image>,
     ) -> Result<GpuTextures, RenderError> {
         let bark = match bark {
             Some(b) => {
@@ -286,7 +287,10 @@ impl GpuTextures {
         let leaves = match leaves {
             Some(a) => {
                 let color = upload_map(device, queue, &a.image, MapKind::ColorAlpha, "leaf atlas")?;
-                let normal = flat_normal(device, queue)?;
+                let normal = match leaf_normals {
+                    Some(n) => upload_map(device, queue, n, MapKind::Normal, "leaf normal map")?,
+                    None => flat_normal(device, queue)?,
+                };
                 let s = sampler(device, wgpu::AddressMode::ClampToEdge, "sylva leaf sampler");
                 Some(surface_bind(device, layout, &color, &normal, &s))
             }

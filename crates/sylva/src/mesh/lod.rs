@@ -581,7 +581,8 @@ pub fn impostor(tree: &TreeMesh, axis: Vec3) -> Impostor {
                 (cell.0 as f32 + (sx + 1.0) * 0.5) / cols as f32,
                 (cell.1 as f32 + (1.0 - sy) * 0.5) / rows as f32,
             );
-            mesh.push_vertex(p, n, uv, Vec4::from((right, 1.0)), [0, 0], [1.0, 0.0]);
+            // +u along `right`, +v down the image: w * n x right = -up runs along +v.
+            mesh.push_vertex(p, n, uv, Vec4::from((right, -1.0)), [0, 0], [1.0, 0.0]);
         }
         mesh.indices.extend([0, 1, 2, 0, 2, 3].map(|k| first + k));
     }
@@ -700,6 +701,18 @@ mod tests {
         let t = crate::mesh::build(&sk, alpha, &MeshOptions::default()).unwrap();
         let imp = impostor(&t, sk.nodes[0].p0);
         assert_eq!(imp.mesh.triangle_count() as u32, IMPOSTOR_TRIANGLES);
+        // The tangents are the uv frame's (the normal map's convention).
+        for (t, u) in imp
+            .mesh
+            .tangents
+            .iter()
+            .zip(crate::mesh::tangents::from_uvs(&imp.mesh))
+        {
+            assert!(
+                (t.truncate() - u.truncate()).length() < 1e-4 && t.w == u.w,
+                "{t} vs {u}"
+            );
+        }
         assert_eq!(imp.views.len(), 8);
         let mut cells: Vec<_> = imp.views.iter().map(|v| v.cell).collect();
         cells.sort();

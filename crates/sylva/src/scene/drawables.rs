@@ -79,6 +79,9 @@ pub struct SceneContent {
     pub mesh: Option<crate::mesh::TreeMesh>,
     /// The mesh's bark maps and leaf atlas ([`super::SceneSpec::textures`]).
     pub textures: Option<crate::texture::Textures>,
+    /// A tangent-space normal map over the leaf atlas (an impostor's),
+    /// read where the leaves have tangents; none: the leaves' own normals.
+    pub leaf_normals: Option<crate::texture::Image>,
 }
 
 /// The C1 picture: the Hermite centre lines in red, the rings in white and

@@ -325,9 +325,13 @@ impl Drawer {
             cols: 1,
             rows: 1,
         };
-        let t = self
-            .renderer
-            .upload_textures(device, &self.gpu.queue, None, Some(&atlas))?;
+        let t = self.renderer.upload_textures_with_leaf_normals(
+            device,
+            &self.gpu.queue,
+            None,
+            Some(&atlas),
+            Some(&maps.normal),
+        )?;
         let mesh = sylva::mesh::TreeMesh {
             bark: Default::default(),
             leaves: lods.impostor.mesh.clone(),
