@@ -480,6 +480,8 @@ fn space_gives_a_different_tree() {
         &["--scene", "b2", "--size", "1024x640", "--no-settings"],
     );
     let first = v.wait_for("tree 1:", 60);
+    // The screenshot below wants the 3D view's frame of it.
+    v.wait_for("tree 1 drawn", 60);
     let win = v.window(&d);
     d.tool("xdotool", &["windowfocus", "--sync", &win]);
     std::thread::sleep(Duration::from_millis(500));
@@ -541,6 +543,8 @@ fn a_grammar_error_is_shown_and_the_window_stays_alive() {
         ],
     );
     let first = v.wait_for("tree 1:", 60);
+    // The screenshot below wants the 3D view's frame of it.
+    v.wait_for("tree 1 drawn", 60);
     let win = v.window(&d);
     d.tool("xdotool", &["windowfocus", "--sync", &win]);
     std::thread::sleep(Duration::from_millis(300));

@@ -7,15 +7,17 @@
 //!     │                                                  ▼
 //! settings (JSON)        3D view thread (own device): SceneGpu → Renderer → pixels
 //!                                  ▲                                       │ newest frame
-//!          wind thread: Sim → Pose (GPU skinning) or lines      viewport: egui texture + overlays
+//!          wind thread: Sim → Pose (GPU skinning) or lines      viewport: blit + egui overlays
 //! ```
 //!
 //! - [`core`]: everything without egui (parameters and their text, worker,
 //!   3D view thread, wind, camera, timing, settings, export).
 //! - [`app`]: the window's state in parts and the per-frame loop;
-//!   [`panel`]: the side panel; [`viewport`]: the 3D view in the window.
+//!   [`panel`]: the side panel; [`viewport`]: the 3D view in the window;
+//!   [`blit`]: its last frame drawn into the window by a pipeline of ours.
 
 pub mod app;
+pub mod blit;
 pub mod core;
 pub mod panel;
 pub mod viewport;

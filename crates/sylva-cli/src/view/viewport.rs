@@ -1,7 +1,7 @@
 //! The 3D view inside the window: what the UI thread does for it. It hands
 //! the 3D view's thread ([`crate::view::core::render`], its own device and
-//! queue) what to draw, shows the last finished frame as an egui texture
-//! (never waiting for the next), turns the pointer into camera moves, and
+//! queue) what to draw, shows the last finished frame (never waiting for the
+//! next) through [`super::blit`]'s own pipeline, turns the pointer into camera moves, and
 //! paints the overlays (numbers, notes, errors) on top. The overlays are
 //! egui's: a PNG of the 3D view, drawn by its thread, never contains them.
 
@@ -9,6 +9,7 @@ use super::app::ViewerApp;
 use super::core::render::{Finished, Moved, RenderThread, Request, Scene};
 use super::core::worker::Built;
 use eframe::egui;
+use eframe::egui_wgpu::RenderState;
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -19,7 +20,10 @@ type Asked = (u64, sylva::scene::Camera, (u32, u32), f32, u64);
 /// What the UI knows of the 3D view.
 pub struct View3d {
     thread: RenderThread,
-    texture: Option<egui::TextureHandle>,
+    /// The window's GPU state, where the finished frames go.
+    rs: RenderState,
+    /// Has a finished frame been uploaded?
+    has_image: bool,
     /// The scene handed to the thread.
     scene: Option<Arc<Scene>>,
     moved: Moved,
@@ -43,12 +47,15 @@ pub struct View3d {
 }
 
 impl View3d {
-    /// Starts the 3D view's thread (it wakes `ctx` after each frame).
-    pub fn new(ctx: &egui::Context) -> View3d {
+    /// Starts the 3D view's thread (it wakes `ctx` after each frame); its
+    /// frames are shown on `rs`.
+    pub fn new(ctx: &egui::Context, rs: RenderState) -> View3d {
         let wake = ctx.clone();
+        super::blit::install(&rs);
         View3d {
             thread: RenderThread::start(move || wake.request_repaint()),
-            texture: None,
+            rs,
+            has_image: false,
             scene: None,
             moved: Moved::Rest,
             shown: None,
@@ -171,20 +178,14 @@ impl View3d {
         self.export_done.take()
     }
 
-    /// Takes a finished frame into the texture.
-    fn receive(&mut self, ctx: &egui::Context) -> Option<Finished> {
+    /// Takes a finished frame into the view's image.
+    fn receive(&mut self) -> Option<Finished> {
         let mut f = self.thread.take()?;
         if let Some(e) = f.export.take() {
             self.export_done = Some(e);
         }
-        let size = [f.size.0 as usize, f.size.1 as usize];
-        let image = egui::ColorImage::from_rgba_premultiplied(size, &f.pixels);
-        match &mut self.texture {
-            Some(t) => t.set(image, egui::TextureOptions::LINEAR),
-            None => {
-                self.texture =
-                    Some(ctx.load_texture("sylva-3d-view", image, egui::TextureOptions::LINEAR))
-            }
+        if super::blit::upload(&self.rs, f.size, &f.pixels) {
+            self.has_image = true;
         }
         let secs = f.frame_time.as_secs_f64();
         self.recent.push_back(secs);
@@ -283,14 +284,17 @@ impl ViewerApp {
             self.orbit.fit_reference_width(rect.aspect_ratio());
         }
         self.camera_input(ui, &response);
-        if self.view.receive(ui.ctx()).is_some()
-            && self.view.vertex_bound()
-            && self.builds.lower_budget()
-        {
-            self.log(&format!(
-                "3D view: slow at the lowest resolution, fewer vertices ({})",
-                self.builds.vertex_budget
-            ));
+        let before = self.view.shown.map(|s| s.0);
+        if let Some(f) = self.view.receive() {
+            if before != Some(f.scene_id) {
+                self.log(&format!("3D view: tree {} drawn", f.scene_id));
+            }
+            if self.view.vertex_bound() && self.builds.lower_budget() {
+                self.log(&format!(
+                    "3D view: slow at the lowest resolution, fewer vertices ({})",
+                    self.builds.vertex_budget
+                ));
+            }
         }
         let ppp = ui.ctx().pixels_per_point();
         let size = (
@@ -299,14 +303,9 @@ impl ViewerApp {
         );
         self.view.request(self.orbit.camera(), size);
         let painter = ui.painter_at(rect);
-        match (&self.view.texture, &self.builds.built) {
-            (Some(t), Some(_)) => {
-                painter.image(
-                    t.id(),
-                    rect,
-                    egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
-                    egui::Color32::WHITE,
-                );
+        match (self.view.has_image, &self.builds.built) {
+            (true, Some(_)) => {
+                painter.add(super::blit::paint(rect));
             }
             _ => {
                 painter.rect_filled(rect, 0.0, egui::Color32::from_gray(20));

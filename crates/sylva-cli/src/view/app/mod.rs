@@ -147,7 +147,7 @@ impl ViewerApp {
         ViewerApp {
             editor: Editor::new(&params, path_field),
             builds: Builds::new(ctx, max_vertices, software),
-            view: View3d::new(ctx),
+            view: View3d::new(ctx, rs),
             egui_ctx: ctx.clone(),
             params,
             orbit: camera.unwrap_or_default(),
@@ -384,6 +384,11 @@ impl ViewerApp {
 }
 
 impl eframe::App for ViewerApp {
+    /// The panel's colour: the panel leaves its fill to this clear.
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn raw_input_hook(&mut self, ctx: &egui::Context, raw: &mut egui::RawInput) {
         if self.ordered.split(raw) {
             ctx.request_repaint();
@@ -399,7 +404,13 @@ impl eframe::App for ViewerApp {
         self.poll_dialog();
         if self.show_panel {
             let (default, range) = Self::panel_range(ctx.content_rect().width());
+            // The panel's fill is the window's clear colour (see
+            // `clear_color`), not a rectangle over it: egui's shader costs a
+            // software rasteriser tens of nanoseconds a pixel (see
+            // `view::blit`), the clear next to nothing.
+            let frame = egui::Frame::side_top_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
             egui::Panel::left("sylva-panel")
+                .frame(frame)
                 .resizable(true)
                 .default_size(default)
                 .size_range(range)
