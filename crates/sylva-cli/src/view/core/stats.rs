@@ -24,12 +24,19 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     None
 }
 
-/// Lowers the calling thread's scheduling priority (nice 5 on Linux,
+/// Lowers the calling thread's scheduling priority (nice 10 on Linux,
 /// where nice is per thread and the threads it starts inherit it: a
 /// software rasteriser's workers opened from here too). The 3D view and
 /// the worker call it, so that on a machine with few cores the UI thread
 /// and its own rasteriser run first and the panel stays responsive while a
-/// slow 3D frame is drawn. Elsewhere it does nothing.
+/// slow 3D frame is drawn. Elsewhere it does nothing. Nice 10 weighs a
+/// thread at a tenth of the UI's: measured on 2 cores with llvmpipe
+/// (SmallTree 13, 1280 x 800, the UI redrawing continuously), the window
+/// got 28 to 29 frames per second at nice 5, 31 to 35 at nice 10 and 38 to
+/// 40 at nice 19, the 3D view 1.1 to 1.3, 0.9 to 1.0 and 0.4 to 0.5.
+pub const LOWER_NICE: i32 = 10;
+
+/// See [`LOWER_NICE`].
 pub fn lower_priority() {
     #[cfg(target_os = "linux")]
     {
@@ -38,7 +45,7 @@ pub fn lower_priority() {
         // SAFETY: setpriority reads its three integer arguments only; a
         // failure (not allowed, say) leaves the priority as it was.
         unsafe {
-            libc::setpriority(libc::PRIO_PROCESS, tid, 5);
+            libc::setpriority(libc::PRIO_PROCESS, tid, LOWER_NICE);
         }
     }
 }
