@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use std::process::Command;
 use sylva::export::animated::{self, AnimationOptions, Clip};
 use sylva::export::quantize::{PositionQuant, UvQuant};
-use sylva::export::rig::{rig, Rig};
+use sylva::export::rig::{node_pair, rig, Rig};
 use sylva::export::{glb_bytes_options, read_glb, Compression, GlbOptions};
 use sylva::mesh::{LeafKind, Mesh, MeshOptions};
 use sylva::pipeline::{BarkSource, LeafSource, TextureChoice};
@@ -228,8 +228,10 @@ fn rig_frames(sk: &Skeleton, tree: &TreeMesh, clip: &Clip, r: &Rig) -> Vec<Value
                     .map(|v| {
                         let x = m.positions[v];
                         let mut p = glam::Vec3::ZERO;
-                        for (j, w) in m.joints[v].iter().zip(m.weights[v]) {
-                            let b = r.bone_of[*j as usize] as usize;
+                        let pair = node_pair(m.joints[v], m.weights[v]).unwrap();
+                        let (j, w) = r.skin(pair);
+                        for (b, w) in j.iter().zip(w) {
+                            let b = *b as usize;
                             let (q, t) = bones[b];
                             p += w * (q * (x - rest[b]) + t);
                         }

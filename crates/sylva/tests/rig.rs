@@ -40,13 +40,21 @@ fn merged_bones_stay_within_two_percent_of_the_height() {
             "{} bones for {max}",
             r.len()
         );
-        // Every bone's nodes are connected: a node's bone is its own or its parent's.
+        // Every cluster is connected: a node's cluster is its own or its parent's.
         for (i, node) in sk.nodes.iter().enumerate() {
-            let b = r.bone_of[i] as usize;
+            let b = r.cluster_of(i);
             match node.parent {
-                Some(p) if r.roots[b] != i => assert_eq!(r.bone_of[p.index()] as usize, b),
+                Some(p) if r.roots[b] != i => assert_eq!(r.cluster_of(p.index()), b),
                 _ => assert_eq!(r.roots[b], i),
             }
+        }
+        // Weights are non-negative and sum to 1.
+        for inf in &r.influences {
+            let [(_, a), (_, b)] = *inf;
+            assert!(
+                a >= 0.0 && b >= 0.0 && (a + b - 1.0).abs() < 1e-6,
+                "{inf:?}"
+            );
         }
         assert_eq!(r.rotations.len(), clip.times.len());
         let (distance, relative) = rig_error(sk, &mesh, &clip, &r);

@@ -26,7 +26,7 @@ use super::glb::{primitive, Gather, Glb, ARRAY_BUFFER, FLOAT, UNSIGNED_SHORT};
 use super::lod::{impostor_node, level_name, ImpostorLevel};
 use super::materials::{Surface, TexturePngs};
 use super::quantize::PositionQuant;
-use super::quantize::{per_element, snorm16, weights8, Stream, SHORT, UNSIGNED_BYTE};
+use super::quantize::{per_element, snorm16, weights8x4, Stream, SHORT, UNSIGNED_BYTE};
 use super::rig::{rig, Rig, RigError};
 use super::{Compression, ExportError, GlbOptions};
 use crate::mesh::{Mesh, TreeMesh};
@@ -263,41 +263,21 @@ fn skin_pair(
             )));
         }
     }
-    if !(w0.is_finite() && w1.is_finite() && w0 >= 0.0 && w1 >= 0.0 && w0 + w1 > 0.0) {
-        return Err(bad(format!("vertex {v} has weights {w0}, {w1}")));
-    }
-    Ok(if j0 == j1 || w1 == 0.0 {
-        ([j0 as u16, 0, 0, 0], [1.0, 0.0, 0.0, 0.0])
-    } else if w0 == 0.0 {
-        ([j1 as u16, 0, 0, 0], [1.0, 0.0, 0.0, 0.0])
-    } else {
-        let a = w0 / (w0 + w1);
-        ([j0 as u16, j1 as u16, 0, 0], [a, 1.0 - a, 0.0, 0.0])
-    })
-}
-
-/// `pair`'s joints through `bone_of` (a node to its bone), a bone met
-/// twice taking both weights.
-fn merged((j, w): ([u16; 4], [f32; 4]), bone_of: &[u32]) -> ([u16; 4], [f32; 4]) {
-    let (a, b) = (bone_of[j[0] as usize] as u16, bone_of[j[1] as usize] as u16);
-    if w[1] == 0.0 || a == b {
-        ([a, 0, 0, 0], [1.0, 0.0, 0.0, 0.0])
-    } else {
-        ([a, b, 0, 0], w)
-    }
+    super::rig::node_pair([j0, j1], [w0, w1])
+        .ok_or_else(|| bad(format!("vertex {v} has weights {w0}, {w1}")))
 }
 
 /// Adds one skinned mesh (left out when empty) and its node; returns the node.
 /// Every vertex's joints and weights are checked here; they are written
 /// while the file is written, through a bounded buffer. Its vertices follow
-/// the bones `bone_of` gives their nodes when given.
+/// the bones of `rig` ([`Rig::skin`]) when given.
 fn skinned_primitive<'a>(
     g: &mut Glb<'a>,
     surface: Surface,
     mesh: &'a Mesh,
     pngs: Option<&'a TexturePngs>,
     joints: usize,
-    bone_of: Option<Arc<[u32]>>,
+    rig: Option<Arc<Rig>>,
     pq: Option<super::quantize::PositionQuant>,
 ) -> Result<Option<serde_json::Value>, AnimatedError> {
     let name = surface.name();
@@ -321,24 +301,31 @@ fn skinned_primitive<'a>(
     for v in 0..n {
         skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)?;
     }
-    let bones = bone_of
-        .as_ref()
-        .map_or(joints, |b| b.iter().max().map_or(1, |&m| m as usize + 1));
+    let bones = rig.as_ref().map_or(joints, |r| r.len());
     let pair_of = move || {
-        let bone_of = bone_of.clone();
+        let rig = rig.clone();
         move |v: usize| {
             skin_pair(name, v, mesh.joints[v], mesh.weights[v], joints)
-                .map(|p| bone_of.as_deref().map_or(p, |b| merged(p, b)))
+                .map(|p| rig.as_deref().map_or(p, |r| r.skin(p)))
                 .map_err(|e| std::io::Error::other(e.to_string()))
         }
     };
     let material = g.surface_material(surface, pngs);
     let (mut attributes, indices) = g.surface_geometry(surface, mesh, pngs, material, pq)?;
     if pq.is_some() {
-        // Checked above: every vertex has its pair.
+        // Checked above: every vertex has its pair. A weight that rounds
+        // to 0 in a byte takes joint 0 (as glTF wants zero weights).
         let pair_of = move || {
             let pair = pair_of();
-            move |v: usize| pair(v).unwrap_or(([0; 4], [1.0, 0.0, 0.0, 0.0]))
+            move |v: usize| {
+                let (mut j, w) = pair(v).unwrap_or(([0; 4], [1.0, 0.0, 0.0, 0.0]));
+                for (j, q) in j.iter_mut().zip(weights8x4(w)) {
+                    if q == 0 {
+                        *j = 0;
+                    }
+                }
+                (j, w)
+            }
         };
         let (component_type, stride) = if bones <= 256 {
             (UNSIGNED_BYTE, 4)
@@ -376,9 +363,7 @@ fn skinned_primitive<'a>(
             fill: {
                 let pair = pair_of();
                 per_element(move |v, e: &mut [u8; 4]| {
-                    let (_, w) = pair(v);
-                    let [a, b] = weights8([w[0], w[1]]);
-                    *e = [a, b, 0, 0];
+                    *e = weights8x4(pair(v).1);
                 })
             },
         })?;
@@ -657,14 +642,12 @@ fn encode_layout<'a>(
         let id = g.node(j);
         debug_assert_eq!(id, joint(i));
     }
-    let bone_of: Option<Arc<[u32]>> = rig.as_ref().map(|r| r.bone_of.clone().into());
     // Skinned meshes are scene roots without a transform of their own.
     match &layout {
         Layout::Tree(_) => {
             for surface in Surface::ALL {
                 let mesh = surface.mesh(tree);
-                if let Some(p) =
-                    skinned_primitive(&mut g, surface, mesh, pngs, n, bone_of.clone(), pq)?
+                if let Some(p) = skinned_primitive(&mut g, surface, mesh, pngs, n, rig.clone(), pq)?
                 {
                     let m = g.mesh_of(surface.name(), vec![p]);
                     let node = g.node(json!({ "name": surface.name(), "mesh": m, "skin": 0 }));
@@ -682,7 +665,7 @@ fn encode_layout<'a>(
                 for surface in Surface::ALL {
                     let mesh = surface.mesh(level);
                     if let Some(p) =
-                        skinned_primitive(&mut g, surface, mesh, pngs, n, bone_of.clone(), pq)?
+                        skinned_primitive(&mut g, surface, mesh, pngs, n, rig.clone(), pq)?
                     {
                         primitives.push(p);
                     }

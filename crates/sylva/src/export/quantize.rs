@@ -91,6 +91,17 @@ pub fn snorm8(x: f32) -> i8 {
     round_i32(x.clamp(-1.0, 1.0) * 127.0) as i8
 }
 
+/// Four weights summing to 1 as normalized bytes summing exactly to 255
+/// (the rounding's excess or lack taken from or given to the heaviest).
+pub fn weights8x4(w: [f32; 4]) -> [u8; 4] {
+    let mut q = w.map(|x| (x * 255.0).round().clamp(0.0, 255.0) as i32);
+    let heaviest = (0..4)
+        .max_by_key(|&i| (q[i], std::cmp::Reverse(i)))
+        .unwrap_or(0);
+    q[heaviest] += 255 - q.iter().sum::<i32>();
+    q.map(|x| x.clamp(0, 255) as u8)
+}
+
 /// A unit-range quaternion component as a normalized signed short.
 pub fn snorm16(x: f32) -> i16 {
     round_i32(x.clamp(-1.0, 1.0) * 32767.0) as i16
