@@ -217,3 +217,29 @@ fn recording_holds_the_clip_and_the_animated_export_streams() {
         "{coarse_used} bytes for {nodes} joints"
     );
 }
+
+#[test]
+fn rigging_holds_what_rig_bytes_counts() {
+    let _l = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let grown = Tree::from_preset("small-tree")
+        .unwrap()
+        .iterations(10)
+        .grow()
+        .unwrap();
+    let mesh = grown.mesh(&MeshOptions::default()).unwrap();
+    let (_, clip) = grown
+        .record(&SimParams::default(), &AnimationOptions::new(1.0, 30.0))
+        .unwrap();
+    let sk = grown.skeleton();
+    let max = 1024;
+    assert!(sk.len() > 4 * max, "{} nodes", sk.len());
+    let (r, used) = peak_of(|| sylva::export::rig::rig(sk, &mesh, &clip, max).unwrap());
+    assert_eq!(r.len(), max);
+    let model = sylva::export::rig::rig_bytes(sk.len(), max, clip.times.len());
+    eprintln!(
+        "rigging {} nodes into {max} bones over {} frames: used {used}, the model {model}",
+        sk.len(),
+        clip.times.len()
+    );
+    within("rigging", used, model);
+}

@@ -64,9 +64,10 @@ fn merged_bones_stay_within_two_percent_of_the_height() {
             r.len(),
             relative * 100.0
         );
-        if max == 128 {
-            assert!(relative <= 0.02, "{relative}");
-        }
+        // Today's figures (1.58 % and 1.90 %, from 1.79 % and 2.90 % with
+        // rigid clusters), so that a change that makes them worse fails.
+        let bound = if max == 128 { 0.0162 } else { 0.0195 };
+        assert!(relative <= bound, "{max} bones: {relative}");
         assert!(
             relative > 0.0,
             "merged bones cannot follow every node exactly"
@@ -80,12 +81,12 @@ fn merged_bones_stay_within_two_percent_of_the_height() {
 
 /// The D2 scene's tree (SmallTree, 7 iterations, stochastic, simplified:
 /// 895 nodes, as the animated_gltf example grows it) in the tp3 wind and
-/// in the physical one. The goal of 2 % is NOT met in tp3's: 640
-/// of its nodes are twigs that swing up to 0.3 rad from their parents,
-/// each its own way (their siblings' mean is as far), so a twig that shares
-/// a bone leaves its leaves behind; a rigid partition needs about 600 bones
-/// for 2 %. The bound pins today's figure (3.27 %, from 3.89 % with cuts
-/// by subtree length) so that a change that makes it worse fails.
+/// in the physical one. 640 of its nodes are twigs that swing up to 0.3
+/// rad from their parents, each its own way, so rigid clusters left their
+/// leaves behind (3.27 % of the height in tp3's wind); blending each node
+/// over two bones meets the goal of 2 % (1.85 %). The bounds pin
+/// today's figures (1.85 % and 0.013 %) so that a change that makes them
+/// worse fails.
 #[test]
 fn the_d2_tree_merged_into_128_bones() {
     let grown = Tree::from_preset("small-tree")
@@ -101,8 +102,8 @@ fn the_d2_tree_merged_into_128_bones() {
     let sk = grown.skeleton();
     assert_eq!(sk.len(), 895);
     for (wind, params, bound) in [
-        ("tp3", SimParams::tp3(), 0.0335),
-        ("physical", SimParams::physical(), 0.0005),
+        ("tp3", SimParams::tp3(), 0.0190),
+        ("physical", SimParams::physical(), 0.00015),
     ] {
         let (_, clip) = grown
             .record(&params, &AnimationOptions::new(4.0, 30.0))
@@ -117,14 +118,23 @@ fn the_d2_tree_merged_into_128_bones() {
         );
         assert_eq!(r.len(), 128, "{wind}");
         assert!(relative <= bound, "{wind}: {relative}");
+        assert!(relative <= 0.02, "{wind}: the goal");
+        // Most nodes blend two bones (the twigs all do).
+        let blended = r
+            .influences
+            .iter()
+            .filter(|i| i[0].1 > 0.0 && i[1].1 > 0.0)
+            .count();
+        eprintln!("D2, {wind} wind: {blended} nodes blend two bones");
+        assert!(blended > sk.len() / 2, "{wind}: {blended}");
         assert!(relative > 0.0, "{wind}");
     }
 }
 
 /// A species preset of about D2's size (Norway spruce at 8 iterations,
 /// 669 nodes) in the physical wind: its 10 m tree in 10 m/s gusts bends
-/// little, and 128 bones follow it to 0.010 % of its height (0.028 % with
-/// cuts by subtree length).
+/// little, and 128 blended bones follow it to 0.009 % of its height (0.010 %
+/// with rigid clusters, 0.028 % with cuts by subtree length).
 #[test]
 fn a_spruce_in_the_physical_wind_merged_into_128_bones() {
     let grown = Tree::from_preset("norway-spruce")
@@ -149,7 +159,7 @@ fn a_spruce_in_the_physical_wind_merged_into_128_bones() {
         relative * 100.0
     );
     assert!(r.len() <= 128);
-    assert!(relative <= 0.0002, "{relative}");
+    assert!(relative <= 0.0001, "{relative}");
 }
 
 #[test]

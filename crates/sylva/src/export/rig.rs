@@ -49,18 +49,32 @@ use glam::{DMat3, DQuat, DVec3, Quat, Vec3};
 
 /// Bytes a [`Rig`] holds per bone and frame (a rotation and a translation).
 pub const RIG_BYTES_PER_BONE_FRAME: u64 = 28;
-/// Bytes making a [`Rig`] holds per skeleton node at most (its bone, its
-/// vertex moments and box, and for one frame its pose, its motion as a
-/// matrix and a vector, its weight in the re-fit and its stray).
-pub const RIG_BYTES_PER_NODE: u64 = 4 + 128 + 28 + 96 + 8 + 8;
+/// Bytes making a [`Rig`] holds per frame beyond its bones' (the lists of
+/// its rotations and translations).
+pub const RIG_BYTES_PER_FRAME: u64 = 48;
+/// Bytes making a [`Rig`] holds per skeleton node at most: its two bones
+/// and weights (16), its vertex moments and box (128), its candidate bones
+/// and their sums (32 + 128), for one frame its pose (28), its motion and
+/// moved moments (96 + 96), its weight in the re-fit and its stray (16);
+/// its blended pair, twice while the pairs are rebuilt, with the sort's
+/// list (52), and the pair's sums (104; there are at most as many pairs
+/// as nodes).
+pub const RIG_BYTES_PER_NODE: u64 = 16 + 128 + 32 + 128 + 28 + 96 + 96 + 16 + 52 + 104;
+/// Bytes making a [`Rig`] holds per bone beyond its clip: its motion in one
+/// frame (96), its sums (128), its pairs' list twice (16), its neighbours
+/// (40).
+pub const RIG_BYTES_PER_BONE: u64 = 96 + 128 + 16 + 40;
 
 /// Bytes that [`rig`] holds for `nodes` nodes merged into at most
 /// `max_joints` bones over `frames` frames.
 pub fn rig_bytes(nodes: usize, max_joints: usize, frames: usize) -> u64 {
     let bones = max_joints.min(nodes) as u64;
-    (bones * frames as u64)
+    let frames = frames as u64;
+    (bones * frames)
         .saturating_mul(RIG_BYTES_PER_BONE_FRAME)
+        .saturating_add(frames * RIG_BYTES_PER_FRAME)
         .saturating_add(nodes as u64 * RIG_BYTES_PER_NODE)
+        .saturating_add(bones * RIG_BYTES_PER_BONE)
 }
 
 /// Bones merged from skeleton nodes, with their re-fitted clip.
@@ -1104,4 +1118,66 @@ pub fn node_pair([j0, j1]: [u32; 2], [w0, w1]: [f32; 2]) -> Option<([u16; 4], [f
         let a = w0 / (w0 + w1);
         ([j0 as u16, j1 as u16, 0, 0], [a, 1.0 - a, 0.0, 0.0])
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rig of three bones over three nodes with the given influences.
+    fn with(influences: Vec<[(u32, f32); 2]>) -> Rig {
+        Rig {
+            roots: vec![0, 1, 2],
+            parents: vec![None, Some(0), Some(0)],
+            influences,
+            rotations: Vec::new(),
+            translations: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_vertex_skin_merges_shared_bones_heaviest_first() {
+        let r = with(vec![
+            [(0, 0.6), (2, 0.4)],
+            [(1, 0.5), (2, 0.5)],
+            [(2, 1.0), (2, 0.0)],
+        ]);
+        // Nodes 0 and 1 at 0.5 each: bone 2 gets 0.2 + 0.25.
+        let (j, w) = r.skin(([0, 1, 0, 0], [0.5, 0.5, 0.0, 0.0]));
+        assert_eq!(j, [2, 0, 1, 0]);
+        let want = [0.45, 0.3, 0.25, 0.0];
+        for (a, b) in w.iter().zip(want) {
+            assert!((a - b).abs() < 1e-6, "{w:?}");
+        }
+        assert_eq!(w.iter().sum::<f32>(), 1.0);
+        // A node that follows one bone: one joint, the others 0 at weight 0.
+        assert_eq!(
+            r.skin(([2, 0, 0, 0], [1.0, 0.0, 0.0, 0.0])),
+            ([2, 0, 0, 0], [1.0, 0.0, 0.0, 0.0])
+        );
+        // Two nodes on the same bones: one weight per bone.
+        let (j, w) = r.skin(([0, 0, 0, 0], [1.0, 0.0, 0.0, 0.0]));
+        assert_eq!(j, [0, 2, 0, 0]);
+        assert!(
+            (w[0] - 0.6).abs() < 1e-6 && (w[1] - 0.4).abs() < 1e-6,
+            "{w:?}"
+        );
+        assert_eq!(&w[2..], &[0.0, 0.0]);
+    }
+
+    #[test]
+    fn the_blend_weight_is_the_clamped_least_squares_one() {
+        let cands = [3, 4, NONE, NONE, NONE, NONE, NONE, NONE];
+        let mut sums = [(0.0, 0.0); CANDIDATES];
+        // Candidate 3: the error 2 w a + w^2 b is least at w = -a / b = 0.25
+        // (gain -0.125); candidate 4's least is past 1, so w = 1 (gain -0.5).
+        sums[0] = (-0.5, 2.0);
+        sums[1] = (-1.0, 1.0);
+        assert_eq!(best_blend(7, &cands, &sums), [(7, 0.0), (4, 1.0)]);
+        sums[1] = (-0.1, 1.0);
+        assert_eq!(best_blend(7, &cands, &sums), [(7, 0.75), (3, 0.25)]);
+        // No candidate lowers the error: none blended.
+        sums = [(0.5, 1.0); CANDIDATES];
+        assert_eq!(best_blend(7, &cands, &sums), [(7, 1.0), (7, 0.0)]);
+    }
 }
