@@ -17,7 +17,8 @@
 //! With [`GlbOptions::max_joints`] below the skeleton's nodes, the joints are
 //! [`Rig`] bones instead (named after their root nodes, in the clusters'
 //! hierarchy), each animated in rotation and translation by the re-fitted
-//! clip, and every vertex follows the bones of its nodes. Quantized files
+//! clip, and every vertex follows the bones its nodes blend (at most four,
+//! [`Rig::skin`]). Quantized files
 //! ([`GlbOptions::compression`]) fold the positions' dequantization into
 //! the inverse bind matrices (glTF ignores a skinned mesh node's own
 //! transform) and store the rotations as normalized shorts.

@@ -31,7 +31,21 @@
 //! - (b) per frame, each bone in turn re-fitted rigidly given the weights
 //!   and the other bones (the nodes' targets less the other bone's share,
 //!   by Horn's method, SSDR's per-bone update), with the same two re-fits
-//!   weighing up the nodes that stray most.
+//!   weighing up the nodes that stray most. What a bone gathers from its
+//!   nodes does not depend on the other bones but through one sum per
+//!   blended pair of bones, so a Gauss-Seidel sweep costs a pass over the
+//!   bones and pairs, and four sweeps per fit are cheap (one converges too
+//!   slowly where twigs blend each other's bones).
+//!
+//! The rounds before the last fit every fourth frame (the weights are one
+//! per node for the whole clip, and a quarter of its frames chooses them as
+//! well), the last every frame from its sampled neighbours' bones.
+//!
+//! Two bones per node, not more: a vertex follows two nodes, so four bones
+//! at most, what `JOINTS_0`/`WEIGHTS_0` hold, with no second set of
+//! attributes for engines to skip. The node's cluster's bone stays first so
+//! the clusters stay the connected partition the bones are named after and
+//! hang in; the second bone is where the node's residual goes.
 //!
 //! Each step lowers its least-squares objective, the bones stay rigid (so
 //! they keep their hierarchy and are written as rotations and translations
