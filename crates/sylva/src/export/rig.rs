@@ -76,8 +76,9 @@ pub const RIG_BYTES_PER_FRAME: u64 = 48;
 pub const RIG_BYTES_PER_NODE: u64 = 16 + 128 + 32 + 128 + 28 + 96 + 96 + 16 + 52 + 104;
 /// Bytes making a [`Rig`] holds per bone beyond its clip: its motion in one
 /// frame (96), its sums (128), its pairs' list twice (16), its neighbours
-/// (40).
-pub const RIG_BYTES_PER_BONE: u64 = 96 + 128 + 16 + 40;
+/// (40), its root node and parent bone (24, counted twice for the lists'
+/// growth).
+pub const RIG_BYTES_PER_BONE: u64 = 96 + 128 + 16 + 40 + 48;
 
 /// Bytes that [`rig`] holds for `nodes` nodes merged into at most
 /// `max_joints` bones over `frames` frames.
