@@ -8,6 +8,9 @@ cd "$(dirname "$0")/.."
 need_apt=()
 # Mesa's software Vulkan driver (llvmpipe) for the renderer's tests.
 ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || need_apt+=(mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri)
+# Mesa's OpenGL (EGL and GLX over llvmpipe): the viewer's window draws with it.
+{ ldconfig -p | grep -q 'libEGL_mesa.so.0' && ldconfig -p | grep -q 'libGLX_mesa.so.0'; } ||
+  need_apt+=(libegl1 libegl-mesa0 libgl1 libglx-mesa0 libgl1-mesa-dri)
 # A virtual X display and input for the viewer's tests.
 command -v Xvfb >/dev/null || need_apt+=(xvfb)
 command -v xdotool >/dev/null || need_apt+=(xdotool)

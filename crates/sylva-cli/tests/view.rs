@@ -405,7 +405,22 @@ fn scripted_d2_shot(mut cmd: Command, extra: &[&str]) -> String {
 fn scripted_run_screenshots_the_panel_and_a_tree() {
     let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let d = Display::get();
-    scripted_d2_shot(d.command(env!("CARGO_BIN_EXE_sylva")), &[]);
+    let stdout = scripted_d2_shot(d.command(env!("CARGO_BIN_EXE_sylva")), &["--stats"]);
+    assert!(stdout.contains("(OpenGL "), "an OpenGL window: {stdout}");
+}
+
+/// The window drawn by wgpu instead (`--window-renderer wgpu`), where the
+/// 3D view's frame goes through the viewer's own pipeline (`view::blit`):
+/// the same screenshot, the panel and the tree in it.
+#[test]
+fn scripted_run_in_a_wgpu_window() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let stdout = scripted_d2_shot(
+        d.command(env!("CARGO_BIN_EXE_sylva")),
+        &["--window-renderer", "wgpu", "--stats"],
+    );
+    assert!(stdout.contains("Vulkan)"), "a wgpu window: {stdout}");
 }
 
 /// The same scripted run as a native Wayland client, on a headless weston
@@ -657,6 +672,16 @@ fn bad_arguments_fail_before_opening_a_window() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--size"));
+    let out = Command::new(env!("CARGO_BIN_EXE_sylva"))
+        .args(["view", "--window-renderer", "vulkan", "--no-settings"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--window-renderer") && err.contains("glow"),
+        "{err}"
+    );
     let out = Command::new(env!("CARGO_BIN_EXE_sylva"))
         .args(["view", "--scene", "d2", "--no-settings"])
         .env_remove("DISPLAY")

@@ -1,5 +1,7 @@
-//! The 3D view's last finished image, drawn into the window by a pipeline of
-//! our own inside egui's render pass (an `egui_wgpu` paint callback).
+//! The 3D view's last finished image, drawn into a wgpu window
+//! (`--window-renderer wgpu`) by a pipeline of our own inside egui's render
+//! pass (an `egui_wgpu` paint callback). An OpenGL window, the default,
+//! shows it as an egui texture: egui's GL shader has no such branches.
 //!
 //! Why not an egui texture: egui's fragment shader carries its optional
 //! paths (software bilinear filtering with wrap modes, dithering) behind

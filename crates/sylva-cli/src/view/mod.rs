@@ -1,5 +1,5 @@
-//! `sylva view`: the interactive tree editor, an eframe (wgpu) window over
-//! `sylva-render`. It only composes the library's stages:
+//! `sylva view`: the interactive tree editor, an eframe window (OpenGL by
+//! default, or wgpu) over `sylva-render`. It only composes the library's stages:
 //!
 //! ```text
 //! side panel ──Params (text + fields)──▶ worker thread: the pipeline → mesh / drawables
@@ -7,14 +7,14 @@
 //!     │                                                  ▼
 //! settings (JSON)        3D view thread (own device): SceneGpu → Renderer → pixels
 //!                                  ▲                                       │ newest frame
-//!          wind thread: Sim → Pose (GPU skinning) or lines      viewport: blit + egui overlays
+//!          wind thread: Sim → Pose (GPU skinning) or lines      viewport: image + egui overlays
 //! ```
 //!
 //! - [`core`]: everything without egui (parameters and their text, worker,
 //!   3D view thread, wind, camera, timing, settings, export).
 //! - [`app`]: the window's state in parts and the per-frame loop;
 //!   [`panel`]: the side panel; [`viewport`]: the 3D view in the window;
-//!   [`blit`]: its last frame drawn into the window by a pipeline of ours.
+//!   [`blit`]: in a wgpu window, its last frame drawn by a pipeline of ours.
 
 pub mod app;
 pub mod blit;
@@ -77,6 +77,11 @@ pub struct Args {
     /// Start with the side panel hidden (H shows it).
     #[arg(long)]
     pub no_panel: bool,
+    /// How the window itself is drawn: glow (OpenGL, the default: egui's
+    /// GL shader costs a software rasteriser a quarter of its wgpu one) or
+    /// wgpu. The 3D view has its own wgpu device either way.
+    #[arg(long, value_name = "BACKEND", default_value = "glow", value_parser = ["glow", "wgpu"])]
+    pub window_renderer: String,
     /// Start with levels of detail on: coarser levels, down to an
     /// impostor, as the tree gets smaller on screen (the Tree page's switch).
     #[arg(long)]
@@ -240,8 +245,14 @@ pub fn run(a: Args) -> Result<()> {
         persist_window: false,
         ..Default::default()
     };
+    native.renderer = if a.window_renderer == "wgpu" {
+        eframe::Renderer::Wgpu
+    } else {
+        eframe::Renderer::Glow
+    };
     if a.no_vsync {
         native.wgpu_options.surface.present_mode = eframe::wgpu::PresentMode::AutoNoVsync;
+        native.glow_options.vsync = false;
     }
     let (seed, iterations, source_is_preset) = (
         a.seed,
@@ -259,10 +270,7 @@ pub fn run(a: Args) -> Result<()> {
         "sylva",
         native,
         Box::new(move |cc| {
-            let rs = cc
-                .wgpu_render_state
-                .clone()
-                .ok_or("eframe started without its wgpu renderer")?;
+            let window = app::WindowGpu::of(cc).ok_or("eframe started without a renderer")?;
             let start = settings::Settings {
                 version: 1,
                 params,
@@ -270,7 +278,7 @@ pub fn run(a: Args) -> Result<()> {
                 path_field,
             };
             let mut app = app::ViewerApp::new(
-                rs,
+                window,
                 &cc.egui_ctx,
                 start,
                 opts,

@@ -1,15 +1,16 @@
 //! The 3D view inside the window: what the UI thread does for it. It hands
 //! the 3D view's thread ([`crate::view::core::render`], its own device and
 //! queue) what to draw, shows the last finished frame (never waiting for the
-//! next) through [`super::blit`]'s own pipeline, turns the pointer into camera moves, and
+//! next: an egui texture in an OpenGL window, [`super::blit`]'s own
+//! pipeline in a wgpu one), turns the pointer into camera moves, and
 //! paints the overlays (numbers, notes, errors) on top. The overlays are
 //! egui's: a PNG of the 3D view, drawn by its thread, never contains them.
 
 use super::app::ViewerApp;
+use super::app::WindowGpu;
 use super::core::render::{Finished, Moved, RenderThread, Request, Scene};
 use super::core::worker::Built;
 use eframe::egui;
-use eframe::egui_wgpu::RenderState;
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -17,13 +18,47 @@ use std::sync::Arc;
 /// A 3D frame request's inputs: scene id, camera, size, resolution scale, pose version.
 type Asked = (u64, sylva::scene::Camera, (u32, u32), f32, u64);
 
+/// The 3D view's last finished frame in the window.
+enum Image {
+    /// A wgpu window: drawn by [`super::blit`] (egui's wgpu shader is
+    /// costly on a software rasteriser); whether a frame has arrived.
+    Blit(eframe::egui_wgpu::RenderState, bool),
+    /// An OpenGL window: an egui texture, once a frame has arrived.
+    Texture(Option<egui::TextureHandle>),
+}
+
+impl Image {
+    /// Takes the finished frame `f` in.
+    fn take(&mut self, ctx: &egui::Context, f: &Finished) {
+        match self {
+            Image::Blit(rs, shown) => {
+                if super::blit::upload(rs, f.size, &f.pixels) {
+                    *shown = true;
+                }
+            }
+            Image::Texture(t) => {
+                let size = [f.size.0 as usize, f.size.1 as usize];
+                let image = egui::ColorImage::from_rgba_premultiplied(size, &f.pixels);
+                match t {
+                    Some(t) => t.set(image, egui::TextureOptions::LINEAR),
+                    None => {
+                        *t = Some(ctx.load_texture(
+                            "sylva-3d-view",
+                            image,
+                            egui::TextureOptions::LINEAR,
+                        ))
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// What the UI knows of the 3D view.
 pub struct View3d {
     thread: RenderThread,
-    /// The window's GPU state, where the finished frames go.
-    rs: RenderState,
-    /// Has a finished frame been uploaded?
-    has_image: bool,
+    /// Where the finished frames go.
+    image: Image,
     /// The scene handed to the thread.
     scene: Option<Arc<Scene>>,
     moved: Moved,
@@ -48,14 +83,19 @@ pub struct View3d {
 
 impl View3d {
     /// Starts the 3D view's thread (it wakes `ctx` after each frame); its
-    /// frames are shown on `rs`.
-    pub fn new(ctx: &egui::Context, rs: RenderState) -> View3d {
+    /// frames are shown in `window`.
+    pub fn new(ctx: &egui::Context, window: WindowGpu) -> View3d {
         let wake = ctx.clone();
-        super::blit::install(&rs);
+        let image = match window {
+            WindowGpu::Wgpu(rs) => {
+                super::blit::install(&rs);
+                Image::Blit(rs, false)
+            }
+            WindowGpu::Gl(_) => Image::Texture(None),
+        };
         View3d {
             thread: RenderThread::start(move || wake.request_repaint()),
-            rs,
-            has_image: false,
+            image,
             scene: None,
             moved: Moved::Rest,
             shown: None,
@@ -179,14 +219,12 @@ impl View3d {
     }
 
     /// Takes a finished frame into the view's image.
-    fn receive(&mut self) -> Option<Finished> {
+    fn receive(&mut self, ctx: &egui::Context) -> Option<Finished> {
         let mut f = self.thread.take()?;
         if let Some(e) = f.export.take() {
             self.export_done = Some(e);
         }
-        if super::blit::upload(&self.rs, f.size, &f.pixels) {
-            self.has_image = true;
-        }
+        self.image.take(ctx, &f);
         let secs = f.frame_time.as_secs_f64();
         self.recent.push_back(secs);
         while self.recent.len() > 20 {
@@ -285,7 +323,7 @@ impl ViewerApp {
         }
         self.camera_input(ui, &response);
         let before = self.view.shown.map(|s| s.0);
-        if let Some(f) = self.view.receive() {
+        if let Some(f) = self.view.receive(ui.ctx()) {
             if before != Some(f.scene_id) {
                 self.log(&format!("3D view: tree {} drawn", f.scene_id));
             }
@@ -303,9 +341,17 @@ impl ViewerApp {
         );
         self.view.request(self.orbit.camera(), size);
         let painter = ui.painter_at(rect);
-        match (self.view.has_image, &self.builds.built) {
-            (true, Some(_)) => {
+        match (&self.view.image, &self.builds.built) {
+            (Image::Blit(_, true), Some(_)) => {
                 painter.add(super::blit::paint(rect));
+            }
+            (Image::Texture(Some(t)), Some(_)) => {
+                painter.image(
+                    t.id(),
+                    rect,
+                    egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                    egui::Color32::WHITE,
+                );
             }
             _ => {
                 painter.rect_filled(rect, 0.0, egui::Color32::from_gray(20));

@@ -117,11 +117,65 @@ pub struct ViewerApp {
     placed: std::collections::HashMap<String, egui::Pos2>,
 }
 
+/// What draws the window: eframe's wgpu state, or its OpenGL context.
+pub enum WindowGpu {
+    /// wgpu: the 3D view's frames go through [`crate::view::blit`].
+    Wgpu(RenderState),
+    /// OpenGL (glow), with its renderer's name: the frames are an egui
+    /// texture, which egui's GL shader draws cheaply.
+    Gl(String),
+}
+
+impl WindowGpu {
+    /// The renderer eframe started with.
+    pub fn of(cc: &eframe::CreationContext<'_>) -> Option<WindowGpu> {
+        if let Some(rs) = &cc.wgpu_render_state {
+            return Some(WindowGpu::Wgpu(rs.clone()));
+        }
+        let gl = cc.gl.as_ref()?;
+        use eframe::glow::HasContext;
+        // SAFETY: the context is current on this (the UI) thread while
+        // eframe runs the app's creator; the queries only read strings.
+        let (renderer, version) = unsafe {
+            (
+                gl.get_parameter_string(eframe::glow::RENDERER),
+                gl.get_parameter_string(eframe::glow::VERSION),
+            )
+        };
+        Some(WindowGpu::Gl(format!("{renderer} (OpenGL {version})")))
+    }
+
+    /// The adapter in words, whether it is a software rasteriser, and the
+    /// most vertices one buffer takes (for OpenGL: wgpu's default limit,
+    /// which the 3D view's device has at least).
+    fn describe(&self) -> (String, bool, u64) {
+        match self {
+            WindowGpu::Wgpu(rs) => {
+                let info = rs.adapter.get_info();
+                (
+                    sylva_render::describe(&info),
+                    info.device_type == eframe::wgpu::DeviceType::Cpu,
+                    rs.device.limits().max_buffer_size / 40,
+                )
+            }
+            WindowGpu::Gl(name) => {
+                let lower = name.to_lowercase();
+                let software = ["llvmpipe", "softpipe", "swiftshader", "software"]
+                    .iter()
+                    .any(|s| lower.contains(s));
+                let max = eframe::wgpu::Limits::default().max_buffer_size / 40;
+                (name.clone(), software, max)
+            }
+        }
+    }
+}
+
 impl ViewerApp {
-    /// The app on eframe's wgpu state, starting from `start` (parameters,
-    /// camera, file field); settings are saved to `settings_path`.
+    /// The app on eframe's renderer `window`, starting from `start`
+    /// (parameters, camera, file field); settings are saved to
+    /// `settings_path`.
     pub fn new(
-        rs: RenderState,
+        window: WindowGpu,
         ctx: &egui::Context,
         start: Settings,
         opts: Options,
@@ -134,20 +188,17 @@ impl ViewerApp {
             path_field,
             ..
         } = start;
-        let info = rs.adapter.get_info();
-        let adapter = sylva_render::describe(&info);
+        let (adapter, software, max_vertices) = window.describe();
         if opts.log {
             eprintln!("sylva view: adapter {adapter}");
         }
         let seed = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(1, |d| d.as_nanos() as u64);
-        let max_vertices = rs.device.limits().max_buffer_size / 40;
-        let software = info.device_type == eframe::wgpu::DeviceType::Cpu;
         ViewerApp {
             editor: Editor::new(&params, path_field),
             builds: Builds::new(ctx, max_vertices, software),
-            view: View3d::new(ctx, rs),
+            view: View3d::new(ctx, window),
             egui_ctx: ctx.clone(),
             params,
             orbit: camera.unwrap_or_default(),
@@ -455,7 +506,7 @@ impl eframe::App for ViewerApp {
         }
     }
 
-    fn on_exit(&mut self) {
+    fn on_exit(&mut self, _gl: Option<&eframe::glow::Context>) {
         self.save_settings(true);
         if self.opts.stats && !self.shots.scripted_requested {
             self.print_stats();
