@@ -849,8 +849,9 @@ fn a_grammar_file_dropped_on_the_window_opens() {
 /// view draws on its own thread with less detail and the scripted run ends
 /// with the tree in its screenshot. Its time and the window's frame rate
 /// are printed, not asserted (speed is measured, see the README's
-/// Performance: 4 to 7 s and about 30 UI frames per second on the 2-core
-/// development VM with llvmpipe); `--nocapture` shows them.
+/// Performance: 3 to 4 s, and 45 window frames per second while the 3D
+/// view catches up, on the 2-core development VM with llvmpipe);
+/// `--nocapture` shows them.
 #[test]
 fn a_big_tree_leaves_the_window_responsive() {
     let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());

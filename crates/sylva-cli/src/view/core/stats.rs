@@ -24,17 +24,20 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     None
 }
 
-/// Lowers the calling thread's scheduling priority (nice 10 on Linux,
+/// Lowers the calling thread's scheduling priority (nice 5 on Linux,
 /// where nice is per thread and the threads it starts inherit it: a
 /// software rasteriser's workers opened from here too). The 3D view and
 /// the worker call it, so that on a machine with few cores the UI thread
 /// and its own rasteriser run first and the panel stays responsive while a
-/// slow 3D frame is drawn. Elsewhere it does nothing. Nice 10 weighs a
-/// thread at a tenth of the UI's: measured on 2 cores with llvmpipe
-/// (SmallTree 13, 1280 x 800, the UI redrawing continuously), the window
-/// got 28 to 29 frames per second at nice 5, 31 to 35 at nice 10 and 38 to
-/// 40 at nice 19, the 3D view 1.1 to 1.3, 0.9 to 1.0 and 0.4 to 0.5.
-pub const LOWER_NICE: i32 = 10;
+/// slow 3D frame is drawn. Elsewhere it does nothing. Nice 5 weighs a
+/// thread at about a third of the UI's. Measured on 2 cores with llvmpipe
+/// (SmallTree 13, 1280 x 800, the UI redrawing continuously), window frames
+/// per second against the 3D view's at nice 0, 5 and 10: in an OpenGL
+/// window (the default) 30-35 / 2.5, 49-57 / 1.6-2.2 and 63-66 / 0.9-1.1;
+/// in a wgpu window 28-29 / 1.1-1.3 at nice 5, 31-35 / 0.9-1.0 at 10 and
+/// 38-40 / 0.4-0.5 at 19. Nice 5 keeps the window well over 30 frames per
+/// second and lets the 3D view catch up twice as fast as nice 10.
+pub const LOWER_NICE: i32 = 5;
 
 /// See [`LOWER_NICE`].
 pub fn lower_priority() {
