@@ -40,17 +40,20 @@ impl Camera {
             ortho: None,
         }
     }
-    /// The assignment's camera looking along -Z at the box `lo..hi`, far
-    /// enough that the box's bounding sphere fits the view at `aspect`; its
-    /// far plane moves out past the sphere when the box is too big for
-    /// the assignment's 1000 (ABOP trees are hundreds of units tall).
+    /// The assignment's camera looking along -Z at the box `lo..hi` (along
+    /// -X when the box is a flat one seen edge-on from +Z, see
+    /// [`face_on_azimuth`]), far enough that the box's bounding sphere fits
+    /// the view at `aspect`; its far plane moves out past the sphere when
+    /// the box is too big for the assignment's 1000 (ABOP trees are
+    /// hundreds of units tall).
     pub fn framing(lo: Vec3, hi: Vec3, aspect: f32) -> Camera {
         let centre = (lo + hi) * 0.5;
         let r = ((hi - lo).length() * 0.5).max(1e-3);
         let half_v = 37.5f32.to_radians();
         let half_h = (half_v.tan() * aspect.max(1e-3)).atan();
         let d = r / half_v.min(half_h).sin();
-        let mut c = Camera::looking(centre + Vec3::new(0.0, 0.0, d), centre);
+        let (sa, ca) = face_on_azimuth(lo, hi, 0.0).sin_cos();
+        let mut c = Camera::looking(centre + Vec3::new(sa, 0.0, ca) * d, centre);
         c.far = c.far.max(2.0 * (d + r));
         c
     }
@@ -69,6 +72,25 @@ impl Camera {
     /// World to clip transform.
     pub fn view_projection(&self, aspect: f32) -> Mat4 {
         self.projection(aspect) * self.view()
+    }
+}
+
+/// The azimuth (about +Y; 0: the eye on +Z, as [`Camera::framing`] puts
+/// it) from which to look at the box `lo..hi`: `azimuth` itself, or a
+/// quarter turn from it when the box is flat and seen edge-on from there
+/// (its extent across the view under a quarter of its extent along it). A
+/// grammar drawn in one plane by the assignment's turtle, whose `+` and
+/// `-` turn about X, grows in the YZ plane, which the default view along
+/// -Z sees as a stick.
+pub fn face_on_azimuth(lo: Vec3, hi: Vec3, azimuth: f32) -> f32 {
+    let e = (hi - lo).abs();
+    let (sa, ca) = azimuth.sin_cos();
+    let along = e.x * sa.abs() + e.z * ca.abs();
+    let across = e.x * ca.abs() + e.z * sa.abs();
+    if across.is_finite() && along > 0.0 && across < 0.25 * along {
+        azimuth + std::f32::consts::FRAC_PI_2
+    } else {
+        azimuth
     }
 }
 

@@ -16,7 +16,8 @@ pub use drawables::{
 };
 pub use grow::{Animated, GrownTree};
 pub use look::{
-    Camera, Color, DirectionalLight, Ground, HemisphereLight, Materials, ShadowMap, World,
+    face_on_azimuth, Camera, Color, DirectionalLight, Ground, HemisphereLight, Materials,
+    ShadowMap, World,
 };
 pub use table::{SceneId, SceneSpec, UnknownScene, View};
 
@@ -160,6 +161,34 @@ mod tests {
         assert_eq!(a2.len(), 10);
         assert_ne!(a2[0].tree.raw, a2[1].tree.raw, "A2's trees differ");
         assert_eq!(a2, SceneId::A2.spec().grow(3).unwrap(), "seeded");
+    }
+
+    #[test]
+    fn a_flat_tree_seen_edge_on_is_framed_face_on() {
+        // A tree in the YZ plane (the assignment's turtle, `+` about X):
+        // the view turns to look along -X, and the box spans the view.
+        let (lo, hi) = (Vec3::new(-0.05, 0.0, -3.0), Vec3::new(0.05, 8.0, 3.0));
+        let c = Camera::framing(lo, hi, 16.0 / 9.0);
+        assert!((c.eye - c.target).normalize().x > 0.99, "{:?}", c.eye);
+        let m = c.view_projection(16.0 / 9.0);
+        let ndc_x = |z: f32| m.project_point3(Vec3::new(0.0, 4.0, z)).x;
+        let (a, b) = (ndc_x(-3.0), ndc_x(3.0));
+        assert!((a - b).abs() > 0.3, "the tree spans {a}..{b} of the view");
+        // A round or flat-across box keeps the view along -Z, and the
+        // viewer's orbit keeps its own azimuth unless it sees a flat box
+        // edge-on.
+        for (lo, hi) in [
+            (Vec3::new(-3.0, 0.0, -3.0), Vec3::new(3.0, 8.0, 3.0)),
+            (Vec3::new(-3.0, 0.0, -0.05), Vec3::new(3.0, 8.0, 0.05)),
+        ] {
+            assert_eq!(face_on_azimuth(lo, hi, 0.0), 0.0);
+        }
+        let q = std::f32::consts::FRAC_PI_2;
+        assert_eq!(face_on_azimuth(lo, hi, q), q);
+        assert_eq!(face_on_azimuth(lo, hi, 0.1), 0.1 + q);
+        // Seen at an angle (a third of its width shows) it is left as it is.
+        assert_eq!(face_on_azimuth(lo, hi, 0.3), 0.3);
+        assert_eq!(face_on_azimuth(Vec3::ZERO, Vec3::ZERO, 0.3), 0.3);
     }
 
     #[test]

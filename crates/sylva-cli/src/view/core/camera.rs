@@ -167,8 +167,10 @@ impl Orbit {
         self.clamp();
     }
 
-    /// Looks at the box `lo..hi` from the current direction, close enough
-    /// that its bounding sphere just fits a view of `aspect` = width / height.
+    /// Looks at the box `lo..hi` from the current direction (a quarter turn
+    /// from it when that sees a flat box edge-on:
+    /// [`sylva::scene::face_on_azimuth`]), close enough that its bounding
+    /// sphere just fits a view of `aspect` = width / height.
     pub fn frame(&mut self, lo: Vec3, hi: Vec3, aspect: f32) {
         if !(lo.is_finite() && hi.is_finite()) {
             return;
@@ -178,6 +180,8 @@ impl Orbit {
         let half_v = (FOV_Y_DEGREES * 0.5).to_radians();
         let half_h = (half_v.tan() * aspect.max(0.1)).atan();
         self.target = centre.to_array();
+        // A flat tree seen edge-on from here is turned to face the camera.
+        self.azimuth = sylva::scene::face_on_azimuth(lo, hi, self.azimuth);
         self.distance = r / half_v.min(half_h).sin() * 1.05;
         self.clamp();
     }
