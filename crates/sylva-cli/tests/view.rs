@@ -947,6 +947,52 @@ fn typing_then_clicking_in_one_frame_loses_nothing() {
     v.wait_for("tree 2:", 30);
 }
 
+/// A quick click on a slider's rail moves the slider at a low frame rate
+/// too: its press and release are handed to egui in two frames, so the
+/// button is down at the end of the first, when a slider follows the
+/// pointer (in one frame the click was lost).
+#[test]
+fn a_quick_click_on_a_slider_is_not_lost() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let d = Display::get();
+    let args = [
+        "--scene",
+        "d2",
+        "--size",
+        "1024x640",
+        "--no-settings",
+        "--test-frame-delay",
+        "300",
+    ];
+    let (mut v, win, first) = viewer_with_window(&d, &args);
+    let (x, y) = v.widget("field-alpha");
+    std::thread::sleep(Duration::from_millis(1000));
+    // The rail's left part, left of the value box the widget is centred on.
+    d.tool(
+        "xdotool",
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            &(x - 60).to_string(),
+            &y.to_string(),
+            "click",
+            "1",
+        ],
+    );
+    // A tree of another alpha (another fingerprint) follows; rebuilds of
+    // the same tree at less detail may come first.
+    let print = |l: &str| l.split("fingerprint ").nth(1).map(|f| f[..16].to_string());
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now()).as_secs();
+        let next = v.wait_for("fingerprint", left.max(1));
+        if print(&next) != print(&first) {
+            break;
+        }
+    }
+}
+
 /// Defect 3: values the user did not touch are never changed: a grammar
 /// over the sliders' ends keeps its values when the Tree page is shown.
 #[test]

@@ -2,9 +2,13 @@
 //! events as one batch: a pointer press moves the keyboard focus at the
 //! start of the frame, so text typed before a click in the same frame went
 //! to the widget clicked, or nowhere (typing a path and clicking Open at a
-//! low frame rate opened a truncated path). [`Ordered`] cuts each frame's
-//! events where the keyboard and the pointer buttons take turns and holds
-//! the rest for the next frame, which it asks for at once.
+//! low frame rate opened a truncated path). And a press released within
+//! the same frame never shows the button down at the frame's end, which is
+//! when a slider moves to the pointer, so a quick click on a slider was
+//! lost at a low frame rate. [`Ordered`] cuts each frame's events where the
+//! keyboard and the pointer buttons take turns, and before a button's
+//! release that follows its press, and holds the rest for the next frame,
+//! which it asks for at once.
 
 use eframe::egui::{Event, RawInput};
 
@@ -40,8 +44,9 @@ pub struct Ordered {
 
 impl Ordered {
     /// Puts the held events before this frame's, then keeps only the events
-    /// up to the first change between keyboard and pointer buttons; returns
-    /// true when some were held back (ask for another frame).
+    /// up to the first change between keyboard and pointer buttons or the
+    /// first release of a button pressed in this frame; returns true when
+    /// some were held back (ask for another frame).
     pub fn split(&mut self, raw: &mut RawInput) -> bool {
         if !self.held.is_empty() {
             let mut all = std::mem::take(&mut self.held);
@@ -49,13 +54,29 @@ impl Ordered {
             raw.events = all;
         }
         let mut current = None;
-        let cut = raw.events.iter().position(|e| match (current, side(e)) {
-            (Some(a), Some(b)) if a != b => true,
-            (_, Some(b)) => {
-                current = Some(b);
-                false
+        let mut pressed = Vec::new();
+        let cut = raw.events.iter().position(|e| {
+            if let Event::PointerButton {
+                button,
+                pressed: down,
+                ..
+            } = e
+            {
+                if !down && pressed.contains(button) {
+                    return true;
+                }
+                if *down {
+                    pressed.push(*button);
+                }
             }
-            _ => false,
+            match (current, side(e)) {
+                (Some(a), Some(b)) if a != b => true,
+                (_, Some(b)) => {
+                    current = Some(b);
+                    false
+                }
+                _ => false,
+            }
         });
         if let Some(at) = cut {
             self.held = raw.events.split_off(at);
@@ -98,12 +119,45 @@ mod tests {
             ..Default::default()
         };
         assert!(o.split(&mut next));
-        assert_eq!(next.events, vec![press(true), press(false)]);
+        // The click's press ends a frame with the button down, its release
+        // starts the next.
+        assert_eq!(next.events, vec![press(true)]);
+        let mut release = RawInput::default();
+        assert!(o.split(&mut release));
+        assert_eq!(release.events, vec![press(false)]);
         let mut last = RawInput::default();
         assert!(!o.split(&mut last));
         assert_eq!(
             last.events,
             vec![Event::Text("after".into()), Event::Text("new".into())]
         );
+    }
+
+    #[test]
+    fn a_quick_click_spans_two_frames_and_a_drag_is_kept_whole() {
+        let mut o = Ordered::default();
+        let moved = |x| Event::PointerMoved(pos2(x, 10.0));
+        let mut raw = RawInput {
+            events: vec![
+                moved(1.0),
+                press(true),
+                moved(2.0),
+                press(false),
+                moved(3.0),
+            ],
+            ..Default::default()
+        };
+        assert!(o.split(&mut raw));
+        assert_eq!(raw.events, vec![moved(1.0), press(true), moved(2.0)]);
+        let mut next = RawInput::default();
+        assert!(!o.split(&mut next));
+        assert_eq!(next.events, vec![press(false), moved(3.0)]);
+        // A release whose press came in an earlier frame is not held.
+        let mut up = RawInput {
+            events: vec![moved(4.0), press(false), moved(5.0)],
+            ..Default::default()
+        };
+        assert!(!o.split(&mut up));
+        assert_eq!(up.events.len(), 3);
     }
 }
