@@ -8,7 +8,10 @@
 //! lost at a low frame rate. [`Ordered`] cuts each frame's events where the
 //! keyboard and the pointer buttons take turns, and before a button's
 //! release that follows its press, and holds the rest for the next frame,
-//! which it asks for at once.
+//! which it asks for at once. A frame that hands on held events is dated
+//! a millisecond after the frame they were held from: they happened then,
+//! and egui times a click from its press to its release (a press and
+//! release a slow frame apart would otherwise be a long press, no click).
 
 use eframe::egui::{Event, RawInput};
 
@@ -40,6 +43,8 @@ fn side(e: &Event) -> Option<Side> {
 #[derive(Default)]
 pub struct Ordered {
     held: Vec<Event>,
+    /// The time of the last frame handed on, egui's clock.
+    last_time: Option<f64>,
 }
 
 impl Ordered {
@@ -52,7 +57,11 @@ impl Ordered {
             let mut all = std::mem::take(&mut self.held);
             all.append(&mut raw.events);
             raw.events = all;
+            if let (Some(t), Some(now)) = (self.last_time, raw.time) {
+                raw.time = Some(now.min(t + 1e-3));
+            }
         }
+        self.last_time = raw.time;
         let mut current = None;
         let mut pressed = Vec::new();
         let cut = raw.events.iter().position(|e| {
@@ -131,6 +140,33 @@ mod tests {
             last.events,
             vec![Event::Text("after".into()), Event::Text("new".into())]
         );
+    }
+
+    #[test]
+    fn held_events_keep_the_time_they_were_held_from() {
+        let mut o = Ordered::default();
+        let mut raw = RawInput {
+            time: Some(10.0),
+            events: vec![press(true), press(false)],
+            ..Default::default()
+        };
+        assert!(o.split(&mut raw));
+        // The release, handed on 1.5 s later by the clock, is dated just
+        // after the press: egui sees a quick click.
+        let mut next = RawInput {
+            time: Some(11.5),
+            ..Default::default()
+        };
+        assert!(!o.split(&mut next));
+        assert_eq!(next.events, vec![press(false)]);
+        assert_eq!(next.time, Some(10.001));
+        // A frame without held events keeps its own time.
+        let mut later = RawInput {
+            time: Some(13.0),
+            ..Default::default()
+        };
+        assert!(!o.split(&mut later));
+        assert_eq!(later.time, Some(13.0));
     }
 
     #[test]
