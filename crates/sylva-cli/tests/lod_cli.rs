@@ -8,27 +8,8 @@
 //! non-zero and write nothing.
 
 mod common;
-use common::{sylva, text};
-use serde_json::Value;
-use std::path::{Path, PathBuf};
+use common::{seen, sylva, text};
 use std::process::Command;
-
-/// What the validator and three.js saw in `glb` (tests/js/textured.mjs).
-fn seen(glb: &Path) -> Value {
-    let js = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/js");
-    assert!(
-        js.join("node_modules/gltf-validator").is_dir(),
-        "tests/js/node_modules is missing: run `npm ci --prefix tests/js` (scripts/test.sh does)"
-    );
-    let o = Command::new("node")
-        .arg(js.join("textured.mjs"))
-        .arg(glb)
-        .output()
-        .expect("node must be installed (scripts/test.sh installs it)");
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    serde_json::from_str(out.lines().find(|l| l.starts_with('{')).unwrap()).unwrap()
-}
 
 /// The triangles of each level from `generate`'s report, level 0 first.
 fn level_triangles(report: &str) -> Vec<u64> {

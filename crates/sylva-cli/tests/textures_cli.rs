@@ -7,37 +7,9 @@
 //! beside its .mtl, and `sylva check` reports the materials.
 
 mod common;
-use common::{sylva, text};
+use common::{seen, sylva, text};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn js_dir() -> PathBuf {
-    let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/js");
-    assert!(
-        js.join("node_modules/gltf-validator").is_dir() && js.join("node_modules/three").is_dir(),
-        "tests/js/node_modules is missing: run `npm ci --prefix tests/js` (needs Node.js and npm)"
-    );
-    js
-}
-
-/// What the validator and three.js saw in `glb` (tests/js/textured.mjs).
-fn seen(glb: &Path) -> Value {
-    let o = Command::new("node")
-        .arg(js_dir().join("textured.mjs"))
-        .arg(glb)
-        .output()
-        .unwrap_or_else(|e| {
-            panic!("cannot run `node` ({e}): install Node.js, then `npm ci --prefix tests/js`")
-        });
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    let line = out
-        .lines()
-        .find(|l| l.starts_with('{'))
-        .expect("a JSON line");
-    serde_json::from_str(line).unwrap()
-}
+use std::path::Path;
 
 /// Runs `sylva generate ARGS` and expects success.
 fn generate(args: &[&str]) -> String {
