@@ -139,12 +139,7 @@ pub fn level_content(
         return Ok(());
     }
     let imp = tree.tree.impostor(&full);
-    let dressed = Dressed {
-        mesh: &full,
-        bark: content.textures.as_ref().map(|t| &t.bark),
-        leaves: content.textures.as_ref().map(|t| &t.leaves),
-        materials: spec.materials,
-    };
+    let dressed = Dressed::in_textures(&full, content.textures.as_ref(), spec.materials);
     let maps = impostor::bake(gpu, &dressed, &imp, cell).context("drawing the impostor")?;
     let bark = match content.textures.take() {
         Some(t) => t.bark,

@@ -18,7 +18,7 @@ use glam::Vec3;
 use sylva::mesh::lod::{Impostor, ImpostorView};
 use sylva::mesh::TreeMesh;
 use sylva::scene::{Camera, Materials, World};
-use sylva::texture::{BarkMaps, Image, LeafAtlas};
+use sylva::texture::{BarkMaps, Image, LeafAtlas, Textures};
 
 /// The default side of one atlas cell, pixels (the atlas is 4 x 2 cells).
 pub const DEFAULT_CELL: u32 = 256;
@@ -46,6 +46,23 @@ pub struct Dressed<'a> {
     pub leaves: Option<&'a LeafAtlas>,
     /// Flat colours of the untextured surfaces.
     pub materials: Materials,
+}
+
+impl<'a> Dressed<'a> {
+    /// `mesh` in a scene's `textures` (both maps, when it has them) and
+    /// `materials`.
+    pub fn in_textures(
+        mesh: &'a TreeMesh,
+        textures: Option<&'a Textures>,
+        materials: Materials,
+    ) -> Dressed<'a> {
+        Dressed {
+            mesh,
+            bark: textures.map(|t| &t.bark),
+            leaves: textures.map(|t| &t.leaves),
+            materials,
+        }
+    }
 }
 
 /// Draws `tree` from every face of `imp` into cells of `cell` x `cell`

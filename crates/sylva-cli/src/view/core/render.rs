@@ -311,13 +311,11 @@ impl Drawer {
                 None => self.renderer.upload_tree(device, m, joints)?,
             });
         }
-        let textures = s.content.textures.as_ref();
-        let dressed = sylva_render::impostor::Dressed {
-            mesh: full,
-            bark: textures.map(|t| &t.bark),
-            leaves: textures.map(|t| &t.leaves),
-            materials: s.spec.materials,
-        };
+        let dressed = sylva_render::impostor::Dressed::in_textures(
+            full,
+            s.content.textures.as_ref(),
+            s.spec.materials,
+        );
         let maps =
             sylva_render::impostor::bake(&self.gpu, &dressed, &lods.impostor, IMPOSTOR_CELL)?;
         let atlas = sylva::texture::LeafAtlas {
