@@ -80,8 +80,8 @@ pub struct Args {
     /// How the window itself is drawn: glow (OpenGL, the default: egui's
     /// GL shader costs a software rasteriser a quarter of its wgpu one) or
     /// wgpu. The 3D view has its own wgpu device either way.
-    #[arg(long, value_name = "BACKEND", default_value = "glow", value_parser = ["glow", "wgpu"])]
-    pub window_renderer: String,
+    #[arg(long, value_name = "BACKEND", value_enum, default_value_t = WindowRenderer::Glow)]
+    pub window_renderer: WindowRenderer,
     /// Start with levels of detail on: coarser levels, down to an
     /// impostor, as the tree gets smaller on screen (the Tree page's switch).
     #[arg(long)]
@@ -93,6 +93,15 @@ pub struct Args {
     /// so input piles up as it does at a low frame rate.
     #[arg(long, value_name = "MS", hide = true)]
     pub test_frame_delay: Option<u64>,
+}
+
+/// What draws the window itself (`--window-renderer`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum WindowRenderer {
+    /// OpenGL, egui's glow backend.
+    Glow,
+    /// wgpu.
+    Wgpu,
 }
 
 /// The options the running app needs.
@@ -245,10 +254,9 @@ pub fn run(a: Args) -> Result<()> {
         persist_window: false,
         ..Default::default()
     };
-    native.renderer = if a.window_renderer == "wgpu" {
-        eframe::Renderer::Wgpu
-    } else {
-        eframe::Renderer::Glow
+    native.renderer = match a.window_renderer {
+        WindowRenderer::Glow => eframe::Renderer::Glow,
+        WindowRenderer::Wgpu => eframe::Renderer::Wgpu,
     };
     if a.no_vsync {
         native.wgpu_options.surface.present_mode = eframe::wgpu::PresentMode::AutoNoVsync;
