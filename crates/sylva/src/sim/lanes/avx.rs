@@ -32,6 +32,13 @@ impl F4 {
         // SAFETY: the `avx` token proves the CPU has AVX.
         F4(unsafe { _mm256_set_pd(d, c, b, a) }, avx)
     }
+    /// Lanes `col[0..4]`, in one load.
+    #[inline(always)]
+    pub(in crate::sim) fn load(avx: Avx, col: &[f64; 4]) -> F4 {
+        // SAFETY: the `avx` token proves the CPU has AVX; the unaligned load
+        // reads four f64, exactly `col`.
+        F4(unsafe { _mm256_loadu_pd(col.as_ptr()) }, avx)
+    }
     /// The four lanes, in order.
     #[inline(always)]
     pub(in crate::sim) fn lanes(self) -> [f64; 4] {

@@ -150,10 +150,12 @@ impl Body {
     }
 }
 
-/// Writes `v` into row `l` of `x` from float `at`.
+/// Writes `v` into lane `l` of `x`'s columns from float `at`.
 #[inline(always)]
-fn put<const N: usize>(x: &mut Rows<N>, l: usize, at: usize, v: &[f64]) {
-    x[l][at..at + v.len()].copy_from_slice(v);
+fn put<const N: usize, const K: usize>(x: &mut Columns<N>, l: usize, at: usize, v: &[f64; K]) {
+    for (col, &v) in x[at..at + K].iter_mut().zip(v) {
+        col[l] = v;
+    }
 }
 
 /// Per-node motion beyond [`super::super::kernel::Dynamic`]: the joint's
@@ -406,15 +408,14 @@ fn outward<L: Lane>(k: &PhysConsts, x: &[L; OIN]) -> [L; ROUT] {
     out
 }
 
-/// Lanes built from up to four nodes' rows of floats, and stored to
-/// columns (column `o` holds output `o` of each node, node `l` in place `l`).
-/// Rows are read a float at a time (each was just written so: the loads
-/// forward from the stores), columns written a vector at a time.
+/// Lanes loaded from and stored to columns of up to four nodes' floats
+/// (column `o` holds float `o` of each node, node `l` in place `l`), a
+/// vector at a time.
 trait Pack: Lane {
     /// What a value of the type needs to exist (AVX's token).
     type Token: Copy;
-    /// The value whose lane `l` is `rows[l][i]`.
-    fn pack<const N: usize>(t: Self::Token, rows: &[[f64; N]; 4], i: usize) -> Self;
+    /// The value whose lane `l` is `col[l]`.
+    fn pack(t: Self::Token, col: &[f64; 4]) -> Self;
     /// Writes lane `l` into `col[l]`.
     fn store(self, col: &mut [f64; 4]);
 }
@@ -422,8 +423,8 @@ trait Pack: Lane {
 impl Pack for f64 {
     type Token = ();
     #[inline(always)]
-    fn pack<const N: usize>(_: (), rows: &[[f64; N]; 4], i: usize) -> f64 {
-        rows[0][i]
+    fn pack(_: (), col: &[f64; 4]) -> f64 {
+        col[0]
     }
     #[inline(always)]
     fn store(self, col: &mut [f64; 4]) {
@@ -434,8 +435,8 @@ impl Pack for f64 {
 impl Pack for F2 {
     type Token = ();
     #[inline(always)]
-    fn pack<const N: usize>(_: (), rows: &[[f64; N]; 4], i: usize) -> F2 {
-        F2::new(rows[0][i], rows[1][i])
+    fn pack(_: (), col: &[f64; 4]) -> F2 {
+        F2::new(col[0], col[1])
     }
     #[inline(always)]
     fn store(self, col: &mut [f64; 4]) {
@@ -447,8 +448,8 @@ impl Pack for F2 {
 impl Pack for F4 {
     type Token = Avx;
     #[inline(always)]
-    fn pack<const N: usize>(avx: Avx, rows: &[[f64; N]; 4], i: usize) -> F4 {
-        F4::new(avx, rows[0][i], rows[1][i], rows[2][i], rows[3][i])
+    fn pack(avx: Avx, col: &[f64; 4]) -> F4 {
+        F4::load(avx, col)
     }
     #[inline(always)]
     fn store(self, col: &mut [f64; 4]) {
@@ -458,8 +459,6 @@ impl Pack for F4 {
 
 /// Columns of up to four nodes' floats.
 type Columns<const N: usize> = [[f64; 4]; N];
-/// Rows of up to four nodes' floats.
-type Rows<const N: usize> = [[f64; N]; 4];
 
 /// [`inward`] on the nodes of rows `x` as lanes of `L`, into columns `y`
 /// (no closure: one would be compiled apart from the AVX code calling it).
@@ -467,10 +466,10 @@ type Rows<const N: usize> = [[f64; N]; 4];
 fn inward_lanes<L: Pack>(
     t: L::Token,
     k: &PhysConsts,
-    x: &Rows<IN>,
+    x: &Columns<IN>,
     y: &mut Columns<{ ACC + SOL }>,
 ) {
-    let lanes: [L; IN] = std::array::from_fn(|i| L::pack(t, x, i));
+    let lanes: [L; IN] = std::array::from_fn(|i| L::pack(t, &x[i]));
     for (col, v) in y.iter_mut().zip(inward(k, &lanes)) {
         v.store(col);
     }
@@ -478,8 +477,8 @@ fn inward_lanes<L: Pack>(
 
 /// [`outward`] on the nodes of rows `x` as lanes of `L`, into columns `y`.
 #[inline(always)]
-fn outward_lanes<L: Pack>(t: L::Token, k: &PhysConsts, x: &Rows<OIN>, y: &mut Columns<ROUT>) {
-    let lanes: [L; OIN] = std::array::from_fn(|i| L::pack(t, x, i));
+fn outward_lanes<L: Pack>(t: L::Token, k: &PhysConsts, x: &Columns<OIN>, y: &mut Columns<ROUT>) {
+    let lanes: [L; OIN] = std::array::from_fn(|i| L::pack(t, &x[i]));
     for (col, v) in y.iter_mut().zip(outward(k, &lanes)) {
         v.store(col);
     }
@@ -503,7 +502,7 @@ pub(in crate::sim) struct Range<'a> {
 impl Range<'_> {
     /// The inward kernel's inputs of range node `i`; `root` is the parent of
     /// a node whose parent lies before the range.
-    fn gather_in(&self, i: usize, root: &ParentOld, x: &mut Rows<IN>, l: usize) {
+    fn gather_in(&self, i: usize, root: &ParentOld, x: &mut Columns<IN>, l: usize) {
         let g = self.start + i;
         let f = &self.fixed[g];
         let (d, mo) = (&self.state[i], &self.motion[i]);
@@ -536,7 +535,7 @@ impl Range<'_> {
         put(x, l, I_V0, &v0.to_array());
         put(x, l, I_R, &(mo.p0 - p.p0).to_array());
         put(x, l, I_WIND, &self.wind.at(body.cell, body.frac).to_array());
-        put(x, l, I_ACC, &self.slots[i][..ACC]);
+        put::<IN, ACC>(x, l, I_ACC, self.slots[i][..ACC].try_into().unwrap());
         put(x, l, I_BODY, &body.floats());
     }
 
@@ -561,7 +560,7 @@ impl Range<'_> {
     }
 
     /// The outward kernel's inputs of range node `i` (its parent stepped).
-    fn gather_out(&self, i: usize, root: &ParentNew, x: &mut Rows<OIN>, l: usize) {
+    fn gather_out(&self, i: usize, root: &ParentNew, x: &mut Columns<OIN>, l: usize) {
         let g = self.start + i;
         let f = &self.fixed[g];
         let p = if f.parent == super::super::kernel::NO_PARENT {
@@ -583,7 +582,7 @@ impl Range<'_> {
             }
         };
         let body = &self.bodies[g];
-        put(x, l, O_SOL, &self.slots[i][..SOL]);
+        put::<OIN, SOL>(x, l, O_SOL, self.slots[i][..SOL].try_into().unwrap());
         put(x, l, O_ACCEL_P, &p.accel);
         put(x, l, O_W, &self.motion[i].w.to_array());
         put(x, l, O_LOCAL, &self.state[i].local.to_array());
@@ -697,7 +696,7 @@ fn inward_body(
     out: &mut [f64; ACC],
 ) {
     let n = range.state.len();
-    let (mut x, mut y) = ([[0.0; IN]; 4], [[0.0; 4]; ACC + SOL]);
+    let (mut x, mut y) = ([[0.0; 4]; IN], [[0.0; 4]; ACC + SOL]);
     // Groups are formed going down from the end: nodes e-g..e, none the
     // parent of another (parents come first, so the test is on the first).
     let mut e = n;
@@ -770,7 +769,7 @@ fn outward_body(
     root: &ParentNew,
 ) -> Option<usize> {
     let n = range.state.len();
-    let (mut x, mut y) = ([[0.0; OIN]; 4], [[0.0; 4]; ROUT]);
+    let (mut x, mut y) = ([[0.0; 4]; OIN], [[0.0; 4]; ROUT]);
     let mut bad = None;
     let mut i = 0;
     while i < n {
