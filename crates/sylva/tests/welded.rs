@@ -309,16 +309,14 @@ fn fork(n: usize, spread: f32, a: f32) -> Skeleton {
 /// The crease of the hub and collars of forks of 2 to 5 children, nearly
 /// parallel to perpendicular, thin to thicker than the trunk, in units of
 /// the tubes' own facet angle `2 pi / R`, and the forks stay closed
-/// manifolds without crossing faces. Measured today (README): the median
-/// fork is within 1.01 facets at R 8 and 16 and 1.09 at R 24; a fork whose
-/// collars fit (no separated port) within 1.27, 1.53 and 2.0 facets;
-/// collars made thinner to fit (nearly parallel thick children) reach 3.8.
-/// The hub before (the hull of the collar rings, no fillets) had medians
-/// 1.44, 2.88 and 4.31 facets, up to 9.1.
+/// manifolds without crossing faces. Every fork is within the tubes' own
+/// facets (the largest crease is the tubes' own, 1.00; measured today,
+/// README: at most 1.0001 at R 24, float rounding). Before the collars'
+/// fillets were circular arcs and the fillers finer: the median fork 1.00,
+/// 1.02 and 1.11 facets at R 8, 16 and 24, up to 1.27, 2.5 and 3.8.
 #[test]
-fn collars_bend_about_as_much_as_the_tubes_facets() {
-    for (r, fitting, thinned) in [(8u32, 1.3f32, 1.7f32), (16, 1.6, 2.7), (24, 2.1, 3.9)] {
-        let mut ratios = Vec::new();
+fn collars_bend_no_more_than_the_tubes_facets() {
+    for r in [8u32, 16, 24] {
         for n in 2..=5 {
             for deg in [10.0f32, 30.0, 60.0, 90.0] {
                 for a in [0.02f32, 0.06, 0.1, 0.14] {
@@ -328,20 +326,104 @@ fn collars_bend_about_as_much_as_the_tubes_facets() {
                     let ratio =
                         largest_crease(&m, glam::Vec3::Y, 0.5) * r as f32 / std::f32::consts::TAU;
                     let what = format!(
-                        "R {r}, {n} children at {deg} deg, radius {a}: {ratio:.2} facets, {rep:?}"
+                        "R {r}, {n} children at {deg} deg, radius {a}: {ratio:.4} facets, {rep:?}"
                     );
                     if rep.separated_ports == 0 {
                         assert_eq!(crossing, 0, "{what}");
-                        assert!(ratio < fitting, "{what}");
-                    } else {
-                        assert!(ratio < thinned, "{what}");
                     }
-                    ratios.push(ratio);
+                    assert!(ratio < 1.005, "{what}");
                 }
             }
         }
-        ratios.sort_by(f32::total_cmp);
-        let median = ratios[ratios.len() / 2];
-        assert!(median < 1.15, "R {r}: median {median:.2} facets");
     }
+}
+
+/// A child: angle from the trunk, azimuth, radius (in trunk radii), length.
+type Child = (f32, f32, f32, f32);
+
+/// Two to seven children, R and L.
+fn random_fork() -> impl Strategy<Value = (Vec<Child>, u32, u32)> {
+    (
+        prop::collection::vec(
+            (
+                0.0f32..2.8,
+                0.0f32..std::f32::consts::TAU,
+                0.05f32..2.0,
+                0.3f32..1.8,
+            ),
+            2..8,
+        ),
+        prop::sample::select(vec![3u32, 4, 5, 6, 8, 12, 16, 24, 32]),
+        1u32..9,
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(
+        std::env::var("SYLVA_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(64)))]
+
+    /// A branch point's children in random directions (nearly parallel,
+    /// perpendicular, folding back), thinner and thicker than the trunk, short
+    /// and long, at random (L, R): a closed manifold, and where every collar fits
+    /// no crease sharper than the tubes' facets (1.001 measured, 1.01 allowed)
+    /// and no faces crossing. Where a port had to be turned or made thinner
+    /// to fit (crowded children), the crease stays within 2 facets (at most
+    /// 1.62 over 3,407 such forks, README).
+    #[test]
+    fn random_forks_crease_no_more_than_the_tubes((kids, r, l) in random_fork()) {
+        use glam::Vec3;
+        let mut sk = Skeleton::default();
+        let t = sk.push(None, Vec3::ZERO, Vec3::Y, 0.1, 0.1);
+        let mut reach = 0.85f32;
+        for &(spread, phi, size, len) in &kids {
+            let d = Vec3::new(spread.sin() * phi.cos(), spread.cos(), spread.sin() * phi.sin());
+            let a = 0.1 * size;
+            sk.push(Some(t), Vec3::Y, Vec3::Y + d * len, a, a * 0.8);
+            reach = reach.min(0.85 * len);
+        }
+        let (crossing, rep) = assert_welded(&sk, l, r).map_err(TestCaseError::fail)?;
+        let (m, _) = welded::bark(&sk, l, r);
+        let ratio = largest_crease(&m, Vec3::Y, reach) * r as f32 / std::f32::consts::TAU;
+        if rep.separated_ports == 0 {
+            prop_assert_eq!(crossing, 0);
+            // Measured at most 1.001 over 4,000 such forks (README).
+            prop_assert!(ratio < 1.01, "{} facets, {:?}", ratio, rep);
+        } else {
+            prop_assert!(ratio < 2.0, "{} facets, {:?}", ratio, rep);
+        }
+    }
+}
+
+/// Whorls one internode apart (each about two trunk radii): a hub apiece
+/// would leave no room for the collars between them and pinch the trunk to
+/// a thread; a fork that close is taken into the first hub instead, and the
+/// trunk keeps at least half its radius everywhere between the whorls.
+#[test]
+fn close_whorls_share_a_hub_instead_of_pinching_the_trunk() {
+    use glam::Vec3;
+    let mut sk = Skeleton::default();
+    let base = sk.push(None, Vec3::ZERO, Vec3::Y, 0.12, 0.12);
+    let whorl = |sk: &mut Skeleton, at: sylva::skeleton::NodeId, y: f32, turn: f32| {
+        for k in 0..3 {
+            let phi = turn + std::f32::consts::TAU * k as f32 / 3.0;
+            let d = Vec3::new(phi.cos() * 0.8, 0.6, phi.sin() * 0.8);
+            sk.push(Some(at), Vec3::Y * y, Vec3::Y * y + d, 0.05, 0.04);
+        }
+    };
+    whorl(&mut sk, base, 1.0, 0.0);
+    let mid = sk.push(Some(base), Vec3::Y, Vec3::Y * 1.25, 0.12, 0.115);
+    whorl(&mut sk, mid, 1.25, 1.0);
+    sk.push(Some(mid), Vec3::Y * 1.25, Vec3::Y * 2.5, 0.115, 0.1);
+    let (_, rep) = assert_welded(&sk, 4, 16).unwrap();
+    let (m, _) = welded::bark(&sk, 4, 16);
+    // Vertices around the trunk's axis from below the first whorl to above
+    // the second: none nearer the axis than half the trunk's radius.
+    let nearest = m
+        .positions
+        .iter()
+        .filter(|p| (0.7..1.6).contains(&p.y))
+        .map(|p| Vec3::new(p.x, 0.0, p.z).length())
+        .fold(f32::INFINITY, f32::min);
+    assert!(nearest > 0.06, "the trunk pinched to {nearest}: {rep:?}");
+    assert_eq!(rep.close_forks, 1, "{rep:?}");
 }

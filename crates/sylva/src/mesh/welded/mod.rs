@@ -44,7 +44,8 @@ use crate::curve::rmf_step;
 use crate::skeleton::Skeleton;
 use glam::{DVec3, Vec2};
 use plan::{
-    fillet, hub_rings_offset, node_counts, port_rings, ring_radius, ring_sample, Plan, Start,
+    along_node, fillet, hub_rings_offset, node_counts, port_rings, ring_radius, ring_sample,
+    tube_slope, Plan, Start,
 };
 
 /// Vertex and triangle counts of the welded bark of `sk` (what
@@ -183,11 +184,7 @@ impl Ctx<'_> {
         if let Some(tube) = &self.plan.tubes[i] {
             let len = node.length();
             let axis = node.axis();
-            let slope = if len > 0.0 {
-                (node.a1 - node.a0) / len
-            } else {
-                0.0
-            };
+            let slope = tube_slope(sk, i, tube);
             let inv_norm = (1.0 + slope * slope).sqrt().recip();
             let root_like = tube.start == Start::Cap && node.parent.is_none();
             let parent = node.parent.map_or(id, |p| p.0);
@@ -302,11 +299,7 @@ impl Ctx<'_> {
             let cn = &self.sk.nodes[c];
             let tube = plan.tubes[c].as_ref().expect("a port's tube");
             let len = cn.length();
-            let slope = if len > 0.0 {
-                (cn.a1 - cn.a0) / len
-            } else {
-                0.0
-            };
+            let slope = tube_slope(self.sk, c, tube);
             let inv_norm = (1.0 + slope * slope).sqrt().recip();
             // The tube's direction at its ring here, and its frame.
             let t = if parent { -p.dir } else { p.dir };
@@ -326,7 +319,11 @@ impl Ctx<'_> {
                 let ds = ((x - px).powi(2) + (y - py).powi(2)).sqrt();
                 vcoord += sign * ds / (std::f32::consts::PI * (y + py)).max(f32::MIN_POSITIVE);
                 (px, py) = (x, y);
-                let s = if parent { 1.0 - x / len } else { x / len };
+                let s = if parent {
+                    1.0 - x / len
+                } else {
+                    along_node(cn, hub.centre, x)
+                };
                 let s = if s.is_finite() {
                     s.clamp(0.0, 1.0)
                 } else {

@@ -14,6 +14,9 @@ use glam::Vec3;
 const ALPHA_MAX: f32 = 0.9;
 /// Share of the angle between two ports that their two caps may take.
 const GAP_SHARE: f32 = 0.8;
+/// A branch that forks again within this many of its radii of the branch
+/// point it leaves is meshed into that branch point's hub (see [`close_fork`]).
+const CLOSE_FORK: f32 = 3.0;
 /// Ports whose directions are closer than this are pulled apart (radians).
 const THETA_MIN: f32 = 0.02;
 /// Most of a tube's length that one collar may take.
@@ -22,10 +25,6 @@ const COLLAR_SHARE: f32 = 0.45;
 /// and the least one a collar is given before its tube is made thinner.
 const FLARE: f32 = 1.25;
 const FLARE_MIN: f32 = 1.05;
-/// Axial length of a collar's fillet, as a share of its hub ring's radius.
-const FILLET: f32 = 0.5;
-/// Length of the fillet's Bezier handles, as a share of its length and flare.
-const HANDLE: f32 = 0.55;
 
 /// Where a tube starts.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,6 +57,10 @@ pub(crate) struct Tube {
     pub r0: Option<f32>,
     /// The last ring's centre and radius when it is a hub's collar.
     pub collar: Option<(Vec3, f32)>,
+    /// How much the first and last rings' radii differ from the node's
+    /// taper there (see [`ring_radius`]).
+    pub off0: f32,
+    pub off1: f32,
     /// Distance from the root along the tree at the node's `p0` (uv v).
     pub v_start: f32,
     /// Whether a cap closes the last ring.
@@ -104,6 +107,10 @@ pub struct WeldReport {
     pub hubs: usize,
     /// Zero-length branches (no tube; their children start where they are).
     pub zero_length: usize,
+    /// Branches that fork again within a few radii of the branch point they
+    /// leave: no tube of their own, their children leave that branch
+    /// point's hub.
+    pub close_forks: usize,
     /// Branches equal to a sibling (same end and radii), welded into it.
     pub merged: usize,
     /// Ports whose direction had to be turned (coincident branches) or whose
@@ -156,22 +163,34 @@ pub(crate) fn node_counts(plan: &Plan, i: usize) -> (u32, u32) {
 
 /// Fillet rings between a tube's ring and its hub's ring, for `r` radial
 /// divisions: enough that the turn from tube to hub (a quarter turn at
-/// most), spread over them and their two ends, stays under a facet's
-/// angle `2 pi / r`.
+/// most, for a thin port), in `k + 1` equal steps, stays under a facet's
+/// angle `2 pi / r` with room to spare. With `k + 1 = ceil(r / 4)` a thin
+/// port's step was a whole facet at `r` a multiple of 4, and its quads'
+/// two triangles bent up to 2 % further.
 pub(crate) fn fillet_rings(r: u32) -> u32 {
-    r.div_ceil(4).saturating_sub(1).max(1)
+    (r / 4).max(1)
 }
 
 /// Spacing of a hub's filler points (radians) for `r` radial divisions:
 /// under a facet's angle, so the hub's triangles bend no more than a tube's.
+/// Two neighbouring hull faces on a sphere bend by the angle between their
+/// circumcentres; at 0.9 of a facet, with the grid kept half a spacing off
+/// the caps, the wider triangles between a cap and the grid bent by up to
+/// 1.27 facets; at 0.8, kept 0.35 of a spacing off, none bends by more than
+/// a facet over the forks of the welded tests (README).
+/// Below 6 divisions the grid stays at 6's spacing: so few points on a
+/// sphere make wide triangles whose circumcentres lie far apart.
 fn filler_spacing(r: u32) -> f32 {
-    0.9 * std::f32::consts::TAU / r as f32
+    0.8 * std::f32::consts::TAU / r.max(6) as f32
 }
+
+/// Filler points keep this share of their spacing off every port's cap.
+const CAP_MARGIN: f32 = 0.35;
 
 /// Calls `f(direction, starts_group)` for each filler point of a hub whose
 /// ports are `ports`, for `r` radial divisions, its grid turned by `turn` of a step: an equal-area grid of
 /// latitude bands around the first port's direction, less the points within
-/// half a spacing of a port's cap, so the hub's triangles stay small. Runs of
+/// [`CAP_MARGIN`] of a spacing of a port's cap, so the hub's triangles stay small. Runs of
 /// neighbouring points in one band form groups (of at most six), which the
 /// hull bounds as one.
 pub(crate) fn fillers(ports: &[Port], r: u32, turn: f32, mut f: impl FnMut(Vec3, bool)) {
@@ -182,7 +201,7 @@ pub(crate) fn fillers(ports: &[Port], r: u32, turn: f32, mut f: impl FnMut(Vec3,
     let limits: Vec<f32> = ports
         .iter()
         .map(|p| {
-            let lim = p.alpha + 0.5 * s;
+            let lim = p.alpha + CAP_MARGIN * s;
             if lim < std::f32::consts::PI {
                 lim.cos()
             } else {
@@ -221,64 +240,50 @@ pub(crate) fn port_rings(plan: &Plan, h: &Hub) -> u32 {
 /// Ring `j` of port `p`'s fillet on a hub of radius `rho`, `j = 0` its
 /// tube's ring and `j = k + 1` its hub ring: the distance along the port's
 /// direction, the radius, and the outward normal's components along the
-/// direction and away from the axis. A cubic Bezier leaves the tube along
-/// its axis and meets the hub's sphere tangentially.
+/// direction and away from the axis. The fillet's profile is a circular
+/// arc, tangent to the tube at its ring and to the hub's sphere at the hub
+/// ring (its centre on the line from the hub's centre through the hub
+/// ring, see [`collar_dist`]), with the rings at equal steps of its angle:
+/// every chord turns from the one before by the same angle, at most a
+/// facet's, where rings at equal turns of a curve of uneven curvature have
+/// chords turning up to twice as much.
 pub(crate) fn fillet(p: &Port, rho: f32, j: u32, k: u32) -> (f32, f32, f32, f32) {
     let (sa, ca) = p.alpha.sin_cos();
-    let (x3, y3) = (rho * ca, rho * sa);
-    let (x0, y0) = (p.dist, p.radius);
-    let len = (x0 - x3).max(0.0);
-    let flare = (y3 - y0).max(0.0);
-    let (x1, y1) = (x0 - HANDLE * len, y0);
-    let (x2, y2) = (x3 + HANDLE * flare * sa, y3 - HANDLE * flare * ca);
-    // Rings at equal turns of the tangent, from along the axis (pi) to
-    // along the sphere (pi / 2 + alpha): where the derivative, a quadratic
-    // Bezier, is parallel to the ring's direction.
-    let turn =
-        std::f32::consts::PI - (std::f32::consts::FRAC_PI_2 - p.alpha) * j as f32 / (k + 1) as f32;
-    let w = Vec3::new(turn.cos(), turn.sin(), 0.0);
-    let cross = |dx: f32, dy: f32| dx * w.y - dy * w.x;
-    let (c0, c1, c2) = (
-        cross(x1 - x0, y1 - y0),
-        cross(x2 - x1, y2 - y1),
-        cross(x3 - x2, y3 - y2),
-    );
-    let t = quadratic_root(c0 - 2.0 * c1 + c2, 2.0 * (c1 - c0), c0)
-        .unwrap_or(j as f32 / (k + 1) as f32);
-    let u = 1.0 - t;
-    let (d0, d1, d2) = (3.0 * u * u, 6.0 * u * t, 3.0 * t * t);
-    let dx = d0 * (x1 - x0) + d1 * (x2 - x1) + d2 * (x3 - x2);
-    let dy = d0 * (y1 - y0) + d1 * (y2 - y1) + d2 * (y3 - y2);
-    let norm = (dx * dx + dy * dy).sqrt().max(f32::MIN_POSITIVE);
     if j > k {
         // Exactly on the sphere.
-        return (x3, y3, ca, sa);
+        return (rho * ca, rho * sa, ca, sa);
     }
-    let (b0, b1, b2, b3) = (u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t);
-    (
-        b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3,
-        b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3,
-        dy / norm,
-        -dx / norm,
-    )
+    let (x0, y0) = (p.dist, p.radius);
+    // The arc's radius, from its tangency to the sphere at the hub ring.
+    let c = ((rho * sa - y0) / (1.0 - sa)).max(0.0);
+    let phi = (std::f32::consts::FRAC_PI_2 - p.alpha) * j as f32 / (k + 1) as f32;
+    let (sp, cp) = phi.sin_cos();
+    (x0 - c * sp, y0 + c * (1.0 - cp), sp, cp)
 }
 
-/// The root in [0, 1] of `a t^2 + b t + c` (the smallest, if two), if any.
-fn quadratic_root(a: f32, b: f32, c: f32) -> Option<f32> {
-    let ok = |t: f32| (0.0..=1.0).contains(&t).then_some(t);
-    if a.abs() <= 1e-6 * (b.abs() + c.abs()) {
-        return if b != 0.0 { ok(-c / b) } else { None };
-    }
-    let disc = b * b - 4.0 * a * c;
-    if disc < 0.0 {
-        return None;
-    }
-    // The stable pair: q / a and c / q.
-    let q = -0.5 * (b + b.signum() * disc.sqrt());
-    let (r0, r1) = (q / a, if q != 0.0 { c / q } else { q / a });
-    match (ok(r0.min(r1)), ok(r0.max(r1))) {
-        (Some(t), _) | (None, Some(t)) => Some(t),
-        _ => None,
+/// Distance from the hub's centre of the tube ring of a port whose hub ring
+/// lies at angle `alpha` on a sphere of radius `rho`, for a tube of radius
+/// `radius`: where the circular fillet of [`fillet`] leaves the tube. The
+/// arc's centre lies on the ray through the hub ring at `(rho + c)` from the
+/// hub's centre, `c` its radius, and level with the tube's surface plus `c`.
+pub(crate) fn collar_dist(rho: f32, alpha: f32, radius: f32) -> f32 {
+    let (sa, ca) = alpha.sin_cos();
+    ca * (rho - radius).max(0.0) / (1.0 - sa)
+}
+
+/// The largest hub radius at which a port of angle `alpha`, of radius
+/// `radius` (or `rho sin(alpha) / flare_min` where that is thinner), fits
+/// its collar within `maxd` of the hub's centre ([`collar_dist`] grows
+/// with the sphere).
+fn collar_fit(alpha: f32, radius: f32, maxd: f32, flare_min: f32) -> f32 {
+    let (sa, ca) = alpha.sin_cos();
+    let span = maxd * (1.0 - sa) / ca;
+    // Below rho = radius * flare_min / sin(alpha) the port is made thinner.
+    let thinned = span / (1.0 - sa / flare_min);
+    if thinned * sa <= radius * flare_min {
+        thinned
+    } else {
+        radius + span
     }
 }
 
@@ -326,7 +331,13 @@ fn end_normal(tube: &Tube, p1: Vec3, axis: Vec3, l: u32) -> Vec3 {
     r
 }
 
-/// Radius of ring `k` of node `i`'s tube (floored like the continuous model's).
+/// Radius of ring `k` of node `i`'s tube: the node's taper, floored like
+/// the continuous model's, plus an offset running linearly from the tube's
+/// `off0` to its `off1`. A collar ring's radius may differ from the taper
+/// (a port made thinner to fit its hub, or a branch's radius meeting its
+/// parent's): the tube takes the difference back gradually, along its
+/// length and, where that is too short, along the branches that continue
+/// it ([`fade`]), so no ring turns the surface by more than a facet.
 #[inline]
 pub(crate) fn ring_radius(
     sk: &Skeleton,
@@ -348,9 +359,37 @@ pub(crate) fn ring_radius(
             return rc;
         }
     }
-    let s = tube.s0 + (tube.s1 - tube.s0) * k as f32 / l as f32;
+    let f = k as f32 / l as f32;
+    let s = tube.s0 + (tube.s1 - tube.s0) * f;
+    let radius = n.a0 + (n.a1 - n.a0) * s + tube.off0 * (1.0 - f) + tube.off1 * f;
     let step = n.length() * (tube.s1 - tube.s0) / l as f32;
-    (n.a0 + (n.a1 - n.a0) * s).max(radius_floor(x, step, r))
+    radius.max(radius_floor(x, step, r))
+}
+
+/// The offset left at the end of a tube of length `span` that starts
+/// `off0` off its taper, for `r` radial divisions: taken back at a slope
+/// that turns the surface by at most half a facet (`pi / r`), which with
+/// the fillet's half step keeps the crease at the collar within a facet.
+fn fade(off0: f32, span: f32, r: u32) -> f32 {
+    let most = (0.9 * std::f32::consts::PI / r as f32).tan() * span.max(0.0);
+    off0.signum() * (off0.abs() - most).max(0.0)
+}
+
+/// The radius's change per unit length along `tube` of node `i` (for the
+/// normals' tilt): the node's taper and the offset's fading.
+pub(crate) fn tube_slope(sk: &Skeleton, i: usize, tube: &Tube) -> f32 {
+    let n = &sk.nodes[i];
+    let len = n.length();
+    if len <= 0.0 {
+        return 0.0;
+    }
+    let span = len * (tube.s1 - tube.s0);
+    let fading = if span > 0.0 {
+        (tube.off1 - tube.off0) / span
+    } else {
+        0.0
+    };
+    (n.a1 - n.a0) / len + fading
 }
 
 /// Whether node `i` has no length to speak of.
@@ -358,6 +397,19 @@ fn zero_length(sk: &Skeleton, i: usize) -> bool {
     let n = &sk.nodes[i];
     let scale = n.p0.abs().max_element().max(n.p1.abs().max_element());
     n.length() <= 8.0 * f32::EPSILON * scale || n.length() == 0.0
+}
+
+/// Whether node `i`, a branch leaving a branch point at `centre`, forks
+/// again so close to it that the two hubs' spheres (each a few radii wide)
+/// would overlap and leave no room for the collars between them: its end
+/// lies within [`CLOSE_FORK`] of its radii from `centre`. Its children then
+/// leave the first hub, as a zero-length branch's do, and its own short
+/// tube is left out (a whorl of branches every internode or so, as on
+/// norway-spruce's trunk, is meshed as one hub instead of a string of
+/// pinched ones).
+fn close_fork(sk: &Skeleton, i: usize, centre: Vec3) -> bool {
+    let n = &sk.nodes[i];
+    n.children.len() >= 2 && (n.p1 - centre).length() < CLOSE_FORK * n.a0.max(n.a1)
 }
 
 /// Whether siblings `a` and `b` (same start point) are the same branch.
@@ -406,14 +458,29 @@ impl Plan {
             }
             // The branches leaving this node's end (or its point, when zero-length).
             outs.clear();
-            let mut stack: Vec<u32> = node.children.iter().rev().map(|c| c.0).collect();
+            // (branch, whether it leaves a close fork: one such step only,
+            // so a hub never takes in a chain of forks)
+            let mut stack: Vec<(u32, bool)> =
+                node.children.iter().rev().map(|c| (c.0, false)).collect();
             for &a in absorbed[i].iter().rev() {
-                stack.extend(sk.nodes[a as usize].children.iter().rev().map(|c| c.0));
+                stack.extend(
+                    sk.nodes[a as usize]
+                        .children
+                        .iter()
+                        .rev()
+                        .map(|c| (c.0, false)),
+                );
             }
-            while let Some(c) = stack.pop() {
+            while let Some((c, from_close)) = stack.pop() {
+                let kids = sk.nodes[c as usize].children.iter().rev();
                 if zero_length(sk, c as usize) {
                     plan.report.zero_length += 1;
-                    stack.extend(sk.nodes[c as usize].children.iter().rev().map(|g| g.0));
+                    stack.extend(kids.map(|g| (g.0, from_close)));
+                    continue;
+                }
+                if !from_close && close_fork(sk, c as usize, node.p1) {
+                    plan.report.close_forks += 1;
+                    stack.extend(kids.map(|g| (g.0, true)));
                     continue;
                 }
                 if let Some(&keep) = outs
@@ -452,19 +519,26 @@ impl Plan {
                     let pa = sk.nodes[p as usize].axis();
                     (node.p0, pa, axis, end_normals[p as usize], 0.0, None)
                 }
-                Start::Hub { port, .. } => {
+                Start::Hub { owner, port } => {
                     let pt = plan.ports[port as usize];
-                    let h0 = pt.centre_of(node.p0);
+                    let centre = plan.hub_centre(owner as usize);
+                    let h0 = pt.centre_of(centre);
                     let chord = (node.p1 - h0).length();
                     (
                         h0,
                         pt.dir * chord,
                         dir * chord,
                         pt.normal,
-                        pt.dist / len,
+                        along_node(node, centre, pt.dist),
                         Some(pt.radius),
                     )
                 }
+            };
+            let taper = |s: f32| node.a0 + (node.a1 - node.a0) * s;
+            let off0 = match (st, r0) {
+                (Start::Shared(p), _) => plan.tubes[p as usize].as_ref().map_or(0.0, |t| t.off1),
+                (_, Some(r0)) => r0 - taper(s0),
+                _ => 0.0,
             };
             let mut tube = Tube {
                 start: st,
@@ -477,6 +551,8 @@ impl Plan {
                 s1: 1.0,
                 r0,
                 collar: None,
+                off0,
+                off1: fade(off0, len * (1.0 - s0), r),
                 v_start,
                 end_cap: outs.is_empty(),
             };
@@ -493,12 +569,21 @@ impl Plan {
                 _ => {
                     // The parent port's collar distance is decided with the hub;
                     // its frame is the tube's own, carried to the collar.
+                    // The tube arrives as thick as its offset leaves it
+                    // (taken back over at least the length its collar
+                    // leaves it).
                     let chord = (node.p1 - h0).length();
+                    let maxd = chord * COLLAR_SHARE;
+                    // (no thinner than half the branch: a collar pinched far
+                    // thinner in a crowded hub widens faster rather than carry
+                    // a thread into the next hub, whose ring would vanish)
+                    let arrives =
+                        (node.a1 + fade(off0, len * (1.0 - s0) - maxd, r)).max(0.5 * node.a1);
                     let hub_at = plan.hubs.len();
                     plan.add_hub(
                         sk,
                         i,
-                        Some((dir, chord * COLLAR_SHARE, node.a1)),
+                        Some((dir, maxd, arrives.max(0.0))),
                         &outs,
                         &mut start,
                         v_next,
@@ -508,6 +593,7 @@ impl Plan {
                     tube.collar = Some((node.p1 - dir * pp.dist, pp.radius));
                     tube.t_end = (1.0 - pp.dist / chord).clamp(0.0, 1.0);
                     tube.s1 = (1.0 - pp.dist / len).max(s0);
+                    tube.off1 = pp.radius - taper(tube.s1);
                     let nrm = end_normal(&tube, node.p1, axis, l);
                     plan.tubes[i] = Some(tube);
                     plan.set_hub_frames(hub_at, nrm);
@@ -542,11 +628,20 @@ impl Plan {
         for &c in outs {
             let cn = &sk.nodes[c as usize];
             let len = cn.length();
+            // From the hub's centre to the branch's end: the branch's own
+            // axis unless it starts past the centre (a close fork's child).
+            let to_end = cn.p1 - centre;
+            let reach = to_end.length();
+            let (dir, reach) = if reach >= 0.5 * len {
+                (to_end / reach, reach)
+            } else {
+                (cn.axis() / len, len)
+            };
             cand.push((
                 c,
-                cn.axis() / len,
-                cn.a0.max(floor(centre, len)),
-                len * COLLAR_SHARE,
+                dir,
+                cn.a0.max(floor(centre, reach)),
+                reach * COLLAR_SHARE,
             ));
         }
         // Pull coincident directions apart.
@@ -596,23 +691,41 @@ impl Plan {
                 alpha
             })
             .collect();
-        let mut need = 0.0f32;
-        let mut fit = f32::INFINITY;
-        for (c, &alpha) in cand.iter().zip(&alphas) {
-            let (sa, ca) = alpha.sin_cos();
-            need = need.max(FLARE * c.2 / sa);
-            fit = fit.min(c.3 / (ca + FILLET * sa));
-        }
         // The golden ratio's multiples: well spread, different for each
         // owner. The sphere shrinks by up to a hundredth with it, so hubs at
         // one point (overlapping branches) do not share their rings; only
         // the flare is less for it, no tube thinner.
         let turn = (owner as f64 * 0.618_033_988_749_895).fract() as f32;
         let shrink = 1.0 - 0.01 * turn;
+        let need = cand
+            .iter()
+            .zip(&alphas)
+            .map(|(c, &alpha)| FLARE * c.2 / alpha.sin())
+            .fold(0.0f32, f32::max);
+        // A ring whose collar would not fit its branch on that sphere takes
+        // the angle that flares it by FLARE, no more: the wider ring would
+        // flare further and its fillet's arc take more of the branch. The
+        // others keep their whole cap (fewer filler points to wrap).
+        let alphas: Vec<f32> = cand
+            .iter()
+            .zip(&alphas)
+            .map(|(c, &alpha)| {
+                if collar_fit(alpha, c.2, c.3, FLARE_MIN) >= need {
+                    alpha
+                } else {
+                    alpha.min((FLARE * c.2 / need).min(1.0).asin())
+                }
+            })
+            .collect();
+        let fit = cand
+            .iter()
+            .zip(&alphas)
+            .map(|(c, &alpha)| collar_fit(alpha, c.2, c.3, FLARE_MIN))
+            .fold(f32::INFINITY, f32::min);
         let rho = need.min(fit) * shrink;
         let first = self.ports.len() as u32;
         for (i, (&(nd, dir, a, _), &alpha)) in cand.iter().zip(&alphas).enumerate() {
-            let (sa, ca) = alpha.sin_cos();
+            let sa = alpha.sin();
             let radius = a.min(rho * sa / (FLARE_MIN * shrink));
             if radius < a * 0.999 {
                 separated[i] = true;
@@ -620,7 +733,7 @@ impl Plan {
             self.ports.push(Port {
                 node: nd,
                 dir,
-                dist: rho * (ca + FILLET * sa),
+                dist: collar_dist(rho, alpha, radius),
                 radius,
                 normal: Vec3::ZERO,
                 alpha,
@@ -656,6 +769,11 @@ impl Plan {
         }
     }
 
+    /// The centre of the hub owned by node `owner`.
+    fn hub_centre(&self, owner: usize) -> Vec3 {
+        self.hubs[self.hub_of[owner].expect("a hub's owner") as usize].centre
+    }
+
     /// Frames of hub `h`'s ports: the parent port's is `parent_normal`, the
     /// others carry it onto their rings (or start fresh without a parent);
     /// each child tube starts its frame from its port's.
@@ -671,6 +789,18 @@ impl Plan {
                 any_perpendicular(p.dir)
             };
         }
+    }
+}
+
+/// The fraction along `node` (for its taper and skin weights) of the point
+/// `x` from a hub's `centre` towards the node's end: a child of a zero-length
+/// or close fork starts at a hub centred before its own `p0`.
+pub(crate) fn along_node(node: &crate::skeleton::Node, centre: Vec3, x: f32) -> f32 {
+    let len = node.length();
+    if len > 0.0 {
+        (1.0 - ((node.p1 - centre).length() - x) / len).clamp(0.0, 1.0)
+    } else {
+        1.0
     }
 }
 
