@@ -427,3 +427,38 @@ fn close_whorls_share_a_hub_instead_of_pinching_the_trunk() {
     assert!(nearest > 0.06, "the trunk pinched to {nearest}: {rep:?}");
     assert_eq!(rep.close_forks, 1, "{rep:?}");
 }
+
+/// What an STL keeps of the welded bark, positions alone, welded within
+/// the checker's tolerance: still one closed 2-manifold per root with no
+/// non-manifold vertex, on every preset at the most iterations (up to its
+/// own) whose welded bark stays under 150,000 triangles. fern-2d at 4 and
+/// more iterations and hogeweg-1.31c and d at their own gave branch tips
+/// and rings of one radius around one point (overlapping fronds of a flat
+/// plant) a shared vertex until caps stood off their rings by a hair and
+/// each hub started its rings at its own angle.
+#[test]
+fn every_preset_stays_a_manifold_welded_by_position() {
+    for name in preset::names() {
+        let g = preset::get(name).unwrap();
+        let mut it = g.iterations;
+        let sk = loop {
+            let sk = grow(name, it, Mode::Deterministic);
+            if it == 0 || welded::counts(&sk, 4, 5).1 <= 150_000 {
+                break sk;
+            }
+            it -= 1;
+        };
+        let (bark, _) = welded::bark(&sk, 4, 5);
+        let mut stl = Vec::new();
+        sylva::export::write_stl(&mut stl, &bark, 1.0).unwrap();
+        let m = &sylva::export::read_stl(&stl).unwrap()[0].mesh;
+        let base = check::check(m);
+        let solid = check::solid_of(m, &base);
+        assert!(
+            solid.closed_manifold
+                && solid.non_manifold_vertices == 0
+                && solid.euler_characteristic == 2 * solid.components as i64,
+            "{name} at {it} iterations: {base:?} {solid:?}"
+        );
+    }
+}

@@ -242,10 +242,23 @@ impl Ctx<'_> {
                 // The hub's fillets come right after the tube's rings.
                 v = self.hub_rings(h as usize, v, out, vblock, &mut ti, bufs);
             }
+            // A cap's centre stands off its ring's plane by a hair that
+            // differs from node to node, so branches whose tips meet (fern-2d's
+            // overlapping fronds) never share a point: an STL, welded by
+            // position, would make it a non-manifold vertex.
+            // (a thousandth of the radius, and for a hair-thin tip at least
+            // a few units in the last place of its position and the
+            // checkers' 1e-6 welding tolerance)
+            let bulge = |radius: f32, x: glam::Vec3| {
+                let least = 2e-6 + 4e-6 * x.abs().max_element();
+                (radius * 1e-3).max(least)
+                    * (1.0 + (id as f64 * 0.618_033_988_749_895).fract() as f32)
+            };
             if tube.start == Start::Cap {
                 let (x0, t0) = ring_sample(tube, node.p1, axis, 0, l);
+                let r0 = ring_radius(sk, i, tube, 0, l, x0, rd);
                 let at = CapAt {
-                    centre: x0,
+                    centre: x0 - t0 * bulge(r0, x0),
                     normal: -t0,
                     tangent: tube.n0,
                     v: tube.v_start + bark_v(node.a0, node.a1, len, tube.s0) - CAP_V,
@@ -254,8 +267,9 @@ impl Ctx<'_> {
             }
             if tube.end_cap {
                 let (x1, t1) = ring_sample(tube, node.p1, axis, l, l);
+                let r1 = ring_radius(sk, i, tube, l, l, x1, rd);
                 let at = CapAt {
-                    centre: x1,
+                    centre: x1 + t1 * bulge(r1, x1),
                     normal: t1,
                     tangent: r,
                     v: tube.v_start + bark_v(node.a0, node.a1, len, tube.s1) + CAP_V,

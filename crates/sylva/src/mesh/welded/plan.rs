@@ -478,7 +478,15 @@ impl Plan {
                     stack.extend(kids.map(|g| (g.0, from_close)));
                     continue;
                 }
-                if !from_close && close_fork(sk, c as usize, node.p1) {
+                // A close fork with an equal sibling is welded into it
+                // instead (below): taken in, it would leave the sibling's
+                // end cap where its hub was, on another branch's.
+                let twin = |o: u32| o != c && same_branch(sk, o as usize, c as usize);
+                if !from_close
+                    && close_fork(sk, c as usize, node.p1)
+                    && !outs.iter().any(|&o| twin(o))
+                    && !stack.iter().any(|&(o, _)| twin(o))
+                {
                     plan.report.close_forks += 1;
                     stack.extend(kids.map(|g| (g.0, true)));
                     continue;
@@ -513,7 +521,9 @@ impl Plan {
             let (h0, v0, v1, n0, s0, r0) = match st {
                 Start::Cap => {
                     let t0 = bezier(&hermite_to_bezier(node.p0, node.p1, axis, axis), 0.0).1;
-                    (node.p0, axis, axis, any_perpendicular(t0), 0.0, None)
+                    let turn = (i as f64 * 0.618_033_988_749_895).fract() as f32;
+                    let n0 = twisted(any_perpendicular(t0), t0, turn, r);
+                    (node.p0, axis, axis, n0, 0.0, None)
                 }
                 Start::Shared(p) => {
                     let pa = sk.nodes[p as usize].axis();
@@ -779,17 +789,29 @@ impl Plan {
     /// each child tube starts its frame from its port's.
     fn set_hub_frames(&mut self, h: usize, parent_normal: Vec3) {
         let hub = self.hubs[h].clone();
+        let r = self.r;
         for k in 0..hub.count {
             let p = &mut self.ports[(hub.first + k) as usize];
             p.normal = if hub.has_parent && k == 0 {
                 parent_normal
             } else if hub.has_parent {
-                orthonormal_to(parent_normal, p.dir)
+                twisted(orthonormal_to(parent_normal, p.dir), p.dir, hub.turn, r)
             } else {
-                any_perpendicular(p.dir)
+                twisted(any_perpendicular(p.dir), p.dir, hub.turn, r)
             };
         }
     }
+}
+
+/// Frame normal `n` turned about `axis` by `turn` of a facet angle `2 pi /
+/// r`: each hub (and root) starts its tubes' rings at its own angle, so in
+/// a flat tree, where every frame would start at the plane's normal, two
+/// branches' rings of one radius around one point (fern-2d's overlapping
+/// fronds) never share a vertex (an STL, welded by position, would make it
+/// non-manifold).
+fn twisted(n: Vec3, axis: Vec3, turn: f32, r: u32) -> Vec3 {
+    let (s, c) = (turn * std::f32::consts::TAU / r as f32).sin_cos();
+    (n * c + axis.cross(n) * s).normalize_or(n)
 }
 
 /// The fraction along `node` (for its taper and skin weights) of the point
