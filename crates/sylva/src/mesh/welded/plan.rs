@@ -478,17 +478,22 @@ impl Plan {
                     stack.extend(kids.map(|g| (g.0, from_close)));
                     continue;
                 }
-                // A close fork with an equal sibling is welded into it
-                // instead (below): taken in, it would leave the sibling's
-                // end cap where its hub was, on another branch's.
-                let twin = |o: u32| o != c && same_branch(sk, o as usize, c as usize);
-                if !from_close
-                    && close_fork(sk, c as usize, node.p1)
-                    && !outs.iter().any(|&o| twin(o))
-                    && !stack.iter().any(|&(o, _)| twin(o))
-                {
+                if !from_close && close_fork(sk, c as usize, node.p1) {
                     plan.report.close_forks += 1;
                     stack.extend(kids.map(|g| (g.0, true)));
+                    // Its equal siblings go with it (their children too):
+                    // left out, one would keep an end cap where the hub was,
+                    // on another branch's.
+                    let twin = |o: u32| same_branch(sk, o as usize, c as usize);
+                    let mut twins: Vec<u32> = outs.iter().copied().filter(|&o| twin(o)).collect();
+                    twins.extend(stack.iter().filter(|&&(o, _)| twin(o)).map(|&(o, _)| o));
+                    outs.retain(|&o| !twin(o));
+                    stack.retain(|&(o, _)| !twin(o));
+                    for t in twins {
+                        plan.report.merged += 1;
+                        let grand = sk.nodes[t as usize].children.iter().rev();
+                        stack.extend(grand.map(|g| (g.0, true)));
+                    }
                     continue;
                 }
                 if let Some(&keep) = outs
