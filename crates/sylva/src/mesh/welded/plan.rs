@@ -334,8 +334,9 @@ fn end_normal(tube: &Tube, p1: Vec3, axis: Vec3, l: u32) -> Vec3 {
 /// Radius of ring `k` of node `i`'s tube: the node's taper, floored like
 /// the continuous model's, plus an offset running linearly from the tube's
 /// `off0` to its `off1`. A collar ring's radius may differ from the taper
-/// (a port made thinner to fit its hub, or a branch's radius meeting its
-/// parent's): the tube takes the difference back gradually, along its
+/// (a port made thinner to fit its hub, or a port's radius taken at the
+/// branch's base while its ring sits further along): the tube takes the
+/// difference back gradually, along its
 /// length and, where that is too short, along the branches that continue
 /// it ([`fade`]), so no ring turns the surface by more than a facet.
 #[inline]
