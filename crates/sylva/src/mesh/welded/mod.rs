@@ -4,8 +4,9 @@
 //! per root).
 //!
 //! Skeleton -> `plan` (tubes, hubs, ports, collars; zero-length branches
-//! skipped, branches equal to a sibling welded into it, coincident ports
-//! pulled apart) -> `hull` (each hub's triangles) -> [`Mesh`], filled in
+//! skipped, branches equal to a sibling welded into it, forks within a few
+//! radii of a branch point taken into its hub, coincident ports pulled
+//! apart) -> `hull` (each hub's triangles) -> [`Mesh`], filled in
 //! parallel. A node with one child continues into it through a shared ring,
 //! as in [`crate::mesh::hermite`]; a node with several children owns a hub:
 //! a sphere around its end. Its tube ends at a ring short of the end, each
