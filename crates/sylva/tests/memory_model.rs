@@ -77,6 +77,15 @@ fn peak_of<T>(f: impl FnOnce() -> T) -> (T, u64) {
 /// (rewriting tables, rayon's job lists, the export's JSON and buffer).
 const SLACK: u64 = 1 << 20;
 
+/// SmallTree grown to `iterations` (deterministic).
+fn small_tree(iterations: u32) -> sylva::Grown {
+    Tree::from_preset("small-tree")
+        .unwrap()
+        .iterations(iterations)
+        .grow()
+        .unwrap()
+}
+
 fn within(stage: &str, used: u64, model: u64) {
     assert!(
         used <= model + SLACK,
@@ -141,11 +150,7 @@ fn the_turtle_and_simplification_hold_what_the_budget_counts_per_node() {
 #[test]
 fn meshes_hold_what_the_counts_say_and_exports_stream() {
     let _l = LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let grown = Tree::from_preset("small-tree")
-        .unwrap()
-        .iterations(10)
-        .grow()
-        .unwrap();
+    let grown = small_tree(10);
     for opts in [
         MeshOptions::default(),
         MeshOptions::new()
@@ -169,11 +174,7 @@ fn meshes_hold_what_the_counts_say_and_exports_stream() {
 #[test]
 fn recording_holds_the_clip_and_the_animated_export_streams() {
     let _l = LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let grown = Tree::from_preset("small-tree")
-        .unwrap()
-        .iterations(6)
-        .grow()
-        .unwrap();
+    let grown = small_tree(6);
     let mesh = grown.mesh(&MeshOptions::default()).unwrap();
     let opts = AnimationOptions::new(2.0, 30.0);
     let ((sim, clip), used) = peak_of(|| grown.record(&SimParams::default(), &opts).unwrap());
@@ -221,11 +222,7 @@ fn recording_holds_the_clip_and_the_animated_export_streams() {
 #[test]
 fn rigging_holds_what_rig_bytes_counts() {
     let _l = LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let grown = Tree::from_preset("small-tree")
-        .unwrap()
-        .iterations(10)
-        .grow()
-        .unwrap();
+    let grown = small_tree(10);
     let mesh = grown.mesh(&MeshOptions::default()).unwrap();
     let (_, clip) = grown
         .record(&SimParams::default(), &AnimationOptions::new(1.0, 30.0))
