@@ -52,8 +52,8 @@ mod scene;
 pub use gpu::{describe, Gpu, NO_ADAPTER_HINT};
 pub use offscreen::{Offscreen, MAX_PIXELS, OFFSCREEN_FORMAT, OFFSCREEN_SAMPLES};
 pub use renderer::{
-    srgb_to_linear, Frame, GpuLines, GpuPoints, GpuTextures, GpuTree, Joint, Output, Renderer,
-    Targets, TextureTarget, DEPTH_FORMAT, MAX_JOINTS, SHADOW_FORMAT,
+    srgb_to_linear, texture_entry, Frame, GpuLines, GpuPoints, GpuTextures, GpuTree, Joint, Output,
+    Renderer, Targets, TextureTarget, DEPTH_FORMAT, MAX_JOINTS, SHADOW_FORMAT,
 };
 pub use scene::{preview, SceneGpu};
 

@@ -17,6 +17,7 @@ pub(crate) mod textures;
 mod uniforms;
 
 pub use drawables::{GpuLines, GpuPoints, GpuTree};
+pub use pipelines::texture_entry;
 pub use targets::{Targets, TextureTarget};
 pub use textures::GpuTextures;
 pub use uniforms::Joint;

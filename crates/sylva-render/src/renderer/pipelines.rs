@@ -19,8 +19,9 @@ pub(super) struct Layouts {
     pub(super) surface: wgpu::BindGroupLayout,
 }
 
-/// A filterable 2D texture entry at `binding`, read by the fragment stage.
-fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+/// A filterable 2D texture entry at `binding`, read by the fragment stage
+/// (also the viewer's own image pipeline's).
+pub fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::FRAGMENT,
