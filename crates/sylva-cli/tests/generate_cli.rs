@@ -7,7 +7,6 @@
 use std::path::{Path, PathBuf};
 mod common;
 use common::{sylva, text};
-use std::process::Command;
 
 fn field(out: &str, key: &str) -> String {
     out.lines()
@@ -264,32 +263,11 @@ fn bad_arguments_fail_clearly_and_write_nothing() {
 
 #[test]
 fn the_generated_glb_validates_and_loads_in_three_js_standing_up() {
-    let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/js");
-    assert!(
-        js.join("node_modules/gltf-validator").is_dir() && js.join("node_modules/three").is_dir(),
-        "tests/js/node_modules is missing: run `npm ci --prefix tests/js` (needs Node.js and npm)"
-    );
     let dir = tempfile::tempdir().unwrap();
     let glb = dir.path().join("tree.glb");
     let o = sylva(&["generate", "small-tree", "-o", glb.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o).1);
-    let node = |script: &str| {
-        let o = Command::new("node")
-            .arg(js.join(script))
-            .arg(&glb)
-            .output()
-            .unwrap_or_else(|e| {
-                panic!("cannot run `node` ({e}): install Node.js, then `npm ci --prefix tests/js`")
-            });
-        let (out, err) = text(&o);
-        assert!(o.status.success(), "{script}: {out}{err}");
-        let line = out
-            .lines()
-            .find(|l| l.starts_with('{'))
-            .expect("a JSON line")
-            .to_string();
-        serde_json::from_str::<serde_json::Value>(&line).unwrap()
-    };
+    let node = |script: &str| common::node_json(script, &glb);
     let v = node("validate.mjs");
     assert_eq!(
         (v["errors"].as_u64(), v["warnings"].as_u64()),

@@ -30,21 +30,27 @@ pub fn js_dir() -> PathBuf {
     js
 }
 
-/// What the validator and three.js saw in `glb` (tests/js/textured.mjs).
+/// The JSON line that tests/js's `script` prints for `glb`.
 #[allow(dead_code)] // Not every test crate runs Node.
-pub fn seen(glb: &Path) -> serde_json::Value {
+pub fn node_json(script: &str, glb: &Path) -> serde_json::Value {
     let o = Command::new("node")
-        .arg(js_dir().join("textured.mjs"))
+        .arg(js_dir().join(script))
         .arg(glb)
         .output()
         .unwrap_or_else(|e| {
             panic!("cannot run `node` ({e}): install Node.js, then `npm ci --prefix tests/js`")
         });
     let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
+    assert!(o.status.success(), "{script}: {out}{err}");
     let line = out
         .lines()
         .find(|l| l.starts_with('{'))
         .expect("a JSON line");
     serde_json::from_str(line).unwrap()
+}
+
+/// What the validator and three.js saw in `glb` (tests/js/textured.mjs).
+#[allow(dead_code)] // Not every test crate runs Node.
+pub fn seen(glb: &Path) -> serde_json::Value {
+    node_json("textured.mjs", glb)
 }
