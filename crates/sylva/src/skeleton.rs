@@ -45,6 +45,12 @@ impl Node {
     pub fn length(&self) -> f32 {
         self.axis().length()
     }
+    /// The radius a fraction `t` of the way from `p0` to `p1` (the linear
+    /// taper from `a0` to `a1`).
+    #[inline]
+    pub fn radius_at(&self, t: f32) -> f32 {
+        self.a0 + (self.a1 - self.a0) * t
+    }
 }
 
 /// A flat leaf recorded by the ABOP turtle's `{ . }`: its vertices in order

@@ -336,7 +336,7 @@ pub fn sections(
                     let t = k as f32 / l as f32;
                     let (x, tan, r) = fr.get(i, k);
                     let step = node.length() / l as f32;
-                    let radius = (node.a0 + (node.a1 - node.a0) * t).max(radius_floor(x, step, rd));
+                    let radius = node.radius_at(t).max(radius_floor(x, step, rd));
                     let b = tan.cross(r);
                     Section {
                         t,
@@ -420,8 +420,7 @@ pub fn bark_into(sk: &Skeleton, length_divisions: u32, radial_divisions: u32, me
                 let t = k as f32 * inv_l;
                 let (x, tan, r) = fr.get(i, k);
                 let b = tan.cross(r);
-                let radius =
-                    (node.a0 + (node.a1 - node.a0) * t).max(radius_floor(x, len * inv_l, rd));
+                let radius = node.radius_at(t).max(radius_floor(x, len * inv_l, rd));
                 let along = tan * slope;
                 let (j2, w2) = if k == lu || root {
                     ([id, id], [1.0, 0.0])

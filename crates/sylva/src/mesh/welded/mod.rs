@@ -45,8 +45,8 @@ use crate::curve::rmf_step;
 use crate::skeleton::Skeleton;
 use glam::{DVec3, Vec2};
 use plan::{
-    along_node, fillet, hub_rings_offset, node_counts, port_rings, ring_radius, ring_sample,
-    tube_slope, Plan, Start,
+    along_node, fillet, golden_turn, hub_rings_offset, node_counts, port_rings, ring_radius,
+    ring_sample, tube_slope, Plan, Start,
 };
 
 /// Vertex and triangle counts of the welded bark of `sk` (what
@@ -252,8 +252,7 @@ impl Ctx<'_> {
             // checkers' 1e-6 welding tolerance)
             let bulge = |radius: f32, x: glam::Vec3| {
                 let least = 2e-6 + 4e-6 * x.abs().max_element();
-                (radius * 1e-3).max(least)
-                    * (1.0 + (id as f64 * 0.618_033_988_749_895).fract() as f32)
+                (radius * 1e-3).max(least) * (1.0 + golden_turn(id as usize))
             };
             if tube.start == Start::Cap {
                 let (x0, t0) = ring_sample(tube, node.p1, axis, 0, l);

@@ -362,7 +362,7 @@ pub(crate) fn ring_radius(
     }
     let f = k as f32 / l as f32;
     let s = tube.s0 + (tube.s1 - tube.s0) * f;
-    let radius = n.a0 + (n.a1 - n.a0) * s + tube.off0 * (1.0 - f) + tube.off1 * f;
+    let radius = n.radius_at(s) + tube.off0 * (1.0 - f) + tube.off1 * f;
     let step = n.length() * (tube.s1 - tube.s0) / l as f32;
     radius.max(radius_floor(x, step, r))
 }
@@ -527,8 +527,7 @@ impl Plan {
             let (h0, v0, v1, n0, s0, r0) = match st {
                 Start::Cap => {
                     let t0 = bezier(&hermite_to_bezier(node.p0, node.p1, axis, axis), 0.0).1;
-                    let turn = (i as f64 * 0.618_033_988_749_895).fract() as f32;
-                    let n0 = twisted(any_perpendicular(t0), t0, turn, r);
+                    let n0 = twisted(any_perpendicular(t0), t0, golden_turn(i), r);
                     (node.p0, axis, axis, n0, 0.0, None)
                 }
                 Start::Shared(p) => {
@@ -550,10 +549,9 @@ impl Plan {
                     )
                 }
             };
-            let taper = |s: f32| node.a0 + (node.a1 - node.a0) * s;
             let off0 = match (st, r0) {
                 (Start::Shared(p), _) => plan.tubes[p as usize].as_ref().map_or(0.0, |t| t.off1),
-                (_, Some(r0)) => r0 - taper(s0),
+                (_, Some(r0)) => r0 - node.radius_at(s0),
                 _ => 0.0,
             };
             let mut tube = Tube {
@@ -596,20 +594,13 @@ impl Plan {
                     let arrives =
                         (node.a1 + fade(off0, len * (1.0 - s0) - maxd, r)).max(0.5 * node.a1);
                     let hub_at = plan.hubs.len();
-                    plan.add_hub(
-                        sk,
-                        i,
-                        Some((dir, maxd, arrives.max(0.0))),
-                        &outs,
-                        &mut start,
-                        v_next,
-                    );
+                    plan.add_hub(sk, i, Some((dir, maxd, arrives)), &outs, &mut start, v_next);
                     let h = &plan.hubs[hub_at];
                     let pp = plan.ports[h.first as usize];
                     tube.collar = Some((node.p1 - dir * pp.dist, pp.radius));
                     tube.t_end = (1.0 - pp.dist / chord).clamp(0.0, 1.0);
                     tube.s1 = (1.0 - pp.dist / len).max(s0);
-                    tube.off1 = pp.radius - taper(tube.s1);
+                    tube.off1 = pp.radius - node.radius_at(tube.s1);
                     let nrm = end_normal(&tube, node.p1, axis, l);
                     plan.tubes[i] = Some(tube);
                     plan.set_hub_frames(hub_at, nrm);
@@ -711,7 +702,7 @@ impl Plan {
         // owner. The sphere shrinks by up to a hundredth with it, so hubs at
         // one point (overlapping branches) do not share their rings; only
         // the flare is less for it, no tube thinner.
-        let turn = (owner as f64 * 0.618_033_988_749_895).fract() as f32;
+        let turn = golden_turn(owner);
         let shrink = 1.0 - 0.01 * turn;
         let need = cand
             .iter()
@@ -807,6 +798,14 @@ impl Plan {
             };
         }
     }
+}
+
+/// `id` times the golden ratio, modulo 1: well spread in [0, 1) and
+/// different for each node, so what a hub, root or cap varies by it (its
+/// sphere's shrink, its rings' start, a cap's stand-off) never repeats
+/// between neighbours.
+pub(crate) fn golden_turn(id: usize) -> f32 {
+    (id as f64 * 0.618_033_988_749_895).fract() as f32
 }
 
 /// Frame normal `n` turned about `axis` by `turn` of a facet angle `2 pi /
